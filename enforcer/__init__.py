@@ -1,0 +1,35 @@
+"""The DeepGuard enforcer: spec → automaton compiler, runtime O → O′ editor, audit log.
+
+Imports neither torch nor gymnasium (the gymnasium wrapper lives in the testbed), so it runs in
+a minimal process on a vehicle computer.
+
+>>> from deepguard.enforcer import Enforcer, compile_spec
+>>> from deepguard.specs import load_spec, shipped_spec_path
+>>> spec = load_spec(shipped_spec_path())
+>>> Enforcer(compile_spec(spec), bands=spec.bands.resolve()).state
+'NOMINAL'
+"""
+
+from .audit import AuditLog
+from .automaton import Automaton, StateInfo, Symbol, Table, make_alphabet, symbol_index
+from .compiler import compile_spec, level_edit, zone_levels
+from .edits import IDENTITY, Command, Edit
+from .runtime import Decision, Enforcer
+
+__all__ = [
+    "IDENTITY",
+    "AuditLog",
+    "Automaton",
+    "Command",
+    "Decision",
+    "Edit",
+    "Enforcer",
+    "StateInfo",
+    "Symbol",
+    "Table",
+    "compile_spec",
+    "level_edit",
+    "make_alphabet",
+    "symbol_index",
+    "zone_levels",
+]

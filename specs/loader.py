@@ -16,8 +16,8 @@
 >>> try:
 ...     load_spec("name: x\\nbands: {B1: 0.05, B2: 0.04, B3: 0.069}\\n")
 ... except SpecError as err:
-...     print(err.field, err.line)
-bands.B2 2
+...     print([(e.field, e.line) for e in err.errors])
+[('requirements', 1), ('bands.B2', 2), ('levels', 1)]
 """
 
 from __future__ import annotations
@@ -64,7 +64,9 @@ def load_spec(source: str | os.PathLike[str]) -> Spec:
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
-            raise SpecError(f"cannot read spec file: {exc.strerror or exc}", source=str(path)) from exc
+            raise SpecError(
+                f"cannot read spec file: {exc.strerror or exc}", source=str(path)
+            ) from exc
         name = str(path)
     else:
         text, name = str(source), "<spec>"
@@ -135,9 +137,7 @@ def _node_at(root: yaml.Node | None, loc: tuple[str | int, ...]) -> yaml.Node | 
     node = root
     for part in loc:
         if isinstance(node, yaml.MappingNode):
-            match = next(
-                ((k, v) for k, v in node.value if str(k.value) == str(part)), None
-            )
+            match = next(((k, v) for k, v in node.value if str(k.value) == str(part)), None)
             if match is None:
                 return node
             key, value = match

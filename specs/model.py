@@ -201,13 +201,19 @@ class Timing(_Frozen):
     """Timing of the automaton, in control steps."""
 
     warning_after: Annotated[
-        int, Field(ge=0, le=1000, description="self-healing steps tolerated in B1 before the warning")
+        int,
+        Field(ge=0, le=1000, description="self-healing steps tolerated in B1 before the warning"),
     ] = 5
     recover_after: Annotated[
         int, Field(ge=1, le=10000, description="consecutive nominal steps to leave L1/L2")
     ] = 25
-    stop_speed: Annotated[float, Field(gt=0, description="speed (m/s) at or below which the vehicle counts as stopped")] = 0.5
-    fault_band: Annotated[FaultBand, Field(description="band a monitor fault is treated as (fail-safe)")] = "B3"
+    stop_speed: Annotated[
+        float,
+        Field(gt=0, description="speed (m/s) at or below which the car counts as stopped"),
+    ] = 0.5
+    fault_band: Annotated[
+        FaultBand, Field(description="band a monitor fault is treated as (fail-safe)")
+    ] = "B3"
     fps: Annotated[float, Field(gt=0, description="control steps per second, for reports")] = 50.0
 
 

@@ -50,7 +50,7 @@ class ResolvedBands(BaseModel):
         return self
 
     def zone_of(self, score: float) -> int:
-        """Zone index of a finite score (0 = nominal). NaN is not a score: callers map it to a fault.
+        """Zone index of a finite score (0 = nominal); NaN is no score: callers map it to a fault.
 
         >>> ResolvedBands(cuts=(1.0, 2.0), zones=("N", "B1", "B2")).zone_of(1.0)
         1

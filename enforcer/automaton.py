@@ -1,0 +1,216 @@
+"""The compiled enforcer: a deterministic, input-complete Mealy machine.
+
+The automaton is held twice: as a networkx ``MultiDiGraph`` (one edge per state × input symbol,
+keyed by the symbol index; the data structure of the prover and of the exports) and as a flat
+table of integers that the runtime :class:`~deepguard.enforcer.Enforcer` indexes in O(1).
+
+>>> from deepguard.enforcer import compile_spec
+>>> from deepguard.specs import load_spec, shipped_spec_path
+>>> automaton = compile_spec(load_spec(shipped_spec_path()))
+>>> automaton.initial, len(automaton.alphabet)
+('NOMINAL', 60)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
+
+from deepguard.specs import HUMAN_EVENTS, EnforcerError, Spec
+
+from .edits import IDENTITY, Edit
+
+if TYPE_CHECKING:
+    import networkx as nx
+
+Mode = Literal["auto", "disengaged", "manual"]
+
+
+class Symbol(NamedTuple):
+    """One input letter: the verdict band (zone index), vehicle stopped, human event, fault."""
+
+    zone: int
+    stopped: bool
+    human: str
+    fault: bool
+
+
+class StateInfo(NamedTuple):
+    """A state: its name, the guard level it enforces (0-3) and the driving mode."""
+
+    name: str
+    level: int
+    mode: Mode
+
+
+def symbol_index(zone: int, stopped: bool, human: int, fault: bool) -> int:
+    """Position of a symbol in the alphabet (the order :func:`make_alphabet` produces).
+
+    >>> symbol_index(0, False, 0, False), symbol_index(1, False, 0, False)
+    (0, 12)
+    """
+    return ((zone * 2 + stopped) * 3 + human) * 2 + fault
+
+
+def make_alphabet(n_zones: int) -> tuple[Symbol, ...]:
+    """All input symbols for ``n_zones`` bands, in :func:`symbol_index` order."""
+    return tuple(
+        Symbol(zone, stopped, human, fault)
+        for zone in range(n_zones)
+        for stopped in (False, True)
+        for human in HUMAN_EVENTS
+        for fault in (False, True)
+    )
+
+
+@dataclass(frozen=True)
+class Table:
+    """The runtime form: ``next_state[s][a]`` and ``output[s][a]`` (an index into ``edits``)."""
+
+    next_state: tuple[tuple[int, ...], ...]
+    output: tuple[tuple[int, ...], ...]
+    edits: tuple[Edit, ...]
+    reasons: tuple[tuple[str, ...], ...]
+
+
+@dataclass(frozen=True)
+class Automaton:
+    """A compiled guard: states, alphabet and the transition graph.
+
+    Build one with :func:`~deepguard.enforcer.compile_spec` (or :meth:`from_transitions` for a
+    hand-made or mutated machine). ``transitions`` maps ``(state, symbol index)`` to
+    ``(target state, edit)``; a missing or extra entry makes the machine non-deterministic or
+    partial, which the prover reports (and :attr:`table` refuses).
+    """
+
+    spec: Spec
+    zones: tuple[str, ...]
+    zone_level: tuple[int, ...]
+    fault_zone: int
+    states: tuple[StateInfo, ...]
+    alphabet: tuple[Symbol, ...]
+    edges: tuple[tuple[str, int, str, Edit, str], ...]
+    initial: str = "NOMINAL"
+    _index: dict[str, int] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._index.update({s.name: i for i, s in enumerate(self.states)})
+
+    # -- views -----------------------------------------------------------------------------
+    def state(self, name: str) -> StateInfo:
+        """The :class:`StateInfo` called ``name``."""
+        try:
+            return self.states[self._index[name]]
+        except KeyError:
+            raise EnforcerError(f"no state {name!r} in this automaton") from None
+
+    def state_index(self, name: str) -> int:
+        """Index of state ``name`` in :attr:`states`."""
+        self.state(name)
+        return self._index[name]
+
+    def effective_zone(self, symbol: Symbol) -> int:
+        """The band the machine reacts to: a fault raises the band to the spec's fail-safe band."""
+        return max(symbol.zone, self.fault_zone) if symbol.fault else symbol.zone
+
+    def describe_symbol(self, index: int) -> str:
+        """Compact text for symbol ``index``: ``B2``, ``N+stopped+reengage``, ``N+fault``."""
+        sym = self.alphabet[index]
+        text = self.zones[sym.zone]
+        if sym.stopped:
+            text += "+stopped"
+        if sym.human != "none":
+            text += f"+{sym.human}"
+        if sym.fault:
+            text += "+fault"
+        return text
+
+    @cached_property
+    def graph(self) -> nx.MultiDiGraph:
+        """The machine as a networkx multigraph: edge key = symbol index, data = symbol/edit."""
+        import networkx as nx
+
+        graph = nx.MultiDiGraph(name=self.spec.name, initial=self.initial)
+        for info in self.states:
+            graph.add_node(info.name, level=info.level, mode=info.mode)
+        for src, sym, dst, edit, reason in self.edges:
+            graph.add_edge(src, dst, key=sym, symbol=self.alphabet[sym], edit=edit, reason=reason)
+        return graph
+
+    @cached_property
+    def table(self) -> Table:
+        """The flat runtime table; raises :class:`EnforcerError` if the machine is not total
+        and deterministic (run the prover to see where)."""
+        n_states, n_symbols = len(self.states), len(self.alphabet)
+        edits: list[Edit] = [IDENTITY]
+        edit_index = {IDENTITY: 0}
+        nxt = [[-1] * n_symbols for _ in range(n_states)]
+        out = [[0] * n_symbols for _ in range(n_states)]
+        why = [[""] * n_symbols for _ in range(n_states)]
+        for src, sym, dst, edit, reason in self.edges:
+            s = self._index[src]
+            if nxt[s][sym] != -1:
+                raise EnforcerError(
+                    f"non-deterministic: two transitions from {src} on {self.describe_symbol(sym)}"
+                )
+            nxt[s][sym] = self._index[dst]
+            if edit not in edit_index:
+                edit_index[edit] = len(edits)
+                edits.append(edit)
+            out[s][sym] = edit_index[edit]
+            why[s][sym] = reason
+        for s, row in enumerate(nxt):
+            if -1 in row:
+                sym = row.index(-1)
+                raise EnforcerError(
+                    f"not input-complete: no transition from {self.states[s].name} on "
+                    f"{self.describe_symbol(sym)}"
+                )
+        return Table(
+            next_state=tuple(map(tuple, nxt)),
+            output=tuple(map(tuple, out)),
+            edits=tuple(edits),
+            reasons=tuple(map(tuple, why)),
+        )
+
+    # -- identity --------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form: states, alphabet, zones and every transition with its edit."""
+        return {
+            "spec": self.spec.name,
+            "spec_sha256": self.spec.sha256(),
+            "initial": self.initial,
+            "zones": list(self.zones),
+            "zone_level": list(self.zone_level),
+            "fault_zone": self.zones[self.fault_zone],
+            "states": [s._asdict() for s in self.states],
+            "alphabet": [s._asdict() for s in self.alphabet],
+            "transitions": [
+                {"from": src, "symbol": sym, "to": dst, "edit": edit._asdict(), "reason": reason}
+                for src, sym, dst, edit, reason in self.edges
+            ],
+        }
+
+    def sha256(self) -> str:
+        """Content hash of the machine (states, alphabet, transitions, edits), for certificates."""
+        body = self.to_dict()
+        body.pop("spec_sha256")
+        for transition in body["transitions"]:
+            transition.pop("reason")
+        return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+    def replace_edges(self, edges: tuple[tuple[str, int, str, Edit, str], ...]) -> Automaton:
+        """A copy with other transitions (used by mutation testing and by tools)."""
+        return Automaton(
+            spec=self.spec,
+            zones=self.zones,
+            zone_level=self.zone_level,
+            fault_zone=self.fault_zone,
+            states=self.states,
+            alphabet=self.alphabet,
+            edges=edges,
+            initial=self.initial,
+        )
