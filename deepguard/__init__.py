@@ -1,2 +1,49 @@
-"""DeepGuard: runtime safety guards for DNN-driven vehicles."""
+"""DeepGuard: runtime safety guards for DNN-driven vehicles.
+
+The facade re-exports the main entry points lazily, so ``import deepguard`` loads neither torch
+nor gymnasium:
+
+>>> import deepguard, sys
+>>> spec = deepguard.load_spec(deepguard.shipped_spec_path())
+>>> enforcer = deepguard.Enforcer(deepguard.compile_spec(spec), bands=spec.bands.resolve())
+>>> deepguard.check(enforcer.automaton).holds, "torch" in sys.modules
+(True, False)
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "load_spec": "deepguard.specs",
+    "parse_spec": "deepguard.specs",
+    "shipped_spec_path": "deepguard.specs",
+    "Spec": "deepguard.specs",
+    "Verdict": "deepguard.specs",
+    "DeepGuardError": "deepguard.specs",
+    "SpecError": "deepguard.specs",
+    "compile_spec": "deepguard.enforcer",
+    "Enforcer": "deepguard.enforcer",
+    "Automaton": "deepguard.enforcer",
+    "Command": "deepguard.enforcer",
+    "check": "deepguard.proofs",
+    "make_certificate": "deepguard.proofs",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'deepguard' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -191,7 +191,18 @@ class _Machine:
             else:
                 self.stray.append((src, key, dst))
         self.top_zone = len(automaton.zones) - 1
-        # shortest paths from the initial state (BFS, symbols in alphabet order)
+        alphabet = automaton.alphabet
+        # symbol pairs that differ only in the band, lower band first (for escalation order)
+        self.band_pairs = [
+            (low, high)
+            for low in range(self.n_symbols)
+            for high in range(low + 1, self.n_symbols)
+            if alphabet[low].zone < alphabet[high].zone and alphabet[low][1:] == alphabet[high][1:]
+        ]
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Recompute the shortest-path tree from the initial state (after editing ``succ``)."""
         self.parent: dict[str, tuple[str, int, Edit] | None] = {self.initial: None}
         self.order: list[str] = [self.initial]
         queue = deque([self.initial])
@@ -255,29 +266,22 @@ def _transparency(m: _Machine, prop: Property) -> PropertyResult:
 
 def _escalation_order(m: _Machine, prop: Property) -> PropertyResult:
     cases = 0
-    alphabet = m.alphabet
     for state in m.order:
         row = m.succ[state]
-        for low in range(m.n_symbols):
-            for high in range(low + 1, m.n_symbols):
-                a, b = alphabet[low], alphabet[high]
-                if (a.stopped, a.human, a.fault) != (b.stopped, b.human, b.fault):
-                    continue
-                if not a.zone < b.zone:
-                    continue
-                for dst_low, _ in row[low]:
-                    for dst_high, edit_high in row[high]:
-                        cases += 1
-                        if m.level[dst_high] < m.level[dst_low]:
-                            return PropertyResult(
-                                prop,
-                                False,
-                                cases,
-                                f"in {state}, {m.symbol(high)} leads to {dst_high} (level "
-                                f"{m.level[dst_high]}) but the lower {m.symbol(low)} leads to "
-                                f"{dst_low} (level {m.level[dst_low]})",
-                                m.trace(state, (high, dst_high, edit_high)),
-                            )
+        for low, high in m.band_pairs:
+            for dst_low, _ in row[low]:
+                for dst_high, edit_high in row[high]:
+                    cases += 1
+                    if m.level[dst_high] < m.level[dst_low]:
+                        return PropertyResult(
+                            prop,
+                            False,
+                            cases,
+                            f"in {state}, {m.symbol(high)} leads to {dst_high} (level "
+                            f"{m.level[dst_high]}) but the lower {m.symbol(low)} leads to "
+                            f"{dst_low} (level {m.level[dst_low]})",
+                            m.trace(state, (high, dst_high, edit_high)),
+                        )
     return PropertyResult(prop, True, cases)
 
 

@@ -108,6 +108,8 @@ def parse_spec(text: str, *, source: str = "<spec>") -> Spec:
 
 def _located(err: Any, root: yaml.Node | None, source: str) -> SpecError:
     loc = tuple(part for part in err["loc"] if not _is_union_tag(part))
+    cause = err.get("ctx", {}).get("error")
+    loc += tuple(getattr(cause, "loc", ()))
     message = err["msg"]
     if err["type"] == "extra_forbidden":
         message = f"unknown field {loc[-1]!r}"

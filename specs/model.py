@@ -49,6 +49,14 @@ WARN_ZONE = "B1+"
 _STATE_NAME = r"^(NOMINAL|DISENGAGED|MANUAL|L1|L2|L3|L1\.heal[0-9]+|L[12]\.r[0-9]+)$"
 
 
+class LocatedValueError(ValueError):
+    """A validation problem found by a whole-spec check, with the field it belongs to."""
+
+    def __init__(self, message: str, loc: tuple[str | int, ...]) -> None:
+        super().__init__(message)
+        self.loc = loc
+
+
 class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
 
@@ -249,15 +257,16 @@ class Spec(_Frozen):
         for number, level in enumerate((self.levels.L1, self.levels.L2, self.levels.L3), 1):
             unknown = [r for r in level.protects if r not in self.requirements]
             if unknown:
-                raise ValueError(
-                    f"levels.L{number}.protects names undeclared requirement(s) {unknown}; "
-                    f"declared: {sorted(self.requirements)}"
+                raise LocatedValueError(
+                    f"names undeclared requirement(s) {unknown}; "
+                    f"declared: {sorted(self.requirements)}",
+                    ("levels", f"L{number}", "protects"),
                 )
         for i, override in enumerate(self.overrides):
             if override.band not in self.bands.zones:
-                raise ValueError(
-                    f"overrides.{i}.band {override.band!r} is not a band of this spec "
-                    f"({', '.join(self.bands.zones)})"
+                raise LocatedValueError(
+                    f"{override.band!r} is not a band of this spec ({', '.join(self.bands.zones)})",
+                    ("overrides", i, "band"),
                 )
         return self
 

@@ -1,0 +1,134 @@
+"""Write an automaton out as Graphviz DOT, Mermaid or JSON.
+
+Edges between the same two states are merged and labelled with a compact description of
+their input symbols, e.g. ``B2|B3`` or ``N; reengage``.
+
+>>> from deepguard.enforcer import compile_spec
+>>> from deepguard.specs import load_spec, shipped_spec_path
+>>> dot = to_dot(compile_spec(load_spec(shipped_spec_path())))
+>>> dot.splitlines()[0]
+'digraph "deepguard-paper" {'
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+
+from .automaton import Automaton
+
+FORMATS = ("dot", "json", "mermaid")
+
+
+def _dimension_text(values: set, every: set, names: dict) -> str | None:
+    if values == every:
+        return None
+    if values == {"none", "reengage"}:
+        return "no takeover"
+    return "|".join(names[v] for v in sorted(values, key=str))
+
+
+def describe_symbols(automaton: Automaton, symbols: list[int]) -> str:
+    """Compact text for a set of input symbols.
+
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> a = compile_spec(load_spec(shipped_spec_path()))
+    >>> describe_symbols(a, [i for i, s in enumerate(a.alphabet) if s.human == "takeover"])
+    'takeover'
+    """
+    alphabet = automaton.alphabet
+    by_rest: dict[tuple, set[int]] = defaultdict(set)
+    for i in symbols:
+        sym = alphabet[i]
+        by_rest[(sym.stopped, sym.human, sym.fault)].add(sym.zone)
+    groups: dict[frozenset[int], list[tuple]] = defaultdict(list)
+    for rest, zones in by_rest.items():
+        groups[frozenset(zones)].append(rest)
+    parts = []
+    all_zones = set(range(len(automaton.zones)))
+    for zones, rests in groups.items():
+        stopped = {r[0] for r in rests}
+        human = {r[1] for r in rests}
+        fault = {r[2] for r in rests}
+        product = len(stopped) * len(human) * len(fault) == len(rests)
+        zone_text = _dimension_text(
+            set(zones), all_zones, {z: automaton.zones[z] for z in all_zones}
+        )
+        if product:
+            items = [
+                zone_text,
+                _dimension_text(
+                    human,
+                    {"none", "takeover", "reengage"},
+                    {"none": "no human event", "takeover": "takeover", "reengage": "reengage"},
+                ),
+                _dimension_text(stopped, {False, True}, {False: "moving", True: "stopped"}),
+                _dimension_text(fault, {False, True}, {False: "no fault", True: "fault"}),
+            ]
+            parts.append("; ".join(i for i in items if i) or "any")
+        else:
+            for r in sorted(rests, key=str):
+                flags = [
+                    f
+                    for f, on in (("stopped", r[0]), (r[1], r[1] != "none"), ("fault", r[2]))
+                    if on
+                ]
+                parts.append("; ".join(([zone_text] if zone_text else []) + flags) or "any")
+    return " / ".join(sorted(parts))
+
+
+def _merged(automaton: Automaton) -> dict[tuple[str, str], list[int]]:
+    merged: dict[tuple[str, str], list[int]] = defaultdict(list)
+    for src, sym, dst, _edit, _reason in automaton.edges:
+        merged[src, dst].append(sym)
+    return merged
+
+
+def _state_edit(automaton: Automaton) -> dict[str, str]:
+    return {dst: edit.describe() for _src, _sym, dst, edit, _r in automaton.edges}
+
+
+def to_dot(automaton: Automaton) -> str:
+    """Graphviz DOT text; nodes show level and the edit output on entering them."""
+    edits = _state_edit(automaton)
+    lines = [f'digraph "{automaton.spec.name}" {{', "  rankdir=LR;", "  node [shape=box];"]
+    colours = {0: "palegreen", 1: "khaki1", 2: "orange", 3: "tomato"}
+    for info in automaton.states:
+        colour = "lightblue" if info.mode == "manual" else colours[info.level]
+        label = f"{info.name}\\nlevel {info.level}, {info.mode}\\n{edits.get(info.name, '')}"
+        lines.append(f'  "{info.name}" [label="{label}", style=filled, fillcolor={colour}];')
+    for (src, dst), syms in _merged(automaton).items():
+        lines.append(f'  "{src}" -> "{dst}" [label="{describe_symbols(automaton, syms)}"];')
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def to_mermaid(automaton: Automaton) -> str:
+    """Mermaid ``stateDiagram-v2`` text."""
+
+    def ident(name: str) -> str:
+        return name.replace(".", "_")
+
+    lines = ["stateDiagram-v2", f"  [*] --> {ident(automaton.initial)}"]
+    for info in automaton.states:
+        lines.append(f'  state "{info.name} (L{info.level})" as {ident(info.name)}')
+    for (src, dst), syms in _merged(automaton).items():
+        label = describe_symbols(automaton, syms).replace(":", " ")
+        lines.append(f"  {ident(src)} --> {ident(dst)} : {label}")
+    return "\n".join(lines) + "\n"
+
+
+def to_json(automaton: Automaton) -> str:
+    """JSON text: the full transition table (every state × symbol) with its hash."""
+    body = automaton.to_dict()
+    body["automaton_sha256"] = automaton.sha256()
+    return json.dumps(body, indent=1) + "\n"
+
+
+def export(automaton: Automaton, fmt: str) -> str:
+    """Text of ``automaton`` in format ``fmt`` (one of :data:`FORMATS`)."""
+    writers = {"dot": to_dot, "json": to_json, "mermaid": to_mermaid}
+    if fmt not in writers:
+        raise ValueError(f"unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
+    return writers[fmt](automaton)

@@ -1,0 +1,143 @@
+"""Mutation testing of the checker: does it catch every broken automaton?
+
+A *mutant* changes one thing in a compiled automaton: the target state of one transition
+(edge mutation) or the edit output on one transition (output mutation). A mutant *breaks a
+property* when the independent :mod:`~deepguard.proofs.oracle` says so; it is *killed* when the
+checker reports a violation. The mutation score is killed-and-breaking / breaking; a mutant the
+checker flags but the oracle accepts is a false alarm. Both must be perfect.
+
+>>> from deepguard.enforcer import compile_spec
+>>> from deepguard.specs import load_spec, shipped_spec_path
+>>> report = run_mutation_campaign(compile_spec(load_spec(shipped_spec_path())), sample=20)
+>>> report.score, report.false_alarms
+(1.0, 0)
+"""
+
+from __future__ import annotations
+
+import random
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple
+
+from deepguard.enforcer import Automaton, Edit
+
+from . import oracle
+from .checker import _CHECKS, CATALOGUE, _Machine
+
+
+class Mutant(NamedTuple):
+    """One single-point change: in ``state`` on symbol ``symbol``, a new target or edit."""
+
+    kind: Literal["edge", "output"]
+    state: str
+    symbol: int
+    target: str
+    edit: Edit
+
+
+@dataclass
+class MutationReport:
+    """Outcome of a campaign."""
+
+    mutants: int = 0
+    breaking: int = 0
+    killed: int = 0
+    killed_breaking: int = 0
+    false_alarms: int = 0
+    equivalent: int = 0
+    by_kind: Counter[str] = field(default_factory=Counter)
+    kills_by_property: Counter[str] = field(default_factory=Counter)
+    missed: list[Mutant] = field(default_factory=list)
+    false_alarm_examples: list[Mutant] = field(default_factory=list)
+
+    @property
+    def score(self) -> float:
+        """Share of property-breaking mutants that the checker caught (1.0 when none broke)."""
+        return self.killed_breaking / self.breaking if self.breaking else 1.0
+
+    def summary(self) -> str:
+        """Multi-line text summary."""
+        lines = [
+            f"mutants: {self.mutants} ({dict(self.by_kind)})",
+            f"breaking a property (oracle): {self.breaking}; equivalent: {self.equivalent}",
+            f"killed by the checker: {self.killed}; of the breaking ones: {self.killed_breaking}",
+            f"mutation score: {self.score:.4f}; false alarms: {self.false_alarms}",
+            "first property violated per killed mutant: "
+            + ", ".join(f"{k} {v}" for k, v in self.kills_by_property.most_common()),
+        ]
+        return "\n".join(lines)
+
+
+def enumerate_mutants(automaton: Automaton) -> Iterator[Mutant]:
+    """Every single-edge and single-output mutant of ``automaton``, in a fixed order."""
+    table = automaton.table
+    names = [s.name for s in automaton.states]
+    edits = table.edits
+    for s, name in enumerate(names):
+        for sym in range(len(automaton.alphabet)):
+            target = names[table.next_state[s][sym]]
+            edit = edits[table.output[s][sym]]
+            for other in names:
+                if other != target:
+                    yield Mutant("edge", name, sym, other, edit)
+            for other_edit in edits:
+                if other_edit != edit:
+                    yield Mutant("output", name, sym, target, other_edit)
+
+
+def run_mutation_campaign(
+    automaton: Automaton,
+    *,
+    sample: int | None = None,
+    seed: int = 0,
+    progress: bool = False,
+) -> MutationReport:
+    """Mutate ``automaton`` one point at a time and score the checker against the oracle.
+
+    ``sample`` draws that many mutants at random (seeded) instead of all of them.
+    """
+    mutants = list(enumerate_mutants(automaton))
+    if sample is not None and sample < len(mutants):
+        mutants = random.Random(seed).sample(mutants, sample)
+    machine = _Machine(automaton, automaton.graph)
+    table = automaton.table
+    index = {s.name: i for i, s in enumerate(automaton.states)}
+    base_next = [list(row) for row in table.next_state]
+    base_edits = [[table.edits[o] for o in row] for row in table.output]
+    judge = oracle.Oracle(automaton)
+    report = MutationReport()
+    iterator = mutants
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(mutants, desc="mutants", unit="mutant")
+    for mutant in iterator:
+        s, sym = index[mutant.state], mutant.symbol
+        saved_succ = machine.succ[mutant.state][sym]
+        saved_next, saved_edit = base_next[s][sym], base_edits[s][sym]
+        machine.succ[mutant.state][sym] = [(mutant.target, mutant.edit)]
+        base_next[s][sym] = index[mutant.target]
+        base_edits[s][sym] = mutant.edit
+        machine.refresh()
+        killed_by = next((p.id for p in CATALOGUE if not _CHECKS[p.id](machine, p).holds), None)
+        breaks = bool(judge.violations(base_next, base_edits, first_only=True))
+        machine.succ[mutant.state][sym] = saved_succ
+        base_next[s][sym], base_edits[s][sym] = saved_next, saved_edit
+        report.mutants += 1
+        report.by_kind[mutant.kind] += 1
+        report.breaking += breaks
+        report.equivalent += not breaks
+        if killed_by is not None:
+            report.killed += 1
+            report.kills_by_property[killed_by] += 1
+            if breaks:
+                report.killed_breaking += 1
+            else:
+                report.false_alarms += 1
+                report.false_alarm_examples.append(mutant)
+        elif breaks:
+            report.missed.append(mutant)
+    machine.refresh()
+    return report

@@ -1,0 +1,108 @@
+"""Hypothesis strategies for specs, verdict traces and commands (import in tests only).
+
+``guard_specs()`` draws arbitrary *well-designed* specs: any bands in order (absolute or FAR,
+with or without the warning cut), any timing, any action parameters that keep an emergency
+brake a brake, nested actions L1 ⊆ L2 ⊆ L3 with L3 braking and disengaging. The catalogue must
+hold on every one of them.
+
+>>> from hypothesis import given, settings
+>>> @settings(max_examples=5)
+... @given(guard_specs())
+... def test(spec):
+...     assert spec.levels.L3.trigger == "B3"
+>>> test()
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hypothesis import strategies as st
+
+from deepguard.specs import Spec
+
+_L1_EXTRA = ("lane_departure_warning",)
+
+
+@st.composite
+def band_documents(draw: st.DrawFn) -> dict[str, Any]:
+    """The ``bands`` mapping of a valid spec."""
+    scale = draw(st.sampled_from(["error", "far"]))
+    with_warn = draw(st.booleans())
+    n = 4 if with_warn else 3
+    if scale == "error":
+        values = sorted(
+            draw(
+                st.lists(
+                    st.floats(1e-4, 10.0, allow_nan=False),
+                    min_size=n,
+                    max_size=n,
+                    unique=True,
+                )
+            )
+        )
+    else:
+        values = sorted(
+            draw(
+                st.lists(st.floats(1e-6, 0.5, allow_nan=False), min_size=n, max_size=n, unique=True)
+            ),
+            reverse=True,
+        )
+    names = ["B1", "warn", "B2", "B3"] if with_warn else ["B1", "B2", "B3"]
+    return {"scale": scale, **dict(zip(names, values))}
+
+
+@st.composite
+def spec_documents(draw: st.DrawFn) -> dict[str, Any]:
+    """A plain-data spec document (what YAML would give) for a well-designed guard."""
+    l1 = ["self_healing"] + draw(st.sampled_from([[], ["lane_departure_warning"]]))
+    l2 = (
+        l1
+        + [a for a in ("lane_departure_warning",) if a not in l1]
+        + draw(st.sampled_from([[], ["speed_reduction"]]))
+    )
+    l3 = (
+        l2
+        + [a for a in ("speed_reduction",) if a not in l2]
+        + [
+            "emergency_brake",
+            "safe_disengagement",
+        ]
+    )
+    sr_throttle = draw(st.floats(0.0, 1.0))
+    return {
+        "name": draw(st.text("abcdefghijklmnopqrstuvwxyz-", min_size=1, max_size=12)),
+        "requirements": {
+            "SR1": {"kind": "lane_keeping", "max_cross_track_error": draw(st.floats(0.1, 10))},
+            "SR2": {"kind": "no_collision"},
+        },
+        "bands": draw(band_documents()),
+        "levels": {
+            "L1": {"trigger": "B1", "protects": ["SR1"], "actions": draw(st.permutations(l1))},
+            "L2": {"trigger": "B2", "protects": ["SR1", "SR2"], "actions": l2},
+            "L3": {"trigger": "B3", "protects": ["SR1", "SR2"], "actions": l3},
+        },
+        "actions": {
+            "speed_reduction": {
+                "max_throttle": sr_throttle,
+                "min_brake": draw(st.floats(0.0, 0.5)),
+            },
+            "emergency_brake": {"max_throttle": 0.0, "min_brake": draw(st.floats(0.5, 1.0))},
+        },
+        "timing": {
+            "warning_after": draw(st.integers(0, 8)),
+            "recover_after": draw(st.integers(1, 12)),
+            "stop_speed": draw(st.floats(0.01, 3.0)),
+            "fault_band": draw(st.sampled_from(["N", "B1", "B2", "B3"])),
+        },
+    }
+
+
+def guard_specs() -> st.SearchStrategy[Spec]:
+    """Validated :class:`Spec` objects drawn from :func:`spec_documents`."""
+    return spec_documents().map(Spec.model_validate)
+
+
+def commands() -> st.SearchStrategy[tuple[float, float, float]]:
+    """ADS commands (steer, throttle, brake) in CarRacing's ranges."""
+    return st.tuples(st.floats(-1, 1), st.floats(0, 1), st.floats(0, 1))
