@@ -4,33 +4,56 @@ Paper §III-A: per-frame reconstruction error (eq. 5), θ = F⁻¹(1 − FAR) of
 errors (eq. 6), an AR(m) forecast of the error series (eq. 7), stepped frame by frame into the
 verdict bands of a guard spec.
 
+Names are imported lazily (PEP 562), so ``import deepguard.monitors.cli`` does not load torch.
+
 >>> from deepguard.monitors import DETECTORS
 >>> DETECTORS
 ('sae', 'dae', 'denoising', 'vae', 'cae', 'lstm')
 """
 
-from .calibration import MIN_SAMPLES, GammaCalibration, calibrate, resolve_bands
-from .data import UdacityLog, load_frames, load_image_folder, load_udacity
-from .detectors import (
-    DETECTORS,
-    Detector,
-    DetectorConfig,
-    DetectorMeta,
-    TrainingSummary,
-    make_detector,
-)
-from .errors import ArtifactError, CalibrationError, DataError, DetectorError, MonitorFault
-from .filters import ARFilter, FilterMeta, NoFilter, ScoreFilter, WindowMax, make_filter
-from .monitor import BatchScores, Monitor, MonitorMeta
-from .preprocess import Preprocessing
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+_EXPORTS: dict[str, str] = {
+    "MIN_SAMPLES": "calibration",
+    "GammaCalibration": "calibration",
+    "calibrate": "calibration",
+    "resolve_bands": "calibration",
+    "UdacityLog": "data",
+    "load_frames": "data",
+    "load_image_folder": "data",
+    "load_udacity": "data",
+    "DETECTORS": "detectors",
+    "Detector": "detectors",
+    "DetectorConfig": "detectors",
+    "DetectorMeta": "detectors",
+    "TrainingSummary": "detectors",
+    "make_detector": "detectors",
+    "ArtifactError": "errors",
+    "CalibrationError": "errors",
+    "DataError": "errors",
+    "DetectorError": "errors",
+    "MonitorFault": "errors",
+    "ARFilter": "filters",
+    "FilterMeta": "filters",
+    "NoFilter": "filters",
+    "ScoreFilter": "filters",
+    "WindowMax": "filters",
+    "make_filter": "filters",
+    "BatchScores": "monitor",
+    "Monitor": "monitor",
+    "MonitorMeta": "monitor",
+    "Preprocessing": "preprocess",
+}
 
 __all__ = [
-    "DETECTORS",
-    "MIN_SAMPLES",
     "ARFilter",
     "ArtifactError",
     "BatchScores",
     "CalibrationError",
+    "DETECTORS",
     "DataError",
     "Detector",
     "DetectorConfig",
@@ -38,6 +61,7 @@ __all__ = [
     "DetectorMeta",
     "FilterMeta",
     "GammaCalibration",
+    "MIN_SAMPLES",
     "Monitor",
     "MonitorFault",
     "MonitorMeta",
@@ -55,3 +79,32 @@ __all__ = [
     "make_filter",
     "resolve_bands",
 ]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .calibration import MIN_SAMPLES, GammaCalibration, calibrate, resolve_bands
+    from .data import UdacityLog, load_frames, load_image_folder, load_udacity
+    from .detectors import (
+        DETECTORS,
+        Detector,
+        DetectorConfig,
+        DetectorMeta,
+        TrainingSummary,
+        make_detector,
+    )
+    from .errors import ArtifactError, CalibrationError, DataError, DetectorError, MonitorFault
+    from .filters import ARFilter, FilterMeta, NoFilter, ScoreFilter, WindowMax, make_filter
+    from .monitor import BatchScores, Monitor, MonitorMeta
+    from .preprocess import Preprocessing
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -17,9 +17,10 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec
 from pydantic import BaseModel, ConfigDict
 from scipy import stats
+
+from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec
 
 __all__ = ["MIN_SAMPLES", "GammaCalibration", "calibrate", "resolve_bands"]
 

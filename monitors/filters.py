@@ -22,8 +22,9 @@ from collections.abc import Sequence
 from typing import Literal, Protocol
 
 import numpy as np
-from deepguard.specs import CalibrationError
 from pydantic import BaseModel, ConfigDict, Field
+
+from deepguard.specs import CalibrationError
 
 __all__ = [
     "ARFilter",

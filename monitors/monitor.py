@@ -28,8 +28,9 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 import torch
-from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec, Verdict
 from pydantic import BaseModel, ConfigDict, ValidationError
+
+from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec, Verdict
 
 from .calibration import GammaCalibration, calibrate
 from .detectors import Detector, DetectorMeta
