@@ -1,0 +1,90 @@
+"""Per-run recording: a CSV log per frame (SelfOracle/ThirdEye field names) and frames (npz).
+
+>>> import tempfile, pathlib
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> with RunRecorder(d / "run.csv", model="dave2", track=3) as rec:
+...     rec.write(frame_id=0, steering=0.1, speed=12.0, cte=0.2)
+>>> (d / "run.csv").read_text().splitlines()[0].split(",")[:4]
+['frameId', 'model', 'detector', 'threshold']
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Columns of a run log, in order.
+FIELDS: tuple[str, ...] = (
+    "frameId", "model", "detector", "threshold", "track", "lap", "anomaly", "intensity",
+    "loss", "score", "band", "steering", "throttle", "brake", "speed", "cte", "wheels_off",
+    "crashed", "misbehaviour", "violated", "restart", "level", "state", "mode", "warning",
+    "handover", "intervened", "edited_steering", "edited_throttle", "edited_brake", "driver",
+)
+
+
+class RunRecorder:
+    """Writes one CSV row per frame; optionally keeps the frames for an npz next to it.
+
+    Unset fields take the run's constants (``model``, ``detector``, ...) or are left empty.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, save_frames: bool = False,
+                 **constants: Any) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        unknown = set(constants) - set(FIELDS)
+        if unknown:
+            raise ValueError(f"unknown log fields {sorted(unknown)}")
+        self.constants = constants
+        self.save_frames = save_frames
+        self._frames: list[np.ndarray] = []
+        self._ids: list[int] = []
+        self._fh = self.path.open("w", newline="")
+        self._writer = csv.DictWriter(self._fh, fieldnames=FIELDS, extrasaction="raise")
+        self._writer.writeheader()
+        self.rows = 0
+
+    def write(self, frame: np.ndarray | None = None, **fields: Any) -> None:
+        """Append one row (and the frame when ``save_frames``)."""
+        row = {**self.constants, **fields}
+        for k, v in row.items():
+            if isinstance(v, float) and not math.isnan(v):
+                row[k] = f"{v:.6g}"
+            elif isinstance(v, (bool, np.bool_)):
+                row[k] = int(v)
+        self._writer.writerow(row)
+        self.rows += 1
+        if self.save_frames and frame is not None:
+            self._frames.append(np.asarray(frame, dtype=np.uint8))
+            self._ids.append(int(fields.get("frameId", self.rows - 1)))
+
+    @property
+    def frames_path(self) -> Path:
+        """Where the frames go (``<log>.frames.npz``)."""
+        return self.path.with_suffix(".frames.npz")
+
+    def close(self) -> None:
+        """Flush the CSV and write the frames."""
+        if self._fh.closed:
+            return
+        self._fh.close()
+        if self.save_frames and self._frames:
+            np.savez_compressed(self.frames_path, frames=np.stack(self._frames),
+                                frameId=np.asarray(self._ids))
+
+    def __enter__(self) -> RunRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_log(path: str | os.PathLike[str]) -> list[dict[str, str]]:
+    """Rows of a run log as dicts of strings (use pandas ``read_csv`` for analysis)."""
+    with Path(path).open(newline="") as fh:
+        return list(csv.DictReader(fh))
