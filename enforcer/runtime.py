@@ -70,11 +70,11 @@ class Enforcer:
     """Runs a compiled guard in a control loop.
 
     ``step(verdict, command, speed, human)`` takes the monitor's verdict (a
-    :class:`~deepguard.specs.Verdict`, a band name or index, or a raw score — the last needs
-    ``bands``), the ADS command (steer, throttle, brake) and the speed, and returns a
-    :class:`Decision` whose ``command`` is O′. Bad input never raises: a NaN score, an unknown
-    band, a non-finite command are treated as a monitor fault (the spec's fail-safe band) and
-    recorded in :attr:`audit`.
+    :class:`~deepguard.specs.Verdict`, a band name (``"B2"``) or zone index (``int``), or a raw
+    score (``float``; needs ``bands``)), the ADS command (steer, throttle, brake) and the speed,
+    and returns a :class:`Decision` whose ``command`` is O′. Bad input never raises: a NaN
+    score, an unknown band, a non-finite command are treated as a monitor fault (the spec's
+    fail-safe band) and recorded in :attr:`audit`.
     """
 
     def __init__(
@@ -147,11 +147,11 @@ class Enforcer:
 
     def _zone(self, verdict: Any) -> tuple[int, bool, str]:
         """Zone index, fault flag and a fault note for any accepted verdict form."""
-        if isinstance(verdict, float | int) and not isinstance(verdict, bool):
-            if isinstance(verdict, int) and self._zone_of is None:
-                if 0 <= verdict < self._n_zones:
-                    return verdict, False, ""
-                return 0, True, f"band index {verdict} out of range"
+        if isinstance(verdict, int) and not isinstance(verdict, bool):  # a band index
+            if 0 <= verdict < self._n_zones:
+                return verdict, False, ""
+            return 0, True, f"band index {verdict} out of range"
+        if isinstance(verdict, float):  # a score (numpy floats included)
             if self._zone_of is None:
                 return 0, True, "a score was given but the enforcer has no band thresholds"
             if verdict != verdict or verdict in (math.inf, -math.inf):
@@ -175,6 +175,10 @@ class Enforcer:
             if getattr(verdict, "fault", False):
                 return 0, True, str(getattr(verdict, "reason", "")) or "monitor fault"
             return self._zone(band)
+        if hasattr(verdict, "__index__"):  # numpy integers: a band index
+            return self._zone(int(verdict.__index__()))
+        if hasattr(verdict, "__float__"):  # numpy float32 and friends: a score
+            return self._zone(float(verdict))
         return 0, True, f"unusable verdict of type {type(verdict).__name__}"
 
     def step(
