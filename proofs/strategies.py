@@ -106,3 +106,44 @@ def guard_specs() -> st.SearchStrategy[Spec]:
 def commands() -> st.SearchStrategy[tuple[float, float, float]]:
     """ADS commands (steer, throttle, brake) in CarRacing's ranges."""
     return st.tuples(st.floats(-1, 1), st.floats(0, 1), st.floats(0, 1))
+
+
+@st.composite
+def any_spec_documents(draw: st.DrawFn) -> dict[str, Any]:
+    """Schema-valid spec documents that may break any property: random action sets and
+    triggers per level, random parameters and hand-written overrides."""
+    document = draw(spec_documents())
+    actions = list(_ALL_ACTIONS)
+    for name in ("L1", "L2", "L3"):
+        level = document["levels"][name]
+        level["actions"] = draw(st.lists(st.sampled_from(actions), min_size=1, unique=True))
+        level["trigger"] = draw(st.sampled_from(["B1", "B2", "B3"]))
+    document["actions"]["emergency_brake"]["max_throttle"] = draw(st.sampled_from([0.0, 0.0, 0.2]))
+    timing = document["timing"]
+    zones = ["N", "B1"] + (["B1+"] if "warn" in document["bands"] else []) + ["B2", "B3"]
+    states = ["NOMINAL", "L1", "L2", "L3", "DISENGAGED", "MANUAL", "L1.r0", "L2.r0"]
+    states += [f"L1.heal{k}" for k in range(1, timing["warning_after"] + 1)]
+    states += [f"L2.r{k}" for k in range(timing["recover_after"])]
+    document["overrides"] = draw(
+        st.lists(
+            st.fixed_dictionaries(
+                {
+                    "from": st.sampled_from(states),
+                    "band": st.sampled_from(zones),
+                    "to": st.sampled_from(states),
+                    "human": st.sampled_from(["none", "takeover", "reengage"]),
+                }
+            ),
+            max_size=2,
+        )
+    )
+    return document
+
+
+_ALL_ACTIONS = (
+    "self_healing",
+    "lane_departure_warning",
+    "speed_reduction",
+    "emergency_brake",
+    "safe_disengagement",
+)

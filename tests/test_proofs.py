@@ -20,8 +20,8 @@ from deepguard.proofs import (
     verify_certificate,
     violations,
 )
-from deepguard.proofs.strategies import guard_specs
-from deepguard.specs import CertificateError, Spec
+from deepguard.proofs.strategies import any_spec_documents, guard_specs
+from deepguard.specs import CertificateError, Spec, SpecError
 
 
 def test_paper_spec_proves_every_property(paper_automaton: Automaton) -> None:
@@ -180,3 +180,17 @@ def test_full_mutation_campaign_of_a_small_paper_variant(paper_document: dict) -
     automaton = compile_spec(Spec.model_validate(paper_document))
     report = run_mutation_campaign(automaton)
     assert report.score == 1.0 and report.false_alarms == 0
+
+
+@given(any_spec_documents())
+def test_checker_and_independent_oracle_agree_on_arbitrary_specs(document: dict) -> None:
+    spec = Spec.model_validate(document)
+    try:
+        automaton = compile_spec(spec)
+    except SpecError as err:  # an override naming a state this timing does not create
+        assert err.loc[0] == "overrides"
+        return
+    report = check(automaton)
+    table = automaton.table
+    edits = [[table.edits[o] for o in row] for row in table.output]
+    assert set(report.violated) == violations(automaton, table.next_state, edits)
