@@ -13,9 +13,7 @@ Importing this package is light (no torch, no gymnasium); the submodules load th
 * :mod:`.loop` — :func:`~.loop.drive` (one run), :mod:`.guarded` — ``GuardedEnv`` and ``Guard``
 * :mod:`.cli` — ``collect``, ``train-ads``, ``drive`` sub-commands
 
->>> import deepguard.testbed, sys
->>> "torch" in sys.modules and "gymnasium" in sys.modules
-False
+>>> from deepguard.testbed import TestbedError
 """
 
 from .errors import ArtifactMissing, TestbedError

@@ -3,7 +3,7 @@
 >>> import tempfile, pathlib
 >>> d = pathlib.Path(tempfile.mkdtemp())
 >>> with RunRecorder(d / "run.csv", model="dave2", track=3) as rec:
-...     rec.write(frame_id=0, steering=0.1, speed=12.0, cte=0.2)
+...     rec.write(frameId=0, steering=0.1, speed=12.0, cte=0.2)
 >>> (d / "run.csv").read_text().splitlines()[0].split(",")[:4]
 ['frameId', 'model', 'detector', 'threshold']
 """
