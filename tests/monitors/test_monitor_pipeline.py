@@ -200,3 +200,19 @@ def test_default_preprocessing_crops_carracing_indicator_bar() -> None:
     frame = np.zeros((1, 96, 96, 3), np.uint8)
     frame[:, 84:] = 255  # indicator bar only
     assert float(pre.apply(frame).max()) == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["vae", "denoising"])
+def test_training_20k_frames_within_minutes(name: str) -> None:
+    """Issue 3: training runs within a few minutes on 2 cores for ~20k 96×96 frames."""
+    import time
+
+    import torch
+
+    torch.set_num_threads(2)
+    frames = road_frames(20_000, seed=1, shape=(96, 96, 3))
+    t0 = time.perf_counter()
+    det = make_detector(name, epochs=5, progress=False).fit(frames)
+    assert time.perf_counter() - t0 < 300
+    assert det.threshold_ is not None

@@ -1,0 +1,72 @@
+"""Acceptance figures of issue 3 on testbed frames: held-out nominal FPR and anomaly flag rates.
+
+Trains each detector on the nominal CarRacing dataset of ``deepguard.testbed`` (``runs/cache``,
+written by ``deepguard collect``), holding out the last ``--holdout`` tracks; θ at FAR 0.05 is the
+Gamma fit of the validation errors. Reports, per detector, the FPR on the held-out tracks and the
+fraction of held-out frames flagged under fog, rain, snow and night at full intensity (the
+testbed's ``AnomalyInjector``). Target: FPR in [0.02, 0.08]; VAE and denoising ≥ 0.90 flagged.
+
+Run: ``.venv/bin/python benchmarks/eval_monitors.py --detectors vae denoising --epochs 10``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from deepguard.monitors import DETECTORS, make_detector
+from deepguard.testbed.anomalies import AnomalyConfig, AnomalyInjector, Ramp
+from deepguard.testbed.data import load_dataset
+
+
+def inject(frames: np.ndarray, kind: str) -> np.ndarray:
+    inj = AnomalyInjector(AnomalyConfig(kind=kind, ramp=Ramp(start=0, duration=1, lo=1, hi=1)))
+    return np.stack([inj(f, step=i + 1) for i, f in enumerate(frames)])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--detectors", nargs="*", default=list(DETECTORS))
+    ap.add_argument("--epochs", type=int, default=10)
+    ap.add_argument("--holdout", type=int, default=2, help="held-out tracks (the last ones)")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--tag", default="default")
+    ap.add_argument("--max-train", type=int, default=0, help="cap on training frames (0: all)")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    data = load_dataset(args.tag)
+    frames, track = data["frames"], data["track"]
+    tracks = np.unique(track)
+    held = np.isin(track, tracks[-args.holdout :])
+    train, test = frames[~held], frames[held]
+    if args.max_train:
+        train = train[: args.max_train]
+    print(
+        f"train {len(train)} frames ({len(tracks) - args.holdout} tracks), "
+        f"held-out {len(test)} frames (tracks {tracks[-args.holdout :].tolist()})"
+    )
+    kinds = ("fog", "rain", "snow", "night")
+    perturbed = {k: inject(test, k) for k in kinds}
+    print(
+        f"{'detector':<10} {'theta':>9} {'KS':>6} {'FPR':>6} "
+        + " ".join(f"{k:>6}" for k in kinds)
+        + "  train s"
+    )
+    for name in args.detectors:
+        t0 = time.perf_counter()
+        det = make_detector(name, epochs=args.epochs, progress=False).fit(train)
+        secs = time.perf_counter() - t0
+        fpr = float(det.predict(test).mean())
+        flags = [float(det.predict(perturbed[k]).mean()) for k in kinds]
+        print(
+            f"{name:<10} {det.threshold_:>9.6f} {det.calibration_.ks_statistic:>6.3f} "
+            f"{fpr:>6.3f} " + " ".join(f"{f:>6.3f}" for f in flags) + f"  {secs:7.1f}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
