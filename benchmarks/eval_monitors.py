@@ -34,6 +34,10 @@ def main() -> None:
     ap.add_argument("--holdout", type=int, default=2, help="held-out tracks (the last ones)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--tag", default="default")
+    ap.add_argument("--val-fraction", type=float, default=0.1)
+    ap.add_argument(
+        "--by-track", action="store_true", help="validate (and calibrate) on whole held-out tracks"
+    )
     ap.add_argument("--max-train", type=int, default=0, help="cap on training frames (0: all)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -41,9 +45,9 @@ def main() -> None:
     frames, track = data["frames"], data["track"]
     tracks = np.unique(track)
     held = np.isin(track, tracks[-args.holdout :])
-    train, test = frames[~held], frames[held]
+    train, test, train_groups = frames[~held], frames[held], track[~held]
     if args.max_train:
-        train = train[: args.max_train]
+        train, train_groups = train[: args.max_train], train_groups[: args.max_train]
     print(
         f"train {len(train)} frames ({len(tracks) - args.holdout} tracks), "
         f"held-out {len(test)} frames (tracks {tracks[-args.holdout :].tolist()})"
@@ -57,7 +61,9 @@ def main() -> None:
     )
     for name in args.detectors:
         t0 = time.perf_counter()
-        det = make_detector(name, epochs=args.epochs, progress=False).fit(train)
+        det = make_detector(
+            name, epochs=args.epochs, val_fraction=args.val_fraction, progress=False
+        ).fit(train, groups=train_groups if args.by_track else None)
         secs = time.perf_counter() - t0
         fpr = float(det.predict(test).mean())
         flags = [float(det.predict(perturbed[k]).mean()) for k in kinds]

@@ -363,12 +363,20 @@ class Detector:
         return ((net(xb) - xb) ** 2).mean()
 
     def fit(
-        self, frames: np.ndarray, y: object = None, *, progress: bool | None = None
+        self,
+        frames: np.ndarray,
+        y: object = None,
+        *,
+        groups: Sequence[int] | np.ndarray | None = None,
+        progress: bool | None = None,
     ) -> Detector:
         """Train on nominal frames (time-ordered ``(N, H, W, C)`` uint8); returns ``self``.
 
         The last ``val_fraction`` of the frames are held out for early stopping; their errors
-        calibrate ``threshold_`` (Gamma at ``far``) and are kept in ``val_errors_``.
+        calibrate ``threshold_`` (Gamma at ``far``) and are kept in ``val_errors_``. With
+        ``groups`` (e.g. a track id per frame) whole groups are held out instead: the last
+        ``round(val_fraction × n_groups)`` groups (at least one), so the threshold is calibrated
+        on unseen tracks, not on frames next to training frames.
         """
         from tqdm.auto import tqdm
 
@@ -378,12 +386,27 @@ class Detector:
         if arr.ndim != 4:
             raise DetectorError(f"fit needs (N, H, W, C) frames, got shape {arr.shape}")
         if tuple(arr.shape[1:]) != tuple(self.preprocessing.input_shape):
-            self.preprocessing = self.preprocessing.model_copy(
-                update={"input_shape": tuple(int(s) for s in arr.shape[1:])}
-            )
-            Preprocessing.model_validate(self.preprocessing.model_dump())
+            shape = tuple(int(s) for s in arr.shape[1:])
+            try:
+                self.preprocessing = Preprocessing.model_validate(
+                    {**self.preprocessing.model_dump(), "input_shape": shape}
+                )
+            except ValidationError as exc:
+                raise DetectorError(f"frames of shape {shape} do not fit: {exc}") from None
         n = len(arr)
-        n_val = max(1, int(round(n * cfg.val_fraction)))
+        if groups is not None:
+            g = np.asarray(groups)
+            if g.shape != (n,):
+                raise DetectorError(f"groups must have one entry per frame ({n}), got {g.shape}")
+            order = list(dict.fromkeys(g.tolist()))
+            if len(order) < 2:
+                raise DetectorError("groups: need at least two groups to hold one out")
+            k = min(len(order) - 1, max(1, int(round(len(order) * cfg.val_fraction))))
+            is_val = np.isin(g, order[-k:])
+            arr = np.concatenate([arr[~is_val], arr[is_val]])
+            n_val = int(is_val.sum())
+        else:
+            n_val = max(1, int(round(n * cfg.val_fraction)))
         n_train = n - n_val
         if n_train < max(2, self.window) or n_val < 1:
             raise DetectorError(f"too few frames to train and validate: {n}")

@@ -62,6 +62,15 @@ def test_early_stopping_stops_and_restores_best(nominal: np.ndarray) -> None:
     assert t.n_train + t.n_val == 200
 
 
+def test_groups_hold_out_whole_tracks(nominal: np.ndarray) -> None:
+    groups = np.repeat([3, 1, 2, 7, 5], 40)  # five "tracks" of 40 frames
+    det = make_detector("sae", epochs=1, val_fraction=0.4, progress=False, **PRE)
+    det.fit(nominal[:200], groups=groups)
+    assert det.training_.n_val == 80  # the last two groups in recording order (7 and 5)
+    with pytest.raises(DetectorError, match="one entry per frame"):
+        det.fit(nominal[:200], groups=groups[:10])
+
+
 def test_error_is_paper_eq5(trained: dict) -> None:
     """decision_function = mean over C·H·W of the squared difference, on preprocessed input."""
     import torch
