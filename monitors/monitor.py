@@ -56,6 +56,7 @@ class MonitorMeta(BaseModel):
     filter: FilterMeta
     bands: ResolvedBands
     spec_bands: Bands | None = None
+    calibration: GammaCalibration | None = None
     weights_file: str = WEIGHTS_FILE
     weights_sha256: str
     torch_version: str
@@ -100,6 +101,8 @@ class Monitor:
             bands = bands.bands
         self.spec_bands: Bands | None = bands if isinstance(bands, Bands) else None
         cal = calibration if calibration is not None else detector.calibration_
+        #: The calibration the FAR bands were resolved with (saved in the metadata).
+        self.calibration: GammaCalibration | None = cal
         if isinstance(bands, Bands):
             bands = bands.resolve(cal.threshold if cal is not None else None)
         self.bands: ResolvedBands = bands
@@ -200,10 +203,16 @@ class Monitor:
         errors = self.detector.decision_function(frames)
         det = self.detector
         if far is not None:
-            det.config = det.config.model_copy(update={"far": far})
+            try:
+                det.config = type(det.config).model_validate(
+                    {**det.config.model_dump(), "far": far}
+                )
+            except ValidationError as exc:
+                raise CalibrationError(f"bad false-alarm rate {far!r}: {exc}") from None
         cal = calibrate(errors, far=det.config.far)
         det.calibration_, det.threshold_ = cal, cal.threshold(det.config.far)
         det.val_errors_ = errors
+        self.calibration = cal
         if refit_filter and isinstance(self.filter, ARFilter):
             old = self.filter
             self.filter = ARFilter.fit(
@@ -226,6 +235,7 @@ class Monitor:
             filter=self.filter.meta(),
             bands=self.bands,
             spec_bands=self.spec_bands,
+            calibration=self.calibration,
             weights_sha256="",
             torch_version=torch.__version__,
         )
@@ -275,7 +285,7 @@ class Monitor:
             det = Detector.from_meta(meta.detector, state)
         except (RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise ArtifactError(f"{weights} does not fit the metadata's detector: {exc}") from None
-        mon = cls(det, meta.bands, filter_from_meta(meta.filter))
+        mon = cls(det, meta.bands, filter_from_meta(meta.filter), calibration=meta.calibration)
         mon.spec_bands = meta.spec_bands
         return mon
 

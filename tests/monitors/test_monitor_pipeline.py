@@ -170,6 +170,7 @@ def test_save_load_round_trip_identical_scores(trained: dict, tmp_path, name: st
     assert loaded.bands == mon.bands
     assert loaded.detector.preprocessing == mon.detector.preprocessing
     assert loaded.detector.threshold_ == mon.detector.threshold_
+    assert loaded.calibration == mon.calibration is not None
     meta = json.loads((tmp_path / "m" / "monitor.json").read_text())
     assert len(meta["weights_sha256"]) == 64 and meta["filter"]["kind"] == "ar"
 
