@@ -36,7 +36,10 @@ def main() -> None:
     ap.add_argument("--tag", default="default")
     ap.add_argument("--val-fraction", type=float, default=0.1)
     ap.add_argument(
-        "--by-track", action="store_true", help="validate (and calibrate) on whole held-out tracks"
+        "--val-split",
+        default="group_tail",
+        choices=("group_tail", "group", "tail"),
+        help="validation/calibration frames: the end of every track, whole tracks, or the end",
     )
     ap.add_argument("--max-train", type=int, default=0, help="cap on training frames (0: all)")
     args = ap.parse_args()
@@ -62,8 +65,12 @@ def main() -> None:
     for name in args.detectors:
         t0 = time.perf_counter()
         det = make_detector(
-            name, epochs=args.epochs, val_fraction=args.val_fraction, progress=False
-        ).fit(train, groups=train_groups if args.by_track else None)
+            name,
+            epochs=args.epochs,
+            val_fraction=args.val_fraction,
+            val_split=args.val_split,
+            progress=False,
+        ).fit(train, groups=train_groups)
         secs = time.perf_counter() - t0
         fpr = float(det.predict(test).mean())
         flags = [float(det.predict(perturbed[k]).mean()) for k in kinds]

@@ -96,6 +96,10 @@ class DetectorConfig(BaseModel):
     lr: float = Field(default=1e-3, gt=0)
     weight_decay: float = Field(default=0.0, ge=0)
     val_fraction: float = Field(default=0.1, gt=0, lt=1)
+    #: How ``fit(frames, groups=...)`` holds out validation frames: ``group_tail`` the last
+    #: ``val_fraction`` of every group (e.g. track), ``group`` whole trailing groups, ``tail``
+    #: the last ``val_fraction`` of the recording. Without groups all three mean ``tail``.
+    val_split: Literal["group_tail", "group", "tail"] = "group_tail"
     patience: int = Field(default=5, ge=1)
     seed: int = 0
     far: float = Field(default=0.05, gt=0, lt=1)
@@ -374,9 +378,9 @@ class Detector:
 
         The last ``val_fraction`` of the frames are held out for early stopping; their errors
         calibrate ``threshold_`` (Gamma at ``far``) and are kept in ``val_errors_``. With
-        ``groups`` (e.g. a track id per frame) whole groups are held out instead: the last
-        ``round(val_fraction × n_groups)`` groups (at least one), so the threshold is calibrated
-        on unseen tracks, not on frames next to training frames.
+        ``groups`` (e.g. a track id per frame) and ``config.val_split``: ``group_tail`` (default)
+        holds out the last ``val_fraction`` of every group, so the calibration sees every kind
+        of track; ``group`` holds out the last ``round(val_fraction × n_groups)`` whole groups.
         """
         from tqdm.auto import tqdm
 
@@ -394,15 +398,22 @@ class Detector:
             except ValidationError as exc:
                 raise DetectorError(f"frames of shape {shape} do not fit: {exc}") from None
         n = len(arr)
-        if groups is not None:
+        if groups is not None and cfg.val_split != "tail":
             g = np.asarray(groups)
             if g.shape != (n,):
                 raise DetectorError(f"groups must have one entry per frame ({n}), got {g.shape}")
             order = list(dict.fromkeys(g.tolist()))
-            if len(order) < 2:
-                raise DetectorError("groups: need at least two groups to hold one out")
-            k = min(len(order) - 1, max(1, int(round(len(order) * cfg.val_fraction))))
-            is_val = np.isin(g, order[-k:])
+            if cfg.val_split == "group":
+                if len(order) < 2:
+                    raise DetectorError("groups: need at least two groups to hold one out")
+                k = min(len(order) - 1, max(1, int(round(len(order) * cfg.val_fraction))))
+                is_val = np.isin(g, order[-k:])
+            else:
+                is_val = np.zeros(n, dtype=bool)
+                for key in order:
+                    idx = np.flatnonzero(g == key)
+                    k = max(1, int(round(len(idx) * cfg.val_fraction)))
+                    is_val[idx[-k:]] = True
             arr = np.concatenate([arr[~is_val], arr[is_val]])
             n_val = int(is_val.sum())
         else:

@@ -64,9 +64,12 @@ def test_early_stopping_stops_and_restores_best(nominal: np.ndarray) -> None:
 
 def test_groups_hold_out_whole_tracks(nominal: np.ndarray) -> None:
     groups = np.repeat([3, 1, 2, 7, 5], 40)  # five "tracks" of 40 frames
-    det = make_detector("sae", epochs=1, val_fraction=0.4, progress=False, **PRE)
+    det = make_detector("sae", epochs=1, val_fraction=0.4, val_split="group", progress=False, **PRE)
     det.fit(nominal[:200], groups=groups)
     assert det.training_.n_val == 80  # the last two groups in recording order (7 and 5)
+    tails = make_detector("sae", epochs=1, val_fraction=0.25, progress=False, **PRE)
+    tails.fit(nominal[:200], groups=groups)
+    assert tails.training_.n_val == 50  # the last 10 frames of each of the five groups
     with pytest.raises(DetectorError, match="one entry per frame"):
         det.fit(nominal[:200], groups=groups[:10])
 
