@@ -3,6 +3,7 @@
 ``GuardedEnv(env, monitor, enforcer)`` scores each observation with the monitor, edits the
 agent's action O → O′ with the enforcer before the environment sees it, and reports under one
 ``info["deepguard"]`` key. ``Guard(monitor, enforcer)`` does the same for a hand-written loop.
+``AnomalyEnv(env, anomaly_config)`` injects weather on the observations (wrap it inside).
 
 >>> import numpy as np
 >>> from deepguard.specs import Verdict
@@ -144,12 +145,43 @@ def _gym_wrapper() -> type:
             }
             return obs, reward, terminated, truncated, info
 
-    return GuardedEnv
+    class AnomalyEnv(gym.ObservationWrapper):
+        """Observation wrapper that injects an anomaly (``AnomalyConfig``) on every frame.
+
+        The step counter (for the intensity ramp) restarts with each ``reset``.
+
+        >>> from deepguard.testbed.anomalies import AnomalyConfig, Ramp
+        >>> from deepguard.testbed.sim import make_env
+        >>> env = AnomalyEnv(make_env(), AnomalyConfig(kind="fog", ramp=Ramp(start=0)))
+        >>> env.reset(seed=1)[0].shape
+        (96, 96, 3)
+        >>> env.close()
+        """
+
+        def __init__(self, env: Any, config: Any) -> None:
+            from .anomalies import AnomalyInjector
+
+            super().__init__(env)
+            self.injector = AnomalyInjector(config)
+            self.t = 0
+
+        def reset(self, **kwargs: Any) -> tuple[Any, dict]:
+            self.t = 0
+            self.injector.reset()
+            return super().reset(**kwargs)
+
+        def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+            self.t += 1
+            return super().step(action)
+
+        def observation(self, observation: Any) -> Any:
+            return self.injector(observation, self.t)
+
+    return {"GuardedEnv": GuardedEnv, "AnomalyEnv": AnomalyEnv}
 
 
 def __getattr__(name: str) -> Any:
-    if name == "GuardedEnv":
-        cls = _gym_wrapper()
-        globals()["GuardedEnv"] = cls
-        return cls
+    if name in ("GuardedEnv", "AnomalyEnv"):
+        globals().update(_gym_wrapper())
+        return globals()[name]
     raise AttributeError(name)
