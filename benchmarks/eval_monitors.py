@@ -38,7 +38,7 @@ def main() -> None:
     ap.add_argument(
         "--val-split",
         default="group_tail",
-        choices=("group_tail", "group", "tail"),
+        choices=("group_tail", "group", "tail", "blocks"),
         help="validation/calibration frames: the end of every track, whole tracks, or the end",
     )
     ap.add_argument("--max-train", type=int, default=0, help="cap on training frames (0: all)")

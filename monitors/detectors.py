@@ -99,7 +99,10 @@ class DetectorConfig(BaseModel):
     #: How ``fit(frames, groups=...)`` holds out validation frames: ``group_tail`` the last
     #: ``val_fraction`` of every group (e.g. track), ``group`` whole trailing groups, ``tail``
     #: the last ``val_fraction`` of the recording. Without groups all three mean ``tail``.
-    val_split: Literal["group_tail", "group", "tail"] = "group_tail"
+    #: ``blocks`` holds out every k-th block of ``val_block`` consecutive frames (k =
+    #: round(1/val_fraction)), spreading validation over the whole recording.
+    val_split: Literal["group_tail", "group", "tail", "blocks"] = "group_tail"
+    val_block: int = Field(default=50, ge=1)
     patience: int = Field(default=5, ge=1)
     seed: int = 0
     far: float = Field(default=0.05, gt=0, lt=1)
@@ -398,7 +401,15 @@ class Detector:
             except ValidationError as exc:
                 raise DetectorError(f"frames of shape {shape} do not fit: {exc}") from None
         n = len(arr)
-        if groups is not None and cfg.val_split != "tail":
+        if cfg.val_split == "blocks":
+            k = max(2, int(round(1 / cfg.val_fraction)))
+            block = np.arange(n) // cfg.val_block
+            is_val = block % k == k // 2
+            if not is_val.any() or is_val.all():
+                raise DetectorError(f"val_split='blocks': {n} frames give no validation block")
+            arr = np.concatenate([arr[~is_val], arr[is_val]])
+            n_val = int(is_val.sum())
+        elif groups is not None and cfg.val_split != "tail":
             g = np.asarray(groups)
             if g.shape != (n,):
                 raise DetectorError(f"groups must have one entry per frame ({n}), got {g.shape}")

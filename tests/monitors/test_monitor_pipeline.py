@@ -70,6 +70,11 @@ def test_groups_hold_out_whole_tracks(nominal: np.ndarray) -> None:
     tails = make_detector("sae", epochs=1, val_fraction=0.25, progress=False, **PRE)
     tails.fit(nominal[:200], groups=groups)
     assert tails.training_.n_val == 50  # the last 10 frames of each of the five groups
+    blocks = make_detector(
+        "sae", epochs=1, val_fraction=0.25, val_split="blocks", val_block=10, progress=False, **PRE
+    )
+    blocks.fit(nominal[:200])
+    assert blocks.training_.n_val == 50  # blocks 2, 6, 10, 14, 18 of ten frames each
     with pytest.raises(DetectorError, match="one entry per frame"):
         det.fit(nominal[:200], groups=groups[:10])
 
