@@ -113,6 +113,8 @@ class AnomalyInjector:
             px, py = self.rng.uniform(0, 2 * np.pi, 2)
             tex += np.sin(_XX * fx * 2 * np.pi / 4 + px) * np.cos(_YY * fy * 2 * np.pi / 4 + py)
         self._fog_tex = ((tex - tex.min()) / (np.ptp(tex) + 1e-6))[..., None]
+        # persistent particles (image coordinates), moved every frame and respawned at the top
+        self._parts: dict[str, np.ndarray] = {}
 
     def intensity(self, step: int) -> float:
         """Ramp intensity at ``step`` (0 for ``kind="none"``)."""
@@ -152,9 +154,9 @@ class AnomalyInjector:
     def _night(self, img: np.ndarray, d: float) -> np.ndarray:
         if d <= 0:
             return img
-        light = (1 - 0.93 * d) + 0.6 * d * _HEAD
+        light = (1 - 0.985 * d) + 0.3 * d * _HEAD
         img = img * light * np.array([0.85, 0.9, 1.1], np.float32) ** d
-        noise = self.rng.normal(0, 18 * d, img.shape[:2]).astype(np.float32)[..., None]
+        noise = self.rng.normal(0, 22 * d, img.shape[:2]).astype(np.float32)[..., None]
         return img + noise
 
     def _fog(self, img: np.ndarray, rate: float) -> np.ndarray:
@@ -166,18 +168,36 @@ class AnomalyInjector:
         a = np.clip(dens * (0.85 + 0.3 * tex), 0, 0.985)
         return img * (1 - a) + 205.0 * a
 
-    def _particles(self, img: np.ndarray, n: int, length: int, slope: float, color: float,
-                   alpha: float, width: int = 1) -> np.ndarray:
+    def _particles(self, img: np.ndarray, effect: str, n: int, length: int, velocity: tuple,
+                   color: float, alpha: float, width: int = 1) -> np.ndarray:
+        """Draw the first ``n`` persistent particles of ``effect`` after moving them."""
         if n <= 0:
             return img
-        y0 = self.rng.integers(-length, 96, n)
-        x0 = self.rng.integers(-length, 96, n)
+        parts = self._parts.get(effect)
+        if parts is None or len(parts) < n:
+            extra = max(n, 64) - (0 if parts is None else len(parts))
+            new = np.stack([self.rng.uniform(-8, 104, extra), self.rng.uniform(-8, 96, extra),
+                            self.rng.uniform(0.7, 1.3, extra)], axis=1)
+            parts = new if parts is None else np.concatenate([parts, new])
+            self._parts[effect] = parts
+        vx, vy = velocity
+        act = parts[:n]
+        act[:, 0] += vx * act[:, 2] + self.rng.normal(0, 0.3, n)
+        act[:, 1] += vy * act[:, 2]
+        gone = (act[:, 1] > 96) | (act[:, 0] < -12) | (act[:, 0] > 108)
+        if gone.any():
+            k = int(gone.sum())
+            act[gone, 0] = self.rng.uniform(-8, 104, k)
+            act[gone, 1] = self.rng.uniform(-length - 4, 0, k)
+        slope = vx / vy if vy else 0.0
         k = np.arange(length)
+        y0 = np.round(act[:, 1]).astype(int)
+        x0 = np.round(act[:, 0]).astype(int)
         ys = (y0[:, None] + k[None, :]).ravel()
         xs = (x0[:, None] + np.round(k * slope).astype(int)[None, :]).ravel()
         if width > 1:
-            ys = np.concatenate([ys, ys + 1])
-            xs = np.concatenate([xs, xs])
+            ys = np.concatenate([ys, ys, ys + 1, ys + 1])
+            xs = np.concatenate([xs, xs + 1, xs, xs + 1])
         ok = (ys >= 0) & (ys < 96) & (xs >= 0) & (xs < 96)
         ys, xs = ys[ok], xs[ok]
         img[ys, xs] = img[ys, xs] * (1 - alpha) + color * alpha
@@ -188,16 +208,18 @@ class AnomalyInjector:
             return img
         r = rate / RATES["rain"][1]
         # wet, dim scene with water on the lens: contrast loss and a grey veil
-        veil = 0.75 * r
+        veil = 0.85 * r
         img = img * (1 - veil) + 120.0 * veil
-        n = int(rate * 0.04)  # particles in view during one frame
-        return self._particles(img, n, length=7, slope=0.35, color=215.0, alpha=0.7)
+        n = int(rate * 0.05)  # particles in view during one frame
+        return self._particles(img, "rain", n, length=8, velocity=(1.5, 5.0), color=215.0,
+                               alpha=0.75)
 
     def _snow(self, img: np.ndarray, rate: float) -> np.ndarray:
         if rate <= 0:
             return img
         r = rate / RATES["snow"][1]
-        cover = 0.7 * r  # snow on the ground and in the air
+        cover = 0.85 * r  # snow on the ground and in the air
         img = img * (1 - cover) + 235.0 * cover
-        n = int(rate * 0.9)
-        return self._particles(img, n, length=2, slope=0.5, color=255.0, alpha=0.9, width=2)
+        n = int(rate * 1.2)
+        return self._particles(img, "snow", n, length=1, velocity=(0.3, 0.6), color=255.0,
+                               alpha=0.9, width=2)

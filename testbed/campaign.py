@@ -67,3 +67,73 @@ def run_campaign(
                      "rate": bad / len(tracks), "events": events, "crashes": crashes,
                      "steps_per_second": round(mean_sps, 1)})
     return rows
+
+
+def nominal_monitor(
+    detector: str = "vae",
+    spec_name: str = "deepguard-calibrated",
+    cache: str | os.PathLike[str] | None = None,
+    epochs: int = 10,
+    max_frames: int = 4000,
+    save: bool = True,
+) -> Any:
+    """A :class:`deepguard.monitors.Monitor` fitted on the cached nominal data.
+
+    The detector learns the expert's nominal frames; its validation errors calibrate the
+    spec's FAR bands and fit the AR filter. Saved under ``<cache>/monitor-<detector>``.
+    """
+    import numpy as np
+
+    from deepguard.monitors import Monitor, make_detector
+    from deepguard.specs import load_spec, shipped_spec_path
+
+    from .data import cache_dir, load_dataset
+
+    data = load_dataset(cache=cache)
+    frames, groups = data["frames"], data["track"]
+    if len(frames) > max_frames:
+        keep = np.linspace(0, len(frames) - 1, max_frames).astype(int)
+        frames, groups = frames[keep], groups[keep]
+    det = make_detector(detector, epochs=epochs, progress=False).fit(frames, groups=groups)
+    monitor = Monitor.from_detector(det, load_spec(shipped_spec_path(spec_name)), filter="ar")
+    if save:
+        monitor.save(cache_dir(cache) / f"monitor-{detector}")
+    return monitor
+
+
+def guarded_vs_unguarded(
+    driver: Any,
+    monitor: Any,
+    track: int,
+    anomaly: AnomalyConfig,
+    steps: int = 800,
+    spec_name: str = "deepguard-calibrated",
+    log_dir: str | os.PathLike[str] | None = None,
+) -> dict[str, Any]:
+    """The same seed and anomaly, unguarded then guarded: when did the guard escalate, and
+    when did the unguarded ADS misbehave?"""
+    from deepguard.enforcer import Enforcer, compile_spec
+    from deepguard.specs import load_spec, shipped_spec_path
+
+    spec = load_spec(shipped_spec_path(spec_name))
+    logs = (None, None) if log_dir is None else (
+        Path(log_dir) / f"{driver.name}-t{track}-{anomaly.kind}-raw.csv",
+        Path(log_dir) / f"{driver.name}-t{track}-{anomaly.kind}-guarded.csv")
+    raw = drive(DriveConfig(model=driver.name, track=track, steps=steps, anomaly=anomaly),
+                driver, log=logs[0])
+    enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
+    g = drive(DriveConfig(model=driver.name, track=track, steps=steps, anomaly=anomaly,
+                          guarded=True, spec=spec_name), driver, monitor, enforcer, log=logs[1])
+    first_bad = raw.misbehaviours[0].step if raw.misbehaviours else None
+    first_bad_guarded = next((m.step for m in g.misbehaviours), None)
+    return {
+        "track": track, "anomaly": anomaly.kind,
+        "unguarded_first_misbehaviour_step": first_bad,
+        "unguarded_misbehaviours": len(raw.misbehaviours),
+        "guarded_first_level_step": {f"L{k}": v for k, v in sorted(g.first_level_step.items())},
+        "guarded_misbehaviours": len(g.misbehaviours),
+        "guarded_first_misbehaviour_step": first_bad_guarded,
+        "handovers": g.handovers,
+        "escalated_before": first_bad is not None and 3 in g.first_level_step
+        and g.first_level_step[1] <= g.first_level_step[2] <= g.first_level_step[3] < first_bad,
+    }

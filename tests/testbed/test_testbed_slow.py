@@ -1,0 +1,46 @@
+"""End-to-end acceptance runs (``pytest -m slow``); they use the cache (``runs/cache``):
+``deepguard collect && deepguard train-ads --model dave2`` first, else they are skipped."""
+
+from __future__ import annotations
+
+import pytest
+
+from deepguard.testbed.errors import ArtifactMissing
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def dave2():
+    from deepguard.testbed.models import ADSDriver
+
+    try:
+        return ADSDriver.load("dave2")
+    except ArtifactMissing as exc:
+        pytest.skip(str(exc))
+
+
+def test_dave2_nominal_success_on_unseen_tracks(dave2) -> None:
+    from deepguard.testbed.campaign import run_campaign, unseen_tracks
+
+    (row,) = run_campaign(dave2, unseen_tracks(10), steps=800, progress=False)
+    assert row["rate"] <= 0.1  # ≥ 90 % of unseen-track runs without a misbehaviour
+
+
+def test_dave2_misbehaves_in_heavy_fog_not_in_light_fog(dave2) -> None:
+    from deepguard.testbed.campaign import run_campaign, unseen_tracks
+
+    heavy, light = run_campaign(dave2, unseen_tracks(10), steps=600,
+                                anomalies=[("fog", 1.0), ("fog", 0.15)], progress=False)
+    assert heavy["rate"] >= 0.3 and light["rate"] <= 0.2
+
+
+def test_guard_escalates_before_the_unguarded_misbehaviour(dave2, tmp_path) -> None:
+    from deepguard.testbed.anomalies import AnomalyConfig, Ramp
+    from deepguard.testbed.campaign import guarded_vs_unguarded, nominal_monitor
+
+    monitor = nominal_monitor("vae", save=False)
+    fog = AnomalyConfig(kind="fog", seed=1000, ramp=Ramp(start=100, duration=400))
+    out = guarded_vs_unguarded(dave2, monitor, 1000, fog, steps=800, log_dir=tmp_path)
+    assert out["unguarded_first_misbehaviour_step"] is not None
+    assert out["escalated_before"], out
