@@ -58,7 +58,7 @@ def main() -> None:
     kinds = ("fog", "rain", "snow", "night")
     perturbed = {k: inject(test, k) for k in kinds}
     print(
-        f"{'detector':<10} {'theta':>9} {'KS':>6} {'FPR':>6} "
+        f"{'detector':<10} {'theta':>9} {'KS':>6} {'val FAR':>7} {'FPR':>6} "
         + " ".join(f"{k:>6}" for k in kinds)
         + "  train s"
     )
@@ -76,7 +76,9 @@ def main() -> None:
         flags = [float(det.predict(perturbed[k]).mean()) for k in kinds]
         print(
             f"{name:<10} {det.threshold_:>9.6f} {det.calibration_.ks_statistic:>6.3f} "
-            f"{fpr:>6.3f} " + " ".join(f"{f:>6.3f}" for f in flags) + f"  {secs:7.1f}",
+            f"{det.calibration_.empirical_far[0]:>7.3f} {fpr:>6.3f} "
+            + " ".join(f"{f:>6.3f}" for f in flags)
+            + f"  {secs:7.1f}",
             flush=True,
         )
 

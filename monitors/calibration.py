@@ -32,8 +32,10 @@ class GammaCalibration(BaseModel):
     """Result of :func:`calibrate`: the Gamma fit, its goodness of fit and the thresholds.
 
     ``thresholds`` lists ``(far, θ)`` pairs for the requested false-alarm rates;
-    :meth:`threshold` computes θ for any other FAR from the same fit. ``ks_statistic`` and
-    ``ks_pvalue`` are the Kolmogorov–Smirnov goodness of fit of the errors against the fit.
+    :meth:`threshold` computes θ for any other FAR from the same fit. Goodness of fit:
+    ``ks_statistic`` and ``ks_pvalue`` (Kolmogorov–Smirnov test of the errors against the fit)
+    and ``empirical_far``, the fraction of the calibration errors above each θ (close to the
+    requested FAR when the Gamma describes the tail well).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -45,6 +47,7 @@ class GammaCalibration(BaseModel):
     thresholds: tuple[tuple[float, float], ...]
     ks_statistic: float
     ks_pvalue: float
+    empirical_far: tuple[float, ...] = ()
     error_mean: float
     error_std: float
     error_min: float
@@ -136,6 +139,7 @@ def calibrate(
         thresholds=thetas,
         ks_statistic=float(ks.statistic),
         ks_pvalue=float(ks.pvalue),
+        empirical_far=tuple(float(np.mean(arr > t)) for _, t in thetas),
         error_mean=float(arr.mean()),
         error_std=float(arr.std()),
         error_min=float(arr.min()),

@@ -35,6 +35,7 @@ def test_empirical_far_matches_requested_on_gamma_data() -> None:
     cal = calibrate(rng.gamma(5.0, 0.01, size=5000), far=0.05)
     held_out = rng.gamma(5.0, 0.01, size=20000)
     assert 0.04 < np.mean(held_out > cal.threshold(0.05)) < 0.06
+    assert 0.04 < cal.empirical_far[0] < 0.06
 
 
 @pytest.mark.parametrize(
