@@ -62,7 +62,7 @@ class AnomalyConfig(BaseModel):
     kind: str = "none"
     ramp: Ramp = Ramp()
     seed: int = 0
-    day_period: int = Field(600, ge=2, description="steps of one day/night cycle")
+    day_period: int = Field(800, ge=2, description="steps of one day/night cycle")
 
     @field_validator("kind")
     @classmethod
@@ -135,7 +135,8 @@ class AnomalyInjector:
         if "night" in eff:
             return i
         if "daynight" in eff:
-            return i * 0.5 * (1 - math.cos(2 * math.pi * step / self.config.day_period))
+            phase = 0.5 * (1 - math.cos(2 * math.pi * step / self.config.day_period))
+            return i * min(1.0, 1.6 * phase)  # dusk, a stretch of full night, dawn
         return 0.0
 
     def __call__(self, frame: np.ndarray, step: int) -> np.ndarray:
@@ -210,9 +211,40 @@ class AnomalyInjector:
         # wet, dim scene with water on the lens: contrast loss and a grey veil
         veil = 0.85 * r
         img = img * (1 - veil) + 120.0 * veil
+        img = self._droplets(img, int(round(30 * r)))
         n = int(rate * 0.05)  # particles in view during one frame
         return self._particles(img, "rain", n, length=8, velocity=(1.5, 5.0), color=215.0,
                                alpha=0.75)
+
+    def _droplets(self, img: np.ndarray, n: int, kind: str = "drops") -> np.ndarray:
+        """Drops on the lens: slowly sliding discs that refract (mirror) the scene
+        (``drops``), or flakes stuck on the lens (``flakes``, white)."""
+        if n <= 0:
+            return img
+        drops = self._parts.get(kind)
+        if drops is None or len(drops) < n:
+            m = max(n, 32)
+            drops = np.stack([self.rng.uniform(0, 96, m), self.rng.uniform(0, 96, m),
+                              self.rng.uniform(3.5, 8.0, m)], axis=1)
+            self._parts[kind] = drops
+        act = drops[:n]
+        act[:, 1] += 0.15 * act[:, 2] / 4
+        gone = act[:, 1] - act[:, 2] > 96
+        act[gone, 1] = -act[gone, 2]
+        act[gone, 0] = self.rng.uniform(0, 96, int(gone.sum()))
+        mask = np.zeros((96, 96), bool)
+        for x, y, r in act:  # each disc only inside its bounding box
+            y0, y1 = max(int(y - r), 0), min(int(y + r) + 1, 96)
+            x0, x1 = max(int(x - r), 0), min(int(x + r) + 1, 96)
+            if y0 < y1 and x0 < x1:
+                mask[y0:y1, x0:x1] |= ((_XX[y0:y1, x0:x1] - x) ** 2
+                                       + (_YY[y0:y1, x0:x1] - y) ** 2) < r * r
+        if kind == "flakes":
+            img[mask] = 245.0
+            return img
+        refracted = img[::-1, ::-1]
+        img[mask] = refracted[mask] * 0.8 + 35.0
+        return img
 
     def _snow(self, img: np.ndarray, rate: float) -> np.ndarray:
         if rate <= 0:
@@ -220,6 +252,7 @@ class AnomalyInjector:
         r = rate / RATES["snow"][1]
         cover = 0.85 * r  # snow on the ground and in the air
         img = img * (1 - cover) + 235.0 * cover
+        img = self._droplets(img, int(round(30 * r)), kind="flakes")
         n = int(rate * 1.2)
         return self._particles(img, "snow", n, length=1, velocity=(0.3, 0.6), color=255.0,
                                alpha=0.9, width=2)

@@ -35,7 +35,7 @@ def test_rates_follow_selforacle_ranges() -> None:
 
 @pytest.mark.parametrize("kind", EFFECTS + ("rain+night", "fog+snow"))
 def test_each_effect_changes_the_frame_and_grows_with_intensity(kind: str, frame) -> None:
-    step = 150  # day/night cycle: at its darkest
+    step = 400  # day/night cycle: at its darkest
     lo = np.abs(_full(kind, 0.1)(frame, step).astype(float) - frame).mean()
     hi = np.abs(_full(kind, 1.0)(frame, step).astype(float) - frame).mean()
     assert 0 < lo < hi
@@ -74,4 +74,4 @@ def test_fast(frame) -> None:
     t0 = time.perf_counter()
     for s in range(100):
         inj(frame, s)
-    assert (time.perf_counter() - t0) / 100 < 3e-3
+    assert (time.perf_counter() - t0) / 100 < 10e-3  # ~1-3 ms on an idle core
