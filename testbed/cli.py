@@ -58,15 +58,19 @@ def _drive(args: argparse.Namespace) -> int:
                       detector=args.detector or "", human_delay=args.human_delay)
     monitor = enforcer = None
     if args.guarded:
-        if not args.monitor:
-            print("deepguard drive: --guarded needs --monitor DIR (a saved Monitor)",
-                  file=sys.stderr)
+        from .data import cache_dir
+
+        mon_dir = Path(args.monitor) if args.monitor else (
+            cache_dir(args.cache) / f"monitor-{args.detector or 'vae'}")
+        if not mon_dir.exists():
+            print(f"deepguard drive: --guarded needs a saved Monitor (--monitor DIR; {mon_dir} "
+                  "does not exist)", file=sys.stderr)
             return 2
         from deepguard.enforcer import Enforcer, compile_spec
         from deepguard.monitors import Monitor
         from deepguard.specs import load_spec, shipped_spec_path
 
-        monitor = Monitor.load(args.monitor)
+        monitor = Monitor.load(mon_dir)
         spec = load_spec(shipped_spec_path(args.spec))
         enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
     log = Path(args.log) if args.log else Path(args.out) / (
@@ -125,9 +129,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--ramp-steps", type=int, default=300)
     p.add_argument("--anomaly-seed", type=int, default=0)
     p.add_argument("--guarded", action="store_true")
-    p.add_argument("--monitor", default=None, help="directory of a saved Monitor")
+    p.add_argument("--monitor", default=None,
+                   help="directory of a saved Monitor (default <cache>/monitor-<detector>)")
     p.add_argument("--detector", default=None, help="detector name for the log")
-    p.add_argument("--spec", default="deepguard")
+    p.add_argument("--spec", default="deepguard-calibrated")
     p.add_argument("--human-delay", type=int, default=25)
     p.add_argument("--save-frames", action="store_true")
     p.add_argument("--out", default="runs/drive")

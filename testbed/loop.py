@@ -143,10 +143,13 @@ def drive(
     if enforcer is not None:
         enforcer.reset()
     rec = None
+    threshold = config.threshold
+    if threshold is None and monitor is not None and getattr(monitor, "bands", None) is not None:
+        threshold = float(monitor.bands.cuts[0])  # θ of B1
+    detector = config.detector or getattr(getattr(monitor, "detector", None), "name", "") or ""
     if log is not None:
         rec = RunRecorder(log, save_frames=config.save_frames, model=driver.name,
-                          detector=config.detector,
-                          threshold="" if config.threshold is None else config.threshold,
+                          detector=detector, threshold="" if threshold is None else threshold,
                           track=config.track, anomaly=config.anomaly.kind)
     res = RunResult(steps=config.steps, log=Path(log) if log is not None else None)
     violated_before: set[str] = set()
