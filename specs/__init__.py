@@ -13,7 +13,7 @@ from .errors import (
     MonitorFault,
     SpecError,
 )
-from .loader import SHIPPED_SPECS, load_spec, parse_spec, shipped_spec_path
+from .loader import SHIPPED_SPECS, load_spec, parse_spec, parse_yaml_model, shipped_spec_path
 from .model import (
     ACTIONS,
     HUMAN_EVENTS,
@@ -72,5 +72,6 @@ __all__ = [
     "json_schema",
     "load_spec",
     "parse_spec",
+    "parse_yaml_model",
     "shipped_spec_path",
 ]

@@ -25,15 +25,16 @@ from __future__ import annotations
 import os
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from .errors import SpecError
 from .model import Spec
 
 SHIPPED_SPECS = ("deepguard", "deepguard-calibrated")
+M = TypeVar("M", bound=BaseModel)
 
 
 def shipped_spec_path(name: str = "deepguard") -> Path:
@@ -75,6 +76,21 @@ def load_spec(source: str | os.PathLike[str]) -> Spec:
 
 def parse_spec(text: str, *, source: str = "<spec>") -> Spec:
     """Validate YAML text as a :class:`Spec` (see :func:`load_spec`)."""
+    return parse_yaml_model(text, Spec, source=source)
+
+
+def parse_yaml_model(text: str, model: type[M], *, source: str = "<yaml>") -> M:
+    """Validate YAML text as any pydantic ``model``, with :class:`SpecError` locations.
+
+    Used for guard specs and for every other YAML document of the toolkit (campaigns).
+
+    >>> from pydantic import BaseModel, ConfigDict
+    >>> class Box(BaseModel):
+    ...     model_config = ConfigDict(extra="forbid")
+    ...     size: int
+    >>> parse_yaml_model("size: 3", Box).size
+    3
+    """
     try:
         root = yaml.compose(text, Loader=yaml.SafeLoader)
         data = yaml.safe_load(text)
@@ -90,9 +106,14 @@ def parse_spec(text: str, *, source: str = "<spec>") -> Spec:
         raise SpecError(f"invalid YAML: {exc}", source=source) from exc
     if not isinstance(data, dict):
         line = root.start_mark.line + 1 if root is not None else 1
-        raise SpecError("a spec must be a YAML mapping", line=line, column=1, source=source)
+        raise SpecError(
+            f"a {model.__name__} document must be a YAML mapping",
+            line=line,
+            column=1,
+            source=source,
+        )
     try:
-        return Spec.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         problems = [_located(err, root, source) for err in exc.errors()]
         first = problems[0]
