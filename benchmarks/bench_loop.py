@@ -27,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--anomaly", default="none")
     p.add_argument("--cache", default=None)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--monitor", default=None, help="load a saved Monitor instead of training")
     p.add_argument(
         "--untrained",
         action="store_true",
@@ -52,14 +53,19 @@ def main(argv: list[str] | None = None) -> int:
         else ADSDriver.load(args.model, args.cache)
     )
     spec = load_spec(shipped_spec_path("deepguard-calibrated"))
-    if args.untrained:
+    if args.monitor:
+        frames = None
+    elif args.untrained:
         frames = np.random.default_rng(0).integers(0, 255, (256, 96, 96, 3), dtype=np.uint8)
     else:
         frames = load_dataset(cache=args.cache)["frames"][::4][:2000]
     t0 = time.perf_counter()
-    det = make_detector(args.detector, epochs=1 if args.untrained else 3, progress=False)
-    det.fit(frames)
-    monitor = Monitor.from_detector(det, spec, filter="ar")
+    if args.monitor:
+        monitor = Monitor.load(args.monitor)
+    else:
+        det = make_detector(args.detector, epochs=1 if args.untrained else 3, progress=False)
+        det.fit(frames)
+        monitor = Monitor.from_detector(det, spec, filter="ar")
     fit_s = time.perf_counter() - t0
     torch.set_num_threads(args.threads)
     enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
