@@ -10,7 +10,9 @@ Importing this package is light (no torch, no gymnasium); the submodules load th
 * :mod:`.anomalies` — rain, fog, snow, night, day/night with intensity ramps
 * :mod:`.oracles` — SR1/SR2 oracles compiled from a spec
 * :mod:`.recording` — per-run CSV log and frames
-* :mod:`.loop` — :func:`~.loop.drive` (one run), :mod:`.guarded` — ``GuardedEnv`` and ``Guard``
+* :mod:`.loop` — :func:`~.loop.drive` (one run, oracles, restarts, guard, hand-over, log)
+* :mod:`.guarded` — ``GuardedEnv`` (gymnasium), ``AnomalyEnv``, ``Guard`` (plain loops)
+* :mod:`.campaign` — unseen-track campaigns, ``nominal_monitor``, guarded vs unguarded
 * :mod:`.cli` — ``collect``, ``train-ads``, ``drive`` sub-commands
 
 >>> from deepguard.testbed import TestbedError
