@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from deepguard.specs import DeepGuardError, SpecError
 
 #: Packages that contribute subcommands through ``register(subparsers)``.
-PLUGINS = ("deepguard.monitors.cli", "deepguard.testbed.cli")
+PLUGINS = ("deepguard.monitors.cli", "deepguard.testbed.cli", "deepguard.testbed.evaluation_cli")
 
 EXIT_OK, EXIT_VIOLATED, EXIT_INVALID = 0, 1, 2
 

@@ -1,0 +1,164 @@
+"""``report.md`` and its plots for a campaign's results (matplotlib, Agg backend).
+
+Plots: score over time with θ and the bands coloured by guard level (paper Figs. 2/4), TPR/FPR
+bars per approach (Fig. 8), AUC-PRC over time-to-misbehaviour (Fig. 9).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+T4_COLUMNS = (
+    "approach",
+    "ads",
+    "detector",
+    "auc_prc",
+    "tp",
+    "fp",
+    "tn",
+    "fn",
+    "tpr",
+    "fpr",
+    "f1",
+    "precision",
+)
+T5_COLUMNS = (
+    "ads",
+    "detector",
+    "misbehaviours",
+    "predicted_pct",
+    "prevented_pct",
+    "prevented_on_road_pct",
+    "prevented_by_handover_pct",
+    "not_prevented_pct",
+    "nominal_interventions_per_km",
+    "needless_edit_pct",
+    "edits_without_cause",
+)
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float):
+        return "–" if not math.isfinite(value) else f"{value:.3f}"
+    return str(value)
+
+
+def markdown_table(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
+    """A GitHub-flavoured markdown table of ``rows``.
+
+    >>> print(markdown_table([{"a": 1, "b": 0.5}], ("a", "b")))
+    | a | b |
+    |---|---|
+    | 1 | 0.500 |
+    """
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in rows:
+        lines.append("| " + " | ".join(_cell(row.get(c, "")) for c in columns) + " |")
+    return "\n".join(lines)
+
+
+def _plots(results: dict[str, Any], series: dict[str, Any], out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    colours = {0: "#d9f0d3", 1: "#fff3b0", 2: "#ffd19a", 3: "#f4a3a3"}
+    for key, s in series.items():
+        if not key.startswith("guarded/"):
+            continue
+        _, ads, det = key.split("/")
+        fig, ax = plt.subplots(figsize=(9, 3.2))
+        scores, levels = s["scores"], s["level"]
+        modes = s.get("mode", ["auto"] * len(levels))
+        for i, (level, mode) in enumerate(zip(levels, modes)):
+            colour = "#cfe3ff" if mode == "manual" else colours.get(level, "white")
+            ax.axvspan(i - 0.5, i + 0.5, color=colour, lw=0)
+        ax.plot(scores, color="black", lw=0.8, label="AR-filtered score")
+        for cut, name in zip(
+            s["cuts"],
+            ("θ = B1", "B1+", "B2", "B3")[-len(s["cuts"]) :]
+            if len(s["cuts"]) == 4
+            else ("θ = B1", "B2", "B3"),
+        ):
+            ax.axhline(cut, ls="--", lw=0.7, color="grey")
+            ax.text(len(scores), cut, f" {name}", va="center", fontsize=7)
+        ax.set(
+            xlabel="step",
+            ylabel="score",
+            title=f"Guarded {ads} with {det}: score and level "
+            "(green N, yellow L1, orange L2, red L3)",
+        )
+        fig.tight_layout()
+        name = f"score-levels-{ads}-{det}.png"
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        written.append(name)
+    t4 = results["table4"]
+    if t4:
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+        labels = [f"{r['approach']}\n{r['ads']}/{r['detector']}" for r in t4]
+        x = range(len(t4))
+        ax.bar([i - 0.2 for i in x], [r["tpr"] or 0 for r in t4], 0.4, label="TPR")
+        ax.bar([i + 0.2 for i in x], [r["fpr"] or 0 for r in t4], 0.4, label="FPR")
+        ax.set_xticks(list(x), labels, fontsize=7)
+        ax.set(ylim=(0, 1), title="TPR / FPR at θ(FAR)")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / "tpr-fpr.png", dpi=110)
+        plt.close(fig)
+        written.append("tpr-fpr.png")
+    curves = results["ttm"]
+    if curves:
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        groups: dict[str, list[dict[str, Any]]] = {}
+        for row in curves:
+            groups.setdefault(f"{row['approach']} {row['ads']}/{row['detector']}", []).append(row)
+        for label, rows in groups.items():
+            ax.plot(
+                [r["ttm_seconds"] for r in rows],
+                [r["auc_prc"] if r["auc_prc"] is not None else math.nan for r in rows],
+                marker="o",
+                label=label,
+            )
+        ax.set(xlabel="time to misbehaviour (s)", ylabel="AUC-PRC", title="AUC-PRC over TTM")
+        ax.legend(fontsize=6)
+        fig.tight_layout()
+        fig.savefig(out / "auc-prc-ttm.png", dpi=110)
+        plt.close(fig)
+        written.append("auc-prc-ttm.png")
+    return written
+
+
+def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> Path:
+    """Write ``report.md`` (tables + plots) to ``out``; returns its path."""
+    plots = _plots(results, series, out)
+    meta = results["meta"]
+    lines = [
+        f"# DeepGuard evaluation: {meta['campaign']}",
+        "",
+        f"Train tracks {meta['train_tracks']}, test tracks {meta['test_tracks']} (disjoint); "
+        f"anomalies {', '.join(meta['anomalies'])}; {meta['fps']:g} fps; thresholds at FAR "
+        f"{meta['threshold_far']}; {meta['seconds']:.0f} s on {meta['machine']}.",
+        "",
+        "## Table 4 — prediction (window protocol)",
+        "",
+        markdown_table(results["table4"], T4_COLUMNS),
+        "",
+        "DeepGuard: AR-filtered reconstruction error vs θ from a Gamma fit of the filtered "
+        "nominal series. SelfOracle: window maximum of raw errors vs θ from a Gamma fit of raw "
+        "nominal errors. DeepRoad: " + meta["deeproad_features"] + ".",
+        "",
+        "## Table 5 — prevention (guarded runs, same seeds and ramps)",
+        "",
+        markdown_table(results["table5"], T5_COLUMNS),
+        "",
+    ]
+    for name in plots:
+        lines += [f"![{name}]({name})", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path

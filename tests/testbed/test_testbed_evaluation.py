@@ -1,0 +1,134 @@
+"""The evaluation campaign: validated campaign files, resumable cells, prevention accounting
+and the no-edit-without-cause check on hand-made logs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from deepguard.specs import SpecError
+from deepguard.testbed.evaluation import (
+    CampaignConfig,
+    CellStore,
+    edits_without_cause,
+    load_campaign,
+    prevention_row,
+    quick_demo_config,
+)
+
+
+def log(
+    n: int,
+    *,
+    misbehaviour=(),
+    level=None,
+    mode=None,
+    state=None,
+    band=None,
+    intervened=None,
+    speed: float = 10.0,
+) -> dict[str, np.ndarray]:
+    flags = np.zeros(n, int)
+    flags[list(misbehaviour)] = 1
+    return {
+        "misbehaviour": flags,
+        "level": np.asarray(level if level is not None else [0] * n),
+        "mode": np.asarray(mode if mode is not None else ["auto"] * n),
+        "state": np.asarray(state if state is not None else ["NOMINAL"] * n),
+        "band": np.asarray(band if band is not None else ["N"] * n),
+        "intervened": np.asarray(intervened if intervened is not None else [0] * n),
+        "speed": np.full(n, speed),
+    }
+
+
+def test_campaign_yaml_errors_name_field_and_line(tmp_path: Path) -> None:
+    path = tmp_path / "c.yaml"
+    path.write_text("name: x\nads: [dave2, tesla]\n")
+    with pytest.raises(SpecError) as info:
+        load_campaign(path)
+    assert info.value.field == "ads.1" and info.value.line == 2
+
+
+def test_test_tracks_must_be_unseen() -> None:
+    with pytest.raises(ValueError, match="unseen"):
+        CampaignConfig(train_tracks=(1, 2), test_tracks=(2, 1000))
+
+
+def test_shipped_campaign_files_are_valid() -> None:
+    root = Path(__file__).resolve().parents[2] / "examples" / "campaigns"
+    for path in root.glob("*.yaml"):
+        cfg = load_campaign(path)
+        assert not set(cfg.train_tracks) & set(cfg.test_tracks)
+
+
+def test_quick_demo_is_small() -> None:
+    cfg = quick_demo_config()
+    assert len(cfg.runs) * cfg.steps <= 1000
+
+
+def test_cells_survive_a_restart(tmp_path: Path) -> None:
+    store = CellStore(tmp_path)
+    store.mark("unguarded/dave2/fog@1/track1000", {"misbehaviours": [120]})
+    again = CellStore(tmp_path)  # a new process after a kill
+    assert again.done("unguarded/dave2/fog@1/track1000")
+    assert again.summary("unguarded/dave2/fog@1/track1000") == {"misbehaviours": [120]}
+    assert not again.done("unguarded/dave2/fog@1/track1001")
+    assert not list(tmp_path.rglob("*.tmp"))  # markers are written atomically
+
+
+def test_prevention_accounting_on_hand_made_runs() -> None:
+    cfg = CampaignConfig()
+    n = 400
+    # run A: unguarded crash at 300; guarded run stops and hands over -> prevented by hand-over
+    # run B: unguarded crash at 200; guarded run still crashes at 210 -> not prevented
+    # run C: unguarded survives; guarded slowed it (level 2) -> needless edit
+    unguarded = [log(n, misbehaviour=[300]), log(n, misbehaviour=[200]), log(n)]
+    modes_a = ["auto"] * 250 + ["disengaged"] * 50 + ["manual"] * 100
+    guarded = [
+        log(n, mode=modes_a, level=[0] * 250 + [3] * 150),
+        log(n, misbehaviour=[210]),
+        log(n, level=[0] * 100 + [2] * 50 + [0] * 250),
+    ]
+    nominal = [
+        log(
+            n,
+            intervened=[0] * 100 + [1] * 10 + [0] * 290,
+            band=["N"] * 99 + ["B1"] * 11 + ["N"] * 290,
+            state=["NOMINAL"] * 100 + ["L1.r0"] * 10 + ["NOMINAL"] * 290,
+        )
+    ]
+    row = prevention_row(
+        cfg,
+        "dave2",
+        "vae",
+        unguarded,
+        guarded,
+        nominal,
+        predicted=[True, True, False],
+        recover_after=25,
+    )
+    assert row["misbehaviours"] == 2
+    assert row["predicted_pct"] == 100.0
+    assert row["prevented_pct"] == 50.0
+    assert row["prevented_by_handover_pct"] == 50.0 and row["prevented_on_road_pct"] == 0.0
+    assert row["not_prevented_pct"] == 50.0
+    assert row["needless_edit_pct"] == 100.0
+    km = n * 10.0 / 50 / 1000
+    assert row["nominal_interventions_per_km"] == pytest.approx(1 / km)
+    assert row["edits_without_cause"] == 0
+
+
+def test_edit_without_a_non_nominal_verdict_is_flagged() -> None:
+    ok = log(
+        10,
+        band=["N", "B2"] + ["N"] * 8,
+        state=["NOMINAL"] + ["L2.r0"] * 9,
+        intervened=[0] + [1] * 9,
+    )
+    assert edits_without_cause(ok, recover_after=25) == 0
+    stale = log(40, band=["B2"] + ["N"] * 39, state=["L2.r0"] * 40, intervened=[1] * 40)
+    assert edits_without_cause(stale, recover_after=25) == 40 - 26
+    uncaused = log(5, band=["N"] * 5, state=["NOMINAL"] * 5, intervened=[0, 0, 1, 0, 0])
+    assert edits_without_cause(uncaused, recover_after=25) == 1
