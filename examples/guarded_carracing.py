@@ -16,6 +16,7 @@ from deepguard.monitors import Monitor, make_detector
 from deepguard.specs import load_spec, shipped_spec_path
 from deepguard.testbed import ArtifactMissing
 from deepguard.testbed.anomalies import AnomalyConfig, Ramp
+from deepguard.testbed.data import cache_dir
 from deepguard.testbed.guarded import AnomalyEnv, Guard, GuardedEnv
 from deepguard.testbed.models import ADSDriver, build_model
 from deepguard.testbed.sim import ZOOM_FRAMES, CarRacingSim, make_env
@@ -26,19 +27,24 @@ try:
 except ArtifactMissing:
     ads = ADSDriver(build_model("dave2"), "dave2")
 
-# 1. a monitor trained on nominal frames (here: a short drive of the ADS itself)
-sim = CarRacingSim(seed=1)
-frames = [sim.reset()]
-for _ in range(400):
-    frames.append(sim.step(ads.act(frames[-1], sim.state().speed)))
-sim.close()
-detector = make_detector("vae", epochs=3, progress=False).fit(np.stack(frames[ZOOM_FRAMES:]))
-monitor = Monitor.from_detector(detector, spec, filter="ar")
+# 1. a monitor of nominal frames: the cached one (deepguard.testbed.campaign.nominal_monitor)
+#    or one trained here on a short drive of the ADS itself
+try:
+    monitor = Monitor.load(cache_dir() / "monitor-vae")
+except Exception:  # noqa: BLE001 - any missing/old artifact: train a small one
+    sim = CarRacingSim(seed=1)
+    frames = [sim.reset()]
+    for _ in range(400):
+        frames.append(sim.step(ads.act(frames[-1], sim.state().speed)))
+    sim.close()
+    detector = make_detector("vae", epochs=3, progress=False)
+    detector.fit(np.stack(frames[ZOOM_FRAMES:]))
+    monitor = Monitor.from_detector(detector, spec, filter="ar")
 enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
 
 # 2. the gymnasium wrapper: fog rises, the guard edits O into O'
 fog = AnomalyConfig(kind="fog", ramp=Ramp(start=100, duration=200))
-env = GuardedEnv(AnomalyEnv(make_env(), fog), monitor, enforcer)
+env = GuardedEnv(AnomalyEnv(make_env(), fog), monitor, enforcer, skip_frames=ZOOM_FRAMES)
 obs, _ = env.reset(seed=1001)
 for t in range(400):
     obs, _, _, _, info = env.step(ads.act(obs, env.unwrapped.car.hull.linearVelocity.length))
@@ -56,6 +62,8 @@ guard = Guard(monitor, enforcer)
 guard.reset()
 sim = CarRacingSim(seed=1002)
 frame = sim.reset()
+for _ in range(ZOOM_FRAMES):  # skip the zoom-in
+    frame = sim.step(np.zeros(3))
 for _ in range(200):
     command = ads.act(frame, sim.state().speed)
     out = guard.step(frame, command, speed=sim.state().speed)

@@ -85,8 +85,11 @@ class AnomalyConfig(BaseModel):
 
 _YY, _XX = np.mgrid[0:96, 0:96].astype(np.float32)
 # Headlight cone: the car sits at column 48, row ~72, facing up.
-_HEAD = np.clip(1.0 - np.hypot((_XX - 48) / (4 + 0.45 * np.clip(72 - _YY, 0, None)),
-                               (72 - _YY) / 30.0), 0.0, 1.0)
+_HEAD = np.clip(
+    1.0 - np.hypot((_XX - 48) / (4 + 0.45 * np.clip(72 - _YY, 0, None)), (72 - _YY) / 30.0),
+    0.0,
+    1.0,
+)
 _HEAD[_YY > 76] = 0.0
 _HEAD = _HEAD[..., None]
 
@@ -169,16 +172,31 @@ class AnomalyInjector:
         a = np.clip(dens * (0.85 + 0.3 * tex), 0, 0.985)
         return img * (1 - a) + 205.0 * a
 
-    def _particles(self, img: np.ndarray, effect: str, n: int, length: int, velocity: tuple,
-                   color: float, alpha: float, width: int = 1) -> np.ndarray:
+    def _particles(
+        self,
+        img: np.ndarray,
+        effect: str,
+        n: int,
+        length: int,
+        velocity: tuple,
+        color: float,
+        alpha: float,
+        width: int = 1,
+    ) -> np.ndarray:
         """Draw the first ``n`` persistent particles of ``effect`` after moving them."""
         if n <= 0:
             return img
         parts = self._parts.get(effect)
         if parts is None or len(parts) < n:
             extra = max(n, 64) - (0 if parts is None else len(parts))
-            new = np.stack([self.rng.uniform(-8, 104, extra), self.rng.uniform(-8, 96, extra),
-                            self.rng.uniform(0.7, 1.3, extra)], axis=1)
+            new = np.stack(
+                [
+                    self.rng.uniform(-8, 104, extra),
+                    self.rng.uniform(-8, 96, extra),
+                    self.rng.uniform(0.7, 1.3, extra),
+                ],
+                axis=1,
+            )
             parts = new if parts is None else np.concatenate([parts, new])
             self._parts[effect] = parts
         vx, vy = velocity
@@ -213,8 +231,9 @@ class AnomalyInjector:
         img = img * (1 - veil) + 120.0 * veil
         img = self._droplets(img, int(round(30 * r)))
         n = int(rate * 0.05)  # particles in view during one frame
-        return self._particles(img, "rain", n, length=8, velocity=(1.5, 5.0), color=215.0,
-                               alpha=0.75)
+        return self._particles(
+            img, "rain", n, length=8, velocity=(1.5, 5.0), color=215.0, alpha=0.75
+        )
 
     def _droplets(self, img: np.ndarray, n: int, kind: str = "drops") -> np.ndarray:
         """Drops on the lens: slowly sliding discs that refract (mirror) the scene
@@ -224,8 +243,14 @@ class AnomalyInjector:
         drops = self._parts.get(kind)
         if drops is None or len(drops) < n:
             m = max(n, 32)
-            drops = np.stack([self.rng.uniform(0, 96, m), self.rng.uniform(0, 96, m),
-                              self.rng.uniform(3.5, 8.0, m)], axis=1)
+            drops = np.stack(
+                [
+                    self.rng.uniform(0, 96, m),
+                    self.rng.uniform(0, 96, m),
+                    self.rng.uniform(3.5, 8.0, m),
+                ],
+                axis=1,
+            )
             self._parts[kind] = drops
         act = drops[:n]
         act[:, 1] += 0.15 * act[:, 2] / 4
@@ -237,8 +262,9 @@ class AnomalyInjector:
             y0, y1 = max(int(y - r), 0), min(int(y + r) + 1, 96)
             x0, x1 = max(int(x - r), 0), min(int(x + r) + 1, 96)
             if y0 < y1 and x0 < x1:
-                mask[y0:y1, x0:x1] |= ((_XX[y0:y1, x0:x1] - x) ** 2
-                                       + (_YY[y0:y1, x0:x1] - y) ** 2) < r * r
+                mask[y0:y1, x0:x1] |= (
+                    (_XX[y0:y1, x0:x1] - x) ** 2 + (_YY[y0:y1, x0:x1] - y) ** 2
+                ) < r * r
         if kind == "flakes":
             img[mask] = 245.0
             return img
@@ -254,5 +280,6 @@ class AnomalyInjector:
         img = img * (1 - cover) + 235.0 * cover
         img = self._droplets(img, int(round(30 * r)), kind="flakes")
         n = int(rate * 1.2)
-        return self._particles(img, "snow", n, length=1, velocity=(0.3, 0.6), color=255.0,
-                               alpha=0.9, width=2)
+        return self._particles(
+            img, "snow", n, length=1, velocity=(0.3, 0.6), color=255.0, alpha=0.9, width=2
+        )

@@ -51,21 +51,38 @@ def run_campaign(
         bad = events = crashes = 0
         mean_sps = 0.0
         for track in tqdm(tracks, desc=f"{driver.name} {kind}@{level}", disable=not progress):
-            anomaly = AnomalyConfig(kind=kind, seed=track,
-                                    ramp=Ramp(start=ramp_start, duration=ramp_steps, lo=0.0,
-                                              hi=level))
-            log = None if log_dir is None else Path(log_dir) / (
-                f"{driver.name}-t{track}-{kind}-{level:g}.csv")
-            res = drive(DriveConfig(model=driver.name, track=track, steps=steps,
-                                    anomaly=anomaly), driver, log=log)
+            anomaly = AnomalyConfig(
+                kind=kind,
+                seed=track,
+                ramp=Ramp(start=ramp_start, duration=ramp_steps, lo=0.0, hi=level),
+            )
+            log = (
+                None
+                if log_dir is None
+                else Path(log_dir) / (f"{driver.name}-t{track}-{kind}-{level:g}.csv")
+            )
+            res = drive(
+                DriveConfig(model=driver.name, track=track, steps=steps, anomaly=anomaly),
+                driver,
+                log=log,
+            )
             bad += res.misbehaved
             events += len(res.misbehaviours)
             crashes += res.crashes
             mean_sps += res.steps_per_second / len(tracks)
-        rows.append({"model": driver.name, "anomaly": kind, "intensity": level,
-                     "runs": len(tracks), "misbehaved_runs": bad,
-                     "rate": bad / len(tracks), "events": events, "crashes": crashes,
-                     "steps_per_second": round(mean_sps, 1)})
+        rows.append(
+            {
+                "model": driver.name,
+                "anomaly": kind,
+                "intensity": level,
+                "runs": len(tracks),
+                "misbehaved_runs": bad,
+                "rate": bad / len(tracks),
+                "events": events,
+                "crashes": crashes,
+                "steps_per_second": round(mean_sps, 1),
+            }
+        )
     return rows
 
 
@@ -116,24 +133,46 @@ def guarded_vs_unguarded(
     from deepguard.specs import load_spec, shipped_spec_path
 
     spec = load_spec(shipped_spec_path(spec_name))
-    logs = (None, None) if log_dir is None else (
-        Path(log_dir) / f"{driver.name}-t{track}-{anomaly.kind}-raw.csv",
-        Path(log_dir) / f"{driver.name}-t{track}-{anomaly.kind}-guarded.csv")
-    raw = drive(DriveConfig(model=driver.name, track=track, steps=steps, anomaly=anomaly),
-                driver, log=logs[0])
+    logs = (
+        (None, None)
+        if log_dir is None
+        else (
+            Path(log_dir) / f"{driver.name}-t{track}-{anomaly.kind}-raw.csv",
+            Path(log_dir) / f"{driver.name}-t{track}-{anomaly.kind}-guarded.csv",
+        )
+    )
+    raw = drive(
+        DriveConfig(model=driver.name, track=track, steps=steps, anomaly=anomaly),
+        driver,
+        log=logs[0],
+    )
     enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
-    g = drive(DriveConfig(model=driver.name, track=track, steps=steps, anomaly=anomaly,
-                          guarded=True, spec=spec_name), driver, monitor, enforcer, log=logs[1])
+    g = drive(
+        DriveConfig(
+            model=driver.name,
+            track=track,
+            steps=steps,
+            anomaly=anomaly,
+            guarded=True,
+            spec=spec_name,
+        ),
+        driver,
+        monitor,
+        enforcer,
+        log=logs[1],
+    )
     first_bad = raw.misbehaviours[0].step if raw.misbehaviours else None
     first_bad_guarded = next((m.step for m in g.misbehaviours), None)
     return {
-        "track": track, "anomaly": anomaly.kind,
+        "track": track,
+        "anomaly": anomaly.kind,
         "unguarded_first_misbehaviour_step": first_bad,
         "unguarded_misbehaviours": len(raw.misbehaviours),
         "guarded_first_level_step": {f"L{k}": v for k, v in sorted(g.first_level_step.items())},
         "guarded_misbehaviours": len(g.misbehaviours),
         "guarded_first_misbehaviour_step": first_bad_guarded,
         "handovers": g.handovers,
-        "escalated_before": first_bad is not None and 3 in g.first_level_step
+        "escalated_before": first_bad is not None
+        and 3 in g.first_level_step
         and g.first_level_step[1] <= g.first_level_step[2] <= g.first_level_step[3] < first_bad,
     }

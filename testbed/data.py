@@ -64,10 +64,12 @@ def collect(
 
     cfg = config or CollectConfig()
     expert = Expert(cfg.expert)
-    out: dict[str, list] = {k: [] for k in ("frames", "steering", "executed", "speed", "cte",
-                                            "track", "step")}
-    bar = tqdm(total=len(cfg.seeds) * (cfg.steps + ZOOM_FRAMES), desc="collect",
-               disable=not progress)
+    out: dict[str, list] = {
+        k: [] for k in ("frames", "steering", "executed", "speed", "cte", "track", "step")
+    }
+    bar = tqdm(
+        total=len(cfg.seeds) * (cfg.steps + ZOOM_FRAMES), desc="collect", disable=not progress
+    )
     for seed in cfg.seeds:
         sim = CarRacingSim(seed=seed)
         frame = sim.reset()
@@ -112,8 +114,9 @@ def dataset_path(tag: str = "default", cache: str | os.PathLike[str] | None = No
     return cache_dir(cache) / f"nominal-{tag}.npz"
 
 
-def load_dataset(tag: str = "default", cache: str | os.PathLike[str] | None = None
-                 ) -> dict[str, np.ndarray]:
+def load_dataset(
+    tag: str = "default", cache: str | os.PathLike[str] | None = None
+) -> dict[str, np.ndarray]:
     """Load a dataset written by :func:`collect` (raises :class:`ArtifactMissing`)."""
     path = dataset_path(tag, cache)
     if not path.exists():

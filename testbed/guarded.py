@@ -61,12 +61,10 @@ class Guard:
         self.monitor.reset()
         self.enforcer.reset()
 
-    def step(self, frame: np.ndarray, command: Any, speed: float, human: str = "none"
-             ) -> GuardStep:
+    def step(self, frame: np.ndarray, command: Any, speed: float, human: str = "none") -> GuardStep:
         """Score ``frame``, edit ``command`` (steer, throttle, brake)."""
         verdict = self.monitor.step(frame)
-        decision = self.enforcer.step(verdict, tuple(float(c) for c in command), speed,
-                                      human=human)
+        decision = self.enforcer.step(verdict, tuple(float(c) for c in command), speed, human=human)
         return GuardStep(verdict, decision, decision.command)
 
 
@@ -80,6 +78,8 @@ def _gym_wrapper() -> type:
         ``info["deepguard"]`` holds the verdict, the decision and the original action. Call
         :meth:`human_event` (``"takeover"``, ``"reengage"``) to pass driver events on the next
         step; ``speed_fn(env)`` gives the vehicle speed (default: CarRacing's car).
+        ``skip_frames`` idle steps run unguarded after each reset (``ZOOM_FRAMES`` for
+        CarRacing, whose first second zooms in and is not a nominal picture).
 
         >>> import numpy as np
         >>> from deepguard.testbed.sim import make_env
@@ -98,9 +98,16 @@ def _gym_wrapper() -> type:
         >>> env.close()
         """
 
-        def __init__(self, env: Any, monitor: Any, enforcer: Any,
-                     speed_fn: Any = car_speed) -> None:
+        def __init__(
+            self,
+            env: Any,
+            monitor: Any,
+            enforcer: Any,
+            speed_fn: Any = car_speed,
+            skip_frames: int = 0,
+        ) -> None:
             super().__init__(env)
+            self.skip_frames = int(skip_frames)
             self.guard = Guard(monitor, enforcer)
             self.speed_fn = speed_fn
             self._obs: Any = None
@@ -122,26 +129,41 @@ def _gym_wrapper() -> type:
 
         def reset(self, **kwargs: Any) -> tuple[Any, dict]:
             obs, info = self.env.reset(**kwargs)
+            idle = np.zeros(self.env.action_space.shape, dtype=self.env.action_space.dtype)
+            for _ in range(self.skip_frames):  # e.g. CarRacing's zoom-in, unguarded
+                obs, *_ = self.env.step(idle)
             self.guard.reset()
             self._obs, self._event = obs, "none"
             return obs, info
 
         def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
             speed = float(self.speed_fn(self.env))
-            g = self.guard.step(self._obs, action, 0.0 if math.isnan(speed) else speed,
-                                human=self._event)
+            g = self.guard.step(
+                self._obs, action, 0.0 if math.isnan(speed) else speed, human=self._event
+            )
             self._event = "none"
-            edited = np.asarray(g.command, dtype=np.asarray(action).dtype
-                                if np.asarray(action).dtype.kind == "f" else np.float64)
+            edited = np.asarray(
+                g.command,
+                dtype=np.asarray(action).dtype
+                if np.asarray(action).dtype.kind == "f"
+                else np.float64,
+            )
             obs, reward, terminated, truncated, info = self.env.step(edited)
             self._obs = obs
             d = g.decision
             info = dict(info)
             info[INFO_KEY] = {
-                "verdict": g.verdict, "band": getattr(d, "band", None), "state": d.state,
-                "level": d.level, "mode": d.mode, "warning": d.warning, "handover": d.handover,
-                "intervened": d.intervened, "reason": d.reason,
-                "action": np.asarray(action), "edited_action": edited,
+                "verdict": g.verdict,
+                "band": getattr(d, "band", None),
+                "state": d.state,
+                "level": d.level,
+                "mode": d.mode,
+                "warning": d.warning,
+                "handover": d.handover,
+                "intervened": d.intervened,
+                "reason": d.reason,
+                "action": np.asarray(action),
+                "edited_action": edited,
             }
             return obs, reward, terminated, truncated, info
 

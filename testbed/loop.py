@@ -100,8 +100,11 @@ class RunResult:
 def _to_verdict_fields(verdict: Any) -> tuple[float, float, Any]:
     if verdict is None:
         return float("nan"), float("nan"), ""
-    return (float(getattr(verdict, "error", float("nan"))),
-            float(getattr(verdict, "score", float("nan"))), getattr(verdict, "band", ""))
+    return (
+        float(getattr(verdict, "error", float("nan"))),
+        float(getattr(verdict, "score", float("nan"))),
+        getattr(verdict, "band", ""),
+    )
 
 
 def drive(
@@ -148,9 +151,15 @@ def drive(
         threshold = float(monitor.bands.cuts[0])  # θ of B1
     detector = config.detector or getattr(getattr(monitor, "detector", None), "name", "") or ""
     if log is not None:
-        rec = RunRecorder(log, save_frames=config.save_frames, model=driver.name,
-                          detector=detector, threshold="" if threshold is None else threshold,
-                          track=config.track, anomaly=config.anomaly.kind)
+        rec = RunRecorder(
+            log,
+            save_frames=config.save_frames,
+            model=driver.name,
+            detector=detector,
+            threshold="" if threshold is None else threshold,
+            track=config.track,
+            anomaly=config.anomaly.kind,
+        )
     res = RunResult(steps=config.steps, log=Path(log) if log is not None else None)
     violated_before: set[str] = set()
     handover_at: int | None = None
@@ -206,19 +215,33 @@ def drive(
         if rec is not None:
             loss, score, band = _to_verdict_fields(verdict)
             rec.write(
-                frame=obs, frameId=sim.frame_id, lap=sim.lap, intensity=intensity, loss=loss,
-                score=score, band=band if decision is None else decision.band,
-                steering=command[0], throttle=command[1], brake=command[2], speed=after.speed,
-                cte=after.cte, wheels_off=after.wheels_off_road, crashed="SR2" in names,
-                misbehaviour=bool(new), violated="|".join(names), restart=restart,
+                frame=obs,
+                frameId=sim.frame_id,
+                lap=sim.lap,
+                intensity=intensity,
+                loss=loss,
+                score=score,
+                band=band if decision is None else decision.band,
+                steering=command[0],
+                throttle=command[1],
+                brake=command[2],
+                speed=after.speed,
+                cte=after.cte,
+                wheels_off=after.wheels_off_road,
+                crashed="SR2" in names,
+                misbehaviour=bool(new),
+                violated="|".join(names),
+                restart=restart,
                 level=0 if decision is None else decision.level,
                 state="" if decision is None else decision.state,
                 mode="auto" if decision is None else decision.mode,
                 warning=False if decision is None else decision.warning,
                 handover=False if decision is None else decision.handover,
                 intervened=False if decision is None else decision.intervened,
-                edited_steering=applied[0], edited_throttle=applied[1],
-                edited_brake=applied[2], driver=drv,
+                edited_steering=applied[0],
+                edited_throttle=applied[1],
+                edited_brake=applied[2],
+                driver=drv,
             )
         if restart:
             frame = sim.restart(back=config.restart_back)

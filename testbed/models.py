@@ -55,25 +55,48 @@ def build_model(name: str) -> Any:
     nn = _nn()
     if name == "dave2":
         return nn.Sequential(
-            nn.Conv2d(3, 24, 5, stride=2), nn.ELU(),
-            nn.Conv2d(24, 36, 5, stride=2), nn.ELU(),
-            nn.Conv2d(36, 48, 5, stride=2), nn.ELU(),
-            nn.Conv2d(48, 64, 3), nn.ELU(),
-            nn.Conv2d(64, 64, 3), nn.ELU(),
-            nn.Dropout(0.5), nn.Flatten(),
-            nn.Linear(64 * 3 * 5, 100), nn.ELU(),
-            nn.Linear(100, 50), nn.ELU(),
-            nn.Linear(50, 10), nn.ELU(),
-            nn.Linear(10, 1), nn.Flatten(0),
+            nn.Conv2d(3, 24, 5, stride=2),
+            nn.ELU(),
+            nn.Conv2d(24, 36, 5, stride=2),
+            nn.ELU(),
+            nn.Conv2d(36, 48, 5, stride=2),
+            nn.ELU(),
+            nn.Conv2d(48, 64, 3),
+            nn.ELU(),
+            nn.Conv2d(64, 64, 3),
+            nn.ELU(),
+            nn.Dropout(0.5),
+            nn.Flatten(),
+            nn.Linear(64 * 3 * 5, 100),
+            nn.ELU(),
+            nn.Linear(100, 50),
+            nn.ELU(),
+            nn.Linear(50, 10),
+            nn.ELU(),
+            nn.Linear(10, 1),
+            nn.Flatten(0),
         )
     if name == "epoch":
         return nn.Sequential(
             nn.AvgPool2d(2),
-            nn.Conv2d(3, 32, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2), nn.Dropout(0.25),
-            nn.Conv2d(32, 64, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2), nn.Dropout(0.25),
-            nn.Conv2d(64, 128, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2), nn.Dropout(0.5),
-            nn.Flatten(), nn.Linear(128 * 5 * 6, 1024), nn.ReLU(), nn.Dropout(0.5),
-            nn.Linear(1024, 1), nn.Flatten(0),
+            nn.Conv2d(3, 32, 3, padding=1),
+            nn.ReLU(),
+            nn.MaxPool2d(2),
+            nn.Dropout(0.25),
+            nn.Conv2d(32, 64, 3, padding=1),
+            nn.ReLU(),
+            nn.MaxPool2d(2),
+            nn.Dropout(0.25),
+            nn.Conv2d(64, 128, 3, padding=1),
+            nn.ReLU(),
+            nn.MaxPool2d(2),
+            nn.Dropout(0.5),
+            nn.Flatten(),
+            nn.Linear(128 * 5 * 6, 1024),
+            nn.ReLU(),
+            nn.Dropout(0.5),
+            nn.Linear(1024, 1),
+            nn.Flatten(0),
         )
     if name == "chauffeur":
 
@@ -81,13 +104,26 @@ def build_model(name: str) -> Any:
             def __init__(self) -> None:
                 super().__init__()
                 self.cnn = nn.Sequential(
-                    nn.Conv2d(3, 16, 5, stride=2, padding=2), nn.ReLU(), nn.MaxPool2d(2),
-                    nn.Conv2d(16, 20, 5, padding=2), nn.ReLU(), nn.MaxPool2d(2),
-                    nn.Conv2d(20, 40, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
-                    nn.Conv2d(40, 60, 3, padding=1), nn.ReLU(),
-                    nn.Conv2d(60, 80, 2, padding=1), nn.ReLU(), nn.MaxPool2d(2),
-                    nn.Conv2d(80, 128, 2, padding=1), nn.ReLU(),
-                    nn.Dropout(0.5), nn.Flatten(), nn.LazyLinear(64), nn.ReLU(),
+                    nn.Conv2d(3, 16, 5, stride=2, padding=2),
+                    nn.ReLU(),
+                    nn.MaxPool2d(2),
+                    nn.Conv2d(16, 20, 5, padding=2),
+                    nn.ReLU(),
+                    nn.MaxPool2d(2),
+                    nn.Conv2d(20, 40, 3, padding=1),
+                    nn.ReLU(),
+                    nn.MaxPool2d(2),
+                    nn.Conv2d(40, 60, 3, padding=1),
+                    nn.ReLU(),
+                    nn.Conv2d(60, 80, 2, padding=1),
+                    nn.ReLU(),
+                    nn.MaxPool2d(2),
+                    nn.Conv2d(80, 128, 2, padding=1),
+                    nn.ReLU(),
+                    nn.Dropout(0.5),
+                    nn.Flatten(),
+                    nn.LazyLinear(64),
+                    nn.ReLU(),
                 )
                 self.gru = nn.GRU(64, 64, batch_first=True)
                 self.head = nn.Linear(64, 1)
@@ -216,10 +252,14 @@ def train_ads(
     for epoch in range(cfg.epochs):
         perm = rng.permutation(order)
         total, count = 0.0, 0
-        bar = tqdm(range(0, len(perm), cfg.batch_size), desc=f"train {name} {epoch + 1}/"
-                   f"{cfg.epochs}", disable=not progress, leave=False)
+        bar = tqdm(
+            range(0, len(perm), cfg.batch_size),
+            desc=f"train {name} {epoch + 1}/{cfg.epochs}",
+            disable=not progress,
+            leave=False,
+        )
         for start in bar:
-            idx = perm[start:start + cfg.batch_size]
+            idx = perm[start : start + cfg.batch_size]
             if seq is not None:
                 rows = torch.from_numpy(seq[idx])
                 x, y = frames[rows], labels[rows[:, -1]]
@@ -238,8 +278,10 @@ def train_ads(
     model.eval()
     stats = {"train_loss": loss_v, "seconds": time.perf_counter() - t0, "samples": float(n)}
     if save:
-        torch.save({"name": name, "state_dict": model.state_dict(), "stats": stats},
-                   model_path(name, cache))
+        torch.save(
+            {"name": name, "state_dict": model.state_dict(), "stats": stats},
+            model_path(name, cache),
+        )
     return model, stats
 
 
@@ -285,8 +327,9 @@ class ADSDriver:
         self._feats: deque[Any] = deque(maxlen=(SEQ_LEN - 1) * SEQ_GAP + 1)
 
     @classmethod
-    def load(cls, name: str, cache: str | os.PathLike[str] | None = None,
-             config: ADSConfig | None = None) -> ADSDriver:
+    def load(
+        cls, name: str, cache: str | os.PathLike[str] | None = None, config: ADSConfig | None = None
+    ) -> ADSDriver:
         """Driver for the cached weights of ``name``."""
         return cls(load_model(name, cache), name, config)
 
@@ -313,5 +356,3 @@ class ADSDriver:
         c = self.config
         gas, brake = speed_command(speed, steer_speed_target(s, c.v_max, c.v_min))
         return np.array([s, gas, brake], dtype=np.float64)
-
-

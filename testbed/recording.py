@@ -20,10 +20,37 @@ import numpy as np
 
 #: Columns of a run log, in order.
 FIELDS: tuple[str, ...] = (
-    "frameId", "model", "detector", "threshold", "track", "lap", "anomaly", "intensity",
-    "loss", "score", "band", "steering", "throttle", "brake", "speed", "cte", "wheels_off",
-    "crashed", "misbehaviour", "violated", "restart", "level", "state", "mode", "warning",
-    "handover", "intervened", "edited_steering", "edited_throttle", "edited_brake", "driver",
+    "frameId",
+    "model",
+    "detector",
+    "threshold",
+    "track",
+    "lap",
+    "anomaly",
+    "intensity",
+    "loss",
+    "score",
+    "band",
+    "steering",
+    "throttle",
+    "brake",
+    "speed",
+    "cte",
+    "wheels_off",
+    "crashed",
+    "misbehaviour",
+    "violated",
+    "restart",
+    "level",
+    "state",
+    "mode",
+    "warning",
+    "handover",
+    "intervened",
+    "edited_steering",
+    "edited_throttle",
+    "edited_brake",
+    "driver",
 )
 
 
@@ -33,8 +60,9 @@ class RunRecorder:
     Unset fields take the run's constants (``model``, ``detector``, ...) or are left empty.
     """
 
-    def __init__(self, path: str | os.PathLike[str], *, save_frames: bool = False,
-                 **constants: Any) -> None:
+    def __init__(
+        self, path: str | os.PathLike[str], *, save_frames: bool = False, **constants: Any
+    ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         unknown = set(constants) - set(FIELDS)
@@ -74,8 +102,9 @@ class RunRecorder:
             return
         self._fh.close()
         if self.save_frames and self._frames:
-            np.savez_compressed(self.frames_path, frames=np.stack(self._frames),
-                                frameId=np.asarray(self._ids))
+            np.savez_compressed(
+                self.frames_path, frames=np.stack(self._frames), frameId=np.asarray(self._ids)
+            )
 
     def __enter__(self) -> RunRecorder:
         return self

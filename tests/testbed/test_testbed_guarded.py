@@ -67,3 +67,18 @@ def test_plain_loop_guard(spec) -> None:
     assert tuple(guard.step(frame, (0.1, 0.7, 0.0), 5.0).command) == (0.1, 0.7, 0.0)
     out = guard.step(frame, (0.1, 0.7, 0.0), 5.0)
     assert out.command.throttle == 0.0 and out.decision.level == 3
+
+
+def test_skip_frames_and_anomaly_env(spec) -> None:
+    from deepguard.testbed.anomalies import AnomalyConfig, Ramp
+    from deepguard.testbed.guarded import AnomalyEnv
+
+    fog = AnomalyConfig(kind="fog", ramp=Ramp(start=0, duration=1))
+    mon = Scripted([0])
+    env = GuardedEnv(AnomalyEnv(make_env(), fog), mon, Enforcer(compile_spec(spec)),
+                     skip_frames=3)
+    obs, _ = env.reset(seed=2)
+    assert env.env.t == 3 and obs.mean() > 150  # foggy
+    env.step(np.array([0.0, 0.1, 0.0]))
+    assert len(mon.frames) == 1 and np.array_equal(mon.frames[0], obs)
+    env.close()
