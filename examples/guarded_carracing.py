@@ -50,8 +50,10 @@ for t in range(400):
     obs, _, _, _, info = env.step(ads.act(obs, env.unwrapped.car.hull.linearVelocity.length))
     g = info["deepguard"]
     if t % 50 == 0 or g["handover"]:
-        print(f"gym  t={t:3d} state={g['state']:<10} level={g['level']} "
-              f"O={np.round(g['action'], 2)} O'={np.round(g['edited_action'], 2)}")
+        print(
+            f"gym  t={t:3d} state={g['state']:<10} level={g['level']} "
+            f"O={np.round(g['action'], 2)} O'={np.round(g['edited_action'], 2)}"
+        )
     if g["handover"]:
         print("hand-over requested: the human takes over")
         break

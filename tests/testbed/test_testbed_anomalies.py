@@ -20,8 +20,9 @@ def frame() -> np.ndarray:
 
 
 def _full(kind: str, level: float = 1.0, seed: int = 0) -> AnomalyInjector:
-    return AnomalyInjector(AnomalyConfig(kind=kind, seed=seed,
-                                         ramp=Ramp(start=0, duration=1, lo=level, hi=level)))
+    return AnomalyInjector(
+        AnomalyConfig(kind=kind, seed=seed, ramp=Ramp(start=0, duration=1, lo=level, hi=level))
+    )
 
 
 def test_rates_follow_selforacle_ranges() -> None:

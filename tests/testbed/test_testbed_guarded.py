@@ -25,8 +25,7 @@ class Scripted:
 
 
 def test_wrapper_is_transparent_when_nominal(spec) -> None:
-    raw, wrapped = make_env(), GuardedEnv(make_env(), Scripted([0]),
-                                          Enforcer(compile_spec(spec)))
+    raw, wrapped = make_env(), GuardedEnv(make_env(), Scripted([0]), Enforcer(compile_spec(spec)))
     raw.reset(seed=7)
     obs, _ = wrapped.reset(seed=7)
     for i in range(30):
@@ -75,8 +74,7 @@ def test_skip_frames_and_anomaly_env(spec) -> None:
 
     fog = AnomalyConfig(kind="fog", ramp=Ramp(start=0, duration=1))
     mon = Scripted([0])
-    env = GuardedEnv(AnomalyEnv(make_env(), fog), mon, Enforcer(compile_spec(spec)),
-                     skip_frames=3)
+    env = GuardedEnv(AnomalyEnv(make_env(), fog), mon, Enforcer(compile_spec(spec)), skip_frames=3)
     obs, _ = env.reset(seed=2)
     assert env.env.t == 3 and obs.mean() > 150  # foggy
     env.step(np.array([0.0, 0.1, 0.0]))

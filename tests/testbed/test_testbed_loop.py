@@ -67,8 +67,9 @@ def test_guarded_needs_monitor_and_enforcer() -> None:
 
 def test_guard_escalates_stops_hands_over_and_reengages(spec, tmp_path) -> None:
     fog = AnomalyConfig(kind="fog", ramp=Ramp(start=20, duration=60, lo=0.0, hi=1.0))
-    cfg = DriveConfig(steps=450, track=1002, anomaly=fog, guarded=True, human_delay=5,
-                      reengage_after=40)
+    cfg = DriveConfig(
+        steps=450, track=1002, anomaly=fog, guarded=True, human_delay=5, reengage_after=40
+    )
     enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
     log = tmp_path / "guarded.csv"
     res = drive(cfg, Constant(0.0, gas=0.3), BrightnessMonitor(), enforcer, log=log)
@@ -88,5 +89,7 @@ def test_unguarded_run_is_not_edited(tmp_path) -> None:
     res = drive(DriveConfig(steps=40, track=1003), Constant(0.0, 0.2), log=tmp_path / "a.csv")
     rows = read_log(tmp_path / "a.csv")
     assert res.interventions == 0
-    assert all(r["steering"] == r["edited_steering"] and r["throttle"] == r["edited_throttle"]
-               for r in rows)
+    assert all(
+        r["steering"] == r["edited_steering"] and r["throttle"] == r["edited_throttle"]
+        for r in rows
+    )

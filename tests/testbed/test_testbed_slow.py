@@ -30,8 +30,9 @@ def test_dave2_nominal_success_on_unseen_tracks(dave2) -> None:
 def test_dave2_misbehaves_in_heavy_fog_not_in_light_fog(dave2) -> None:
     from deepguard.testbed.campaign import run_campaign, unseen_tracks
 
-    heavy, light = run_campaign(dave2, unseen_tracks(10), steps=600,
-                                anomalies=[("fog", 1.0), ("fog", 0.15)], progress=False)
+    heavy, light = run_campaign(
+        dave2, unseen_tracks(10), steps=600, anomalies=[("fog", 1.0), ("fog", 0.15)], progress=False
+    )
     assert heavy["rate"] >= 0.3 and light["rate"] <= 0.2
 
 
