@@ -1,7 +1,7 @@
 """The DeepGuard enforcer: spec → automaton compiler, runtime O → O′ editor, audit log.
 
-Imports neither torch nor gymnasium (the gymnasium wrapper lives in the testbed), so it runs in
-a minimal process on a vehicle computer.
+Imports neither torch nor gymnasium (``GuardedEnv``, the gymnasium wrapper, imports gymnasium
+when first used), so it runs in a minimal process on a vehicle computer.
 
 >>> from deepguard.enforcer import Enforcer, compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -10,6 +10,9 @@ a minimal process on a vehicle computer.
 'NOMINAL'
 """
 
+from typing import Any
+
+from .adapters import INFO_KEY, Guard, GuardStep
 from .audit import AuditLog
 from .automaton import Automaton, StateInfo, Symbol, Table, make_alphabet, symbol_index
 from .compiler import compile_spec, level_edit, zone_levels
@@ -18,6 +21,10 @@ from .runtime import Decision, Enforcer
 
 __all__ = [
     "IDENTITY",
+    "INFO_KEY",
+    "Guard",
+    "GuardStep",
+    "GuardedEnv",
     "AuditLog",
     "Automaton",
     "Command",
@@ -33,3 +40,11 @@ __all__ = [
     "symbol_index",
     "zone_levels",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "GuardedEnv":  # loads gymnasium, so only on demand
+        from . import adapters
+
+        return adapters.GuardedEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
