@@ -63,14 +63,14 @@ class CampaignConfig(BaseModel):
         AnomalySetting(kind="snow"),
         AnomalySetting(kind="night"),
     )
-    train_tracks: tuple[int, ...] = tuple(range(1, 13))
+    train_tracks: tuple[int, ...] = tuple(range(1, 11))
     test_tracks: tuple[int, ...] = (1000, 1001, 1002)
-    steps: int = Field(700, ge=50, description="control steps per run")
+    steps: int = Field(600, ge=50, description="control steps per run")
     ramp_start: int = Field(100, ge=0)
-    ramp_steps: int = Field(350, ge=1)
-    collect_steps: int = Field(1300, ge=50)
-    ads_epochs: int = Field(6, ge=1)
-    detector_epochs: int = Field(15, ge=1)
+    ramp_steps: int = Field(300, ge=1)
+    collect_steps: int = Field(1200, ge=50)
+    ads_epochs: int = Field(5, ge=1)
+    detector_epochs: int = Field(10, ge=1)
     threshold_far: float = Field(0.05, gt=0, lt=1)
     spec: Literal["deepguard-calibrated", "deepguard"] = "deepguard-calibrated"
     ar_horizon: int = Field(10, ge=1, description="AR forecast horizon (steps)")
