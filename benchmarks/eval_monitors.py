@@ -2,11 +2,15 @@
 
 Trains each detector on the nominal CarRacing dataset of ``deepguard.testbed`` (``runs/cache``,
 written by ``deepguard collect``), holding out the last ``--holdout`` tracks; θ at FAR 0.05 is the
-Gamma fit of the validation errors. Reports, per detector, the FPR on the held-out tracks and the
+Gamma fit of the calibration errors (default: the detector's default ``fit(frames,
+groups=tracks)``, i.e. cross-fitted out-of-fold errors over whole training tracks). Reports, per
+detector, the FPR on the held-out tracks and the
 fraction of held-out frames flagged under fog, rain, snow and night at full intensity (the
 testbed's ``AnomalyInjector``). Target: FPR in [0.02, 0.08]; VAE and denoising ≥ 0.90 flagged.
 
 Run: ``.venv/bin/python benchmarks/eval_monitors.py --detectors vae denoising --epochs 10``.
+Leave-tracks-out check inside the training set (to choose a method without the test tracks):
+``--drop-last 2`` drops the test tracks entirely and holds out the last ``--holdout`` of the rest.
 """
 
 from __future__ import annotations
@@ -37,15 +41,23 @@ def main() -> None:
     ap.add_argument("--val-fraction", type=float, default=0.1)
     ap.add_argument(
         "--val-split",
-        default="group_tail",
-        choices=("group_tail", "group", "tail", "blocks"),
-        help="validation/calibration frames: the end of every track, whole tracks, or the end",
+        default="crossfit",
+        choices=("crossfit", "group_tail", "group", "tail", "blocks"),
+        help="calibration frames: out-of-fold errors of whole tracks (default), the end of "
+        "every track, whole tracks, the end, or spread blocks",
+    )
+    ap.add_argument("--cv-folds", type=int, default=2, help="folds of tracks for crossfit")
+    ap.add_argument(
+        "--drop-last", type=int, default=0, help="drop the last tracks entirely (inner check)"
     )
     ap.add_argument("--max-train", type=int, default=0, help="cap on training frames (0: all)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     data = load_dataset(args.tag)
     frames, track = data["frames"], data["track"]
+    if args.drop_last:
+        keep = ~np.isin(track, np.unique(track)[-args.drop_last :])
+        frames, track = frames[keep], track[keep]
     tracks = np.unique(track)
     held = np.isin(track, tracks[-args.holdout :])
     train, test, train_groups = frames[~held], frames[held], track[~held]
@@ -69,6 +81,7 @@ def main() -> None:
             epochs=args.epochs,
             val_fraction=args.val_fraction,
             val_split=args.val_split,
+            cv_folds=args.cv_folds,
             progress=False,
         ).fit(train, groups=train_groups)
         secs = time.perf_counter() - t0
@@ -78,7 +91,8 @@ def main() -> None:
             f"{name:<10} {det.threshold_:>9.6f} {det.calibration_.ks_statistic:>6.3f} "
             f"{det.calibration_.empirical_far[0]:>7.3f} {fpr:>6.3f} "
             + " ".join(f"{f:>6.3f}" for f in flags)
-            + f"  {secs:7.1f}",
+            + f"  {secs:7.1f}  epochs {det.training_.best_epoch}"
+            + f" folds {list(det.training_.fold_best_epochs)}",
             flush=True,
         )
 

@@ -24,8 +24,14 @@ SelfOracle zoo, with widths reduced so that one frame costs at most a few MB of 
   the window ending at t (earlier frames padded by repeating the first frame).
 
 Training is seeded and deterministic on the CPU (Adam, shuffled mini-batches drawn from a seeded
-generator), shows a tqdm bar, holds out the last ``val_fraction`` of the frames (in recording
-order) for early stopping (``patience`` epochs) and calibration, and restores the best epoch.
+generator), shows a tqdm bar, early-stops on held-out frames (``patience`` epochs) and restores
+the best epoch. Without groups the last ``val_fraction`` of the frames (in recording order) are
+held out for early stopping and calibration. With ``fit(frames, groups=tracks)`` the default
+``val_split="crossfit"`` calibrates on *cross-track* errors: the tracks are dealt into
+``cv_folds`` folds, a model trained on the other folds scores every frame of each fold (early
+stopping on that fold), and the Gamma is fitted to these out-of-fold errors of every frame of
+every track (what an unseen track looks like); the returned model is then trained on all frames
+for the mean best epoch count of the folds.
 
 >>> import numpy as np, torch
 >>> _ = torch.set_num_threads(1)
@@ -100,8 +106,12 @@ class DetectorConfig(BaseModel):
     #: ``val_fraction`` of every group (e.g. track), ``group`` whole trailing groups, ``tail``
     #: the last ``val_fraction`` of the recording. Without groups all three mean ``tail``.
     #: ``blocks`` holds out every k-th block of ``val_block`` consecutive frames (k =
-    #: round(1/val_fraction)), spreading validation over the whole recording.
-    val_split: Literal["group_tail", "group", "tail", "blocks"] = "group_tail"
+    #: round(1/val_fraction)), spreading validation over the whole recording. ``crossfit``
+    #: (default) with groups: out-of-fold errors of every frame over ``cv_folds`` folds of whole
+    #: groups (see :meth:`Detector.fit`); without groups it means ``tail``.
+    val_split: Literal["crossfit", "group_tail", "group", "tail", "blocks"] = "crossfit"
+    #: Folds of whole groups for ``val_split="crossfit"`` (at most the number of groups).
+    cv_folds: int = Field(default=2, ge=2)
     val_block: int = Field(default=50, ge=1)
     patience: int = Field(default=5, ge=1)
     seed: int = 0
@@ -124,6 +134,9 @@ class TrainingSummary(BaseModel):
     seconds: float
     frames_sha256: str
     torch_version: str
+    #: ``crossfit`` only: folds used, and the best epoch of each fold's model.
+    cv_folds: int = 0
+    fold_best_epochs: tuple[int, ...] = ()
 
 
 class DetectorMeta(BaseModel):
@@ -379,14 +392,20 @@ class Detector:
     ) -> Detector:
         """Train on nominal frames (time-ordered ``(N, H, W, C)`` uint8); returns ``self``.
 
-        The last ``val_fraction`` of the frames are held out for early stopping; their errors
-        calibrate ``threshold_`` (Gamma at ``far``) and are kept in ``val_errors_``. With
-        ``groups`` (e.g. a track id per frame) and ``config.val_split``: ``group_tail`` (default)
-        holds out the last ``val_fraction`` of every group, so the calibration sees every kind
-        of track; ``group`` holds out the last ``round(val_fraction × n_groups)`` whole groups.
-        """
-        from tqdm.auto import tqdm
+        Without ``groups`` the last ``val_fraction`` of the frames are held out for early
+        stopping; their errors calibrate ``threshold_`` (Gamma at ``far``) and are kept in
+        ``val_errors_``. With ``groups`` (e.g. a track id per frame) and ``config.val_split``:
+        ``crossfit`` (default) calibrates on the out-of-fold errors of every frame over
+        ``cv_folds`` folds of whole groups (see :meth:`_fit_crossfit`; costs ``cv_folds``
+        extra trainings on part of the data), the calibration that transfers to unseen tracks;
+        ``group_tail`` holds out the last ``val_fraction`` of every group; ``group`` holds out
+        the last ``round(val_fraction × n_groups)`` whole groups.
 
+        Why crossfit: the error level varies strongly between stretches of a track and between
+        tracks, so a calibration set made of one stretch per track (``group_tail``) or of a few
+        whole tracks (``group``) misplaces θ on a new track; the out-of-fold errors cover every
+        stretch of every track, each scored by a model that never saw that track.
+        """
         cfg = self.config
         progress = self.progress if progress is None else progress
         arr = np.asarray(frames)
@@ -401,6 +420,11 @@ class Detector:
             except ValidationError as exc:
                 raise DetectorError(f"frames of shape {shape} do not fit: {exc}") from None
         n = len(arr)
+        start = time.perf_counter()
+        if cfg.val_split == "crossfit" and groups is not None:
+            g = self._check_groups(groups, n)
+            if len(dict.fromkeys(g.tolist())) >= 2:
+                return self._fit_crossfit(arr, g, progress, start)
         if cfg.val_split == "blocks":
             k = max(2, int(round(1 / cfg.val_fraction)))
             block = np.arange(n) // cfg.val_block
@@ -409,10 +433,8 @@ class Detector:
                 raise DetectorError(f"val_split='blocks': {n} frames give no validation block")
             arr = np.concatenate([arr[~is_val], arr[is_val]])
             n_val = int(is_val.sum())
-        elif groups is not None and cfg.val_split != "tail":
-            g = np.asarray(groups)
-            if g.shape != (n,):
-                raise DetectorError(f"groups must have one entry per frame ({n}), got {g.shape}")
+        elif groups is not None and cfg.val_split in ("group", "group_tail"):
+            g = self._check_groups(groups, n)
             order = list(dict.fromkeys(g.tolist()))
             if cfg.val_split == "group":
                 if len(order) < 2:
@@ -428,13 +450,125 @@ class Detector:
             arr = np.concatenate([arr[~is_val], arr[is_val]])
             n_val = int(is_val.sum())
         else:
+            if groups is not None:
+                self._check_groups(groups, n)
             n_val = max(1, int(round(n * cfg.val_fraction)))
         n_train = n - n_val
         if n_train < max(2, self.window) or n_val < 1:
             raise DetectorError(f"too few frames to train and validate: {n}")
-        start = time.perf_counter()
         x = self.preprocess(arr)
-        x_train, x_val = x[:n_train], x[n_train:]
+        x_val = x[n_train:]
+        net, losses, curve, best, best_epoch = self._train(
+            x[:n_train], x_val, cfg.epochs, progress, self.name
+        )
+        self.net_ = net
+        self._calibrate(self.errors_tensor(x_val).double().numpy())
+        self.training_ = TrainingSummary(
+            n_frames=n,
+            n_train=n_train,
+            n_val=n_val,
+            epochs_run=len(losses),
+            best_epoch=best_epoch,
+            best_val_error=best,
+            train_losses=tuple(losses),
+            val_errors=tuple(curve),
+            seconds=time.perf_counter() - start,
+            frames_sha256=_sha256_frames(arr),
+            torch_version=torch.__version__,
+        )
+        return self
+
+    @staticmethod
+    def _check_groups(groups: Sequence[int] | np.ndarray, n: int) -> np.ndarray:
+        g = np.asarray(groups)
+        if g.shape != (n,):
+            raise DetectorError(f"groups must have one entry per frame ({n}), got {g.shape}")
+        return g
+
+    def _fit_crossfit(
+        self, arr: np.ndarray, g: np.ndarray, progress: bool, start: float
+    ) -> Detector:
+        """``val_split="crossfit"``: calibrate on out-of-fold errors of whole groups.
+
+        Groups are dealt round-robin (in recording order) into ``k = min(cv_folds, n_groups)``
+        folds. For each fold a model trained on the other folds early-stops on the fold and
+        scores all of its frames; the Gamma is fitted to the pooled out-of-fold errors (every
+        frame of every group, each scored by a model that never saw its group). The returned
+        model is trained on all frames for the mean best epoch count of the fold models.
+        """
+        cfg = self.config
+        n = len(arr)
+        order = list(dict.fromkeys(g.tolist()))
+        k = min(cfg.cv_folds, len(order))
+        fold_of = {key: i % k for i, key in enumerate(order)}
+        fold = np.array([fold_of[v] for v in g.tolist()])
+        x = self.preprocess(arr)
+        oof = np.empty(n, dtype=np.float64)
+        best_epochs: list[int] = []
+        bests: list[float] = []
+        curves: list[list[float]] = []
+        for f in range(k):
+            held = torch.from_numpy(fold == f)
+            if int((~held).sum()) < max(2, self.window):
+                raise DetectorError(f"crossfit: fold {f} leaves too few training frames")
+            x_val = x[held]
+            net, _, curve, best, best_epoch = self._train(
+                x[~held], x_val, cfg.epochs, progress, f"{self.name} fold {f + 1}/{k}"
+            )
+            self.net_ = net
+            oof[fold == f] = self.errors_tensor(x_val).double().numpy()
+            best_epochs.append(best_epoch)
+            bests.append(best)
+            curves.append(curve)
+        epochs = max(1, int(round(float(np.mean(best_epochs)))))
+        net, losses, _, _, _ = self._train(x, None, epochs, progress, f"{self.name} all")
+        self.net_ = net
+        self._calibrate(oof)
+        m = min(len(c) for c in curves)
+        self.training_ = TrainingSummary(
+            n_frames=n,
+            n_train=n,
+            n_val=n,
+            epochs_run=len(losses),
+            best_epoch=epochs,
+            best_val_error=float(np.mean(bests)),
+            train_losses=tuple(losses),
+            val_errors=tuple(float(np.mean([c[i] for c in curves])) for i in range(m)),
+            seconds=time.perf_counter() - start,
+            frames_sha256=_sha256_frames(arr),
+            torch_version=torch.__version__,
+            cv_folds=k,
+            fold_best_epochs=tuple(best_epochs),
+        )
+        return self
+
+    def _calibrate(self, errs: np.ndarray) -> None:
+        cfg = self.config
+        self.val_errors_ = errs
+        try:
+            self.calibration_ = calibrate(errs, far=cfg.far)
+            self.threshold_ = self.calibration_.threshold(cfg.far)
+        except CalibrationError as exc:  # e.g. too few validation frames: no threshold_
+            warnings.warn(f"{self.name}: no threshold calibrated: {exc}", stacklevel=3)
+            self.calibration_, self.threshold_ = None, None
+
+    def _train(
+        self,
+        x_train: torch.Tensor,
+        x_val: torch.Tensor | None,
+        epochs: int,
+        progress: bool,
+        desc: str,
+    ) -> tuple[nn.Module, list[float], list[float], float, int]:
+        """Train a fresh net; early-stop on ``x_val`` (None: run all ``epochs``).
+
+        Returns the net (best epoch restored), train losses, validation curve, best validation
+        error and best epoch.
+        """
+        from tqdm.auto import tqdm
+
+        cfg = self.config
+        n_train = len(x_train)
         gen = torch.Generator().manual_seed(cfg.seed)
         net = self.build().train()
         opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
@@ -447,7 +581,7 @@ class Detector:
         best, best_state, best_epoch, bad = math.inf, None, 0, 0
         train_losses: list[float] = []
         val_errors: list[float] = []
-        bar = tqdm(range(cfg.epochs), desc=f"train {self.name}", disable=not progress, unit="ep")
+        bar = tqdm(range(epochs), desc=f"train {desc}", disable=not progress, unit="ep")
         for epoch in bar:
             net.train()
             perm = sample_ids[torch.randperm(len(sample_ids), generator=gen)]
@@ -463,6 +597,10 @@ class Detector:
                 count += len(ids)
             train_losses.append(total / max(count, 1))
             net.eval()
+            if x_val is None:
+                bar.set_postfix(loss=f"{train_losses[-1]:.5f}")
+                best_epoch = epoch + 1
+                continue
             self.net_ = net
             val = float(self.errors_tensor(x_val).mean())
             val_errors.append(val)
@@ -477,29 +615,7 @@ class Detector:
         bar.close()
         if best_state is not None:
             net.load_state_dict(best_state)
-        self.net_ = net.eval()
-        errs = self.errors_tensor(x_val).double().numpy()
-        self.val_errors_ = errs
-        try:
-            self.calibration_ = calibrate(errs, far=cfg.far)
-            self.threshold_ = self.calibration_.threshold(cfg.far)
-        except CalibrationError as exc:  # e.g. too few validation frames: no threshold_
-            warnings.warn(f"{self.name}: no threshold calibrated: {exc}", stacklevel=2)
-            self.calibration_, self.threshold_ = None, None
-        self.training_ = TrainingSummary(
-            n_frames=n,
-            n_train=n_train,
-            n_val=n_val,
-            epochs_run=len(train_losses),
-            best_epoch=best_epoch,
-            best_val_error=best,
-            train_losses=tuple(train_losses),
-            val_errors=tuple(val_errors),
-            seconds=time.perf_counter() - start,
-            frames_sha256=_sha256_frames(arr),
-            torch_version=torch.__version__,
-        )
-        return self
+        return net.eval(), train_losses, val_errors, best, best_epoch
 
     # ------------------------------------------------------------------ scoring
     def decision_function(self, frames: np.ndarray) -> np.ndarray:

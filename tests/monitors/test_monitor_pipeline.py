@@ -67,7 +67,9 @@ def test_groups_hold_out_whole_tracks(nominal: np.ndarray) -> None:
     det = make_detector("sae", epochs=1, val_fraction=0.4, val_split="group", progress=False, **PRE)
     det.fit(nominal[:200], groups=groups)
     assert det.training_.n_val == 80  # the last two groups in recording order (7 and 5)
-    tails = make_detector("sae", epochs=1, val_fraction=0.25, progress=False, **PRE)
+    tails = make_detector(
+        "sae", epochs=1, val_fraction=0.25, val_split="group_tail", progress=False, **PRE
+    )
     tails.fit(nominal[:200], groups=groups)
     assert tails.training_.n_val == 50  # the last 10 frames of each of the five groups
     blocks = make_detector(
