@@ -231,10 +231,17 @@ def ensure_monitor(
         return Monitor.load(folder)
     except Exception:  # noqa: BLE001 - missing or stale: train anew
         pass
+    import torch
+
     detector = make_detector(
         name, epochs=cfg.detector_epochs, far=cfg.threshold_far, progress=progress
     )
-    detector.fit(data["frames"], groups=data["track"])
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)  # training uses both cores; the loop runs single-threaded
+    try:
+        detector.fit(data["frames"], groups=data["track"])
+    finally:
+        torch.set_num_threads(threads)
     series = detector.val_errors_
     flt = ARFilter.fit(series, horizon=cfg.ar_horizon, mode=cfg.ar_mode)
     calibration = calibrate(_filtered(flt, series), far=cfg.threshold_far)
