@@ -30,8 +30,8 @@ held out for early stopping and calibration. With ``fit(frames, groups=tracks)``
 ``val_split="crossfit"`` calibrates on *cross-track* errors: the tracks are dealt into
 ``cv_folds`` folds, a model trained on the other folds scores every frame of each fold (early
 stopping on that fold), and the Gamma is fitted to these out-of-fold errors of every frame of
-every track (what an unseen track looks like); the returned model is then trained on all frames
-for the mean best epoch count of the folds.
+every track (what an unseen track looks like); fold models get the same optimiser-step budget as
+the returned model, which is then trained on all frames for the folds' mean best step count.
 
 >>> import numpy as np, torch
 >>> _ = torch.set_num_threads(1)
@@ -134,7 +134,8 @@ class TrainingSummary(BaseModel):
     seconds: float
     frames_sha256: str
     torch_version: str
-    #: ``crossfit`` only: folds used, and the best epoch of each fold's model.
+    #: ``crossfit`` only: folds used, and the best epoch of each fold's model (in passes over
+    #: that fold's training frames).
     cv_folds: int = 0
     fold_best_epochs: tuple[int, ...] = ()
 
@@ -495,6 +496,13 @@ class Detector:
         scores all of its frames; the Gamma is fitted to the pooled out-of-fold errors (every
         frame of every group, each scored by a model that never saw its group). The returned
         model is trained on all frames for the mean best epoch count of the fold models.
+
+        Fold models get the final model's optimiser-step budget: ``epochs`` (and ``patience``)
+        count passes over all ``n`` frames, i.e. ``epochs · n / n_fold`` passes over a fold's
+        ``n_fold`` training frames, and a fold's best epoch converts back the same way. With a
+        fixed epoch count a fold model (half the frames for two folds) would take half the
+        steps; short of convergence its errors are then higher than the deployed model's and θ
+        too high (measured: held-out FPR ≈ 0 at FAR 0.05 on testbed tracks).
         """
         cfg = self.config
         n = len(arr)
@@ -505,6 +513,7 @@ class Detector:
         x = self.preprocess(arr)
         oof = np.empty(n, dtype=np.float64)
         best_epochs: list[int] = []
+        best_steps: list[float] = []  # best epoch of each fold, in passes over all n frames
         bests: list[float] = []
         curves: list[list[float]] = []
         for f in range(k):
@@ -512,15 +521,24 @@ class Detector:
             if int((~held).sum()) < max(2, self.window):
                 raise DetectorError(f"crossfit: fold {f} leaves too few training frames")
             x_val = x[held]
+            # the same optimiser-step budget as the final model: its passes over all n frames
+            # are worth n / n_fit passes over this fold's n_fit training frames
+            ratio = n / int((~held).sum())
             net, _, curve, best, best_epoch = self._train(
-                x[~held], x_val, cfg.epochs, progress, f"{self.name} fold {f + 1}/{k}"
+                x[~held],
+                x_val,
+                max(1, round(cfg.epochs * ratio)),
+                progress,
+                f"{self.name} fold {f + 1}/{k}",
+                patience=max(1, math.ceil(cfg.patience * ratio)),
             )
             self.net_ = net
             oof[fold == f] = self.errors_tensor(x_val).double().numpy()
             best_epochs.append(best_epoch)
+            best_steps.append(best_epoch / ratio)
             bests.append(best)
             curves.append(curve)
-        epochs = max(1, int(round(float(np.mean(best_epochs)))))
+        epochs = max(1, int(round(float(np.mean(best_steps)))))
         net, losses, _, _, _ = self._train(x, None, epochs, progress, f"{self.name} all")
         self.net_ = net
         self._calibrate(oof)
@@ -559,6 +577,7 @@ class Detector:
         epochs: int,
         progress: bool,
         desc: str,
+        patience: int | None = None,
     ) -> tuple[nn.Module, list[float], list[float], float, int]:
         """Train a fresh net; early-stop on ``x_val`` (None: run all ``epochs``).
 
@@ -610,7 +629,7 @@ class Detector:
                 best_state = copy.deepcopy(net.state_dict())
             else:
                 bad += 1
-                if bad >= cfg.patience:
+                if bad >= (cfg.patience if patience is None else patience):
                     break
         bar.close()
         if best_state is not None:

@@ -11,10 +11,13 @@ from deepguard.monitors import make_detector
 
 @pytest.fixture(scope="module")
 def tracks() -> tuple[np.ndarray, np.ndarray]:
-    """Five "tracks" of 40 frames in recording order; the third one is foggy (unlike the rest)."""
-    parts = [road_frames(40, seed=s) for s in range(5)]
+    """Four "tracks" of 50 frames in recording order; the third one is foggy (unlike the rest).
+
+    Dealt round-robin into two folds ({4, 2} and {9, 7}), each fold model trains on half.
+    """
+    parts = [road_frames(50, seed=s) for s in range(4)]
     parts[2] = fog(parts[2], 0.5)
-    return np.concatenate(parts), np.repeat([4, 9, 2, 7, 1], 40)
+    return np.concatenate(parts), np.repeat([4, 9, 2, 7], 50)
 
 
 def _fit(frames: np.ndarray, groups: np.ndarray | None, **options: object):
@@ -28,12 +31,14 @@ def test_crossfit_is_the_default_and_calibrates_on_every_frame(tracks) -> None:
     t = det.training_
     assert det.config.val_split == "crossfit"
     assert t.cv_folds == det.config.cv_folds == len(t.fold_best_epochs)
-    assert all(1 <= e <= det.config.epochs for e in t.fold_best_epochs)
+    # fold models get the final model's step budget: epochs · n / n_fold passes (each fold model
+    # trains on 100 of the 200 frames: twice the passes); the final model the mean in full passes
+    assert all(1 <= e <= 2 * det.config.epochs for e in t.fold_best_epochs)
     # every frame of every track contributes one out-of-fold error to the Gamma fit
     assert det.val_errors_.shape == (len(frames),) and det.calibration_.n == len(frames)
     assert np.all(det.val_errors_ > 0)
     assert t.n_train == len(frames)  # the returned model is trained on all frames
-    assert t.epochs_run == t.best_epoch == round(np.mean(t.fold_best_epochs))
+    assert t.epochs_run == t.best_epoch == max(1, round(np.mean(t.fold_best_epochs) / 2))
     assert det.threshold_ == pytest.approx(det.calibration_.threshold(0.05))
 
 
