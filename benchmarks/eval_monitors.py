@@ -87,12 +87,24 @@ def main() -> None:
         secs = time.perf_counter() - t0
         fpr = float(det.predict(test).mean())
         flags = [float(det.predict(perturbed[k]).mean()) for k in kinds]
+        oof = ""
+        if det.val_errors_ is not None and len(det.val_errors_) == len(train):
+            # leave-tracks-out check inside the training set: each training track's
+            # out-of-fold FPR at θ (its frames scored by a model that never saw it)
+            per = [
+                float(np.mean(det.val_errors_[train_groups == g] > det.threshold_))
+                for g in np.unique(train_groups)
+            ]
+            oof = (
+                f"  oof track FPR min/median/max {min(per):.3f}/{np.median(per):.3f}/{max(per):.3f}"
+            )
         print(
             f"{name:<10} {det.threshold_:>9.6f} {det.calibration_.ks_statistic:>6.3f} "
             f"{det.calibration_.empirical_far[0]:>7.3f} {fpr:>6.3f} "
             + " ".join(f"{f:>6.3f}" for f in flags)
             + f"  {secs:7.1f}  epochs {det.training_.best_epoch}"
-            + f" folds {list(det.training_.fold_best_epochs)}",
+            + f" folds {list(det.training_.fold_best_epochs)}"
+            + oof,
             flush=True,
         )
 
