@@ -99,6 +99,12 @@ class CampaignConfig(BaseModel):
         return [(s, track) for s in settings for track in self.test_tracks]
 
 
+def demo_config() -> CampaignConfig:
+    """``deepguard demo``: DAVE-2; VAE, denoising and deep AE scored side by side with
+    SelfOracle and DeepRoad; guarded runs with the paper's best detector, the VAE."""
+    return CampaignConfig(guarded_detectors=("vae",))
+
+
 def quick_demo_config() -> CampaignConfig:
     """The reduced demo that CI runs (``deepguard demo --quick``)."""
     return CampaignConfig(

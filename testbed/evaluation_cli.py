@@ -63,9 +63,9 @@ def _run(cfg: Any, out: str | None, cache: str | None, progress: bool) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """The main job."""
-    from .evaluation import CampaignConfig, quick_demo_config
+    from .evaluation import demo_config, quick_demo_config
 
-    cfg = quick_demo_config() if args.quick else CampaignConfig()
+    cfg = quick_demo_config() if args.quick else demo_config()
     return _run(cfg, args.out, args.cache, not args.no_progress)
 
 
