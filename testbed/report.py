@@ -90,7 +90,7 @@ def _plots(results: dict[str, Any], series: dict[str, Any], out: Path) -> list[s
             xlabel="step",
             ylabel="score",
             title=f"Guarded {ads} with {det}: score and level "
-            "(green N, yellow L1, orange L2, red L3)",
+            "(green N, yellow L1, orange L2, red L3, blue: the human drives)",
         )
         fig.tight_layout()
         name = f"score-levels-{ads}-{det}.png"
