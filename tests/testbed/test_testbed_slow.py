@@ -1,5 +1,6 @@
-"""End-to-end acceptance runs (``pytest -m slow``); they use the cache (``runs/cache``):
-``deepguard collect && deepguard train-ads --model dave2`` first, else they are skipped."""
+"""End-to-end acceptance runs (``pytest -m slow``). They use the trained DAVE-2 in the cache
+(``runs/cache``) and, when it is missing, collect the nominal data and train it first (a few
+minutes on 2 cores), so they never skip."""
 
 from __future__ import annotations
 
@@ -12,12 +13,18 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def dave2():
-    from deepguard.testbed.models import ADSDriver
+    from deepguard.testbed.data import collect, load_dataset
+    from deepguard.testbed.models import ADSDriver, train_ads
 
     try:
         return ADSDriver.load("dave2")
-    except ArtifactMissing as exc:
-        pytest.skip(str(exc))
+    except ArtifactMissing:
+        try:
+            data = load_dataset()
+        except ArtifactMissing:
+            data = collect(progress=False)
+        train_ads("dave2", data, progress=False)
+        return ADSDriver.load("dave2")
 
 
 def test_dave2_nominal_success_on_unseen_tracks(dave2) -> None:
