@@ -16,6 +16,7 @@ import platform
 import random
 import statistics
 import time
+from importlib.metadata import version
 
 from deepguard.enforcer import Enforcer, compile_spec
 from deepguard.specs import load_spec, shipped_spec_path
@@ -81,7 +82,7 @@ def main() -> None:
     ours_med, theirs_med = statistics.median(ours), statistics.median(theirs)
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-        f"Python {platform.python_version()}, rtamt {getattr(rtamt, '__version__', '?')}"
+        f"Python {platform.python_version()}, rtamt {version('rtamt')}"
     )
     print(f"trace: {args.steps} steps ({len(enforcer.audit)} audited decisions)")
     print(
