@@ -319,6 +319,20 @@ def _drive_cell(
     return summary
 
 
+def _drive_runs(
+    store: CellStore, prefix: str, cfg: CampaignConfig, progress: bool, **drive: Any
+) -> list[tuple[AnomalySetting | None, int, str]]:
+    """Drive (or reuse) every run of ``cfg.runs`` under ``prefix``; (setting, track, key)."""
+    from tqdm import tqdm
+
+    keys = []
+    for setting, track in tqdm(cfg.runs, desc=f"{prefix} runs", disable=not progress):
+        key = f"{prefix}/{setting.label if setting else 'nominal'}/track{track}"
+        _drive_cell(store, key, setting=setting, track=track, cfg=cfg, **drive)
+        keys.append((setting, track, key))
+    return keys
+
+
 def _errors_cell(store: CellStore, key: str, run_key: str, scorer: Any) -> np.ndarray:
     """Raw per-frame errors of one detector on one recorded run (cached)."""
     path = store.root / key / "errors.npy"
@@ -449,7 +463,6 @@ def run_campaign(
 ) -> dict[str, Any]:
     """Run (or resume) a campaign; writes ``results.json``, ``report.md`` and plots to ``out``."""
     import torch
-    from tqdm import tqdm
 
     from deepguard.enforcer import Enforcer, compile_spec
     from deepguard.specs import load_spec, shipped_spec_path
@@ -479,25 +492,13 @@ def run_campaign(
     for ads in cfg.ads:
         driver = ensure_ads(ads, data, cfg, cache_path, progress)
         monitors = {d: ensure_monitor(d, data, cfg, cache_path, progress) for d in cfg.detectors}
-        run_keys = []
-        bar = tqdm(cfg.runs, desc=f"{ads}: unguarded runs", disable=not progress)
-        for setting, track in bar:
-            label = setting.label if setting else "nominal"
-            key = f"unguarded/{ads}/{label}/track{track}"
-            _drive_cell(
-                store,
-                key,
-                ads=ads,
-                driver=driver,
-                setting=setting,
-                track=track,
-                cfg=cfg,
-                save_frames=True,
-            )
-            run_keys.append((setting, track, key))
+        run_keys = _drive_runs(
+            store, f"unguarded/{ads}", cfg, progress, ads=ads, driver=driver, save_frames=True
+        )
         logs = {key: _read_run(store.root / key / "run.csv") for _, _, key in run_keys}
         flags = {key: np.asarray(logs[key]["misbehaviour"], int).astype(bool) for key in logs}
         scorers: dict[str, tuple[Any, float, float]] = {}
+        dg_scores: dict[str, dict[str, np.ndarray]] = {}
         for name, mon in monitors.items():
             scorers[name] = (
                 mon.detector.decision_function,
@@ -520,10 +521,8 @@ def run_campaign(
                 approaches["DeepRoad"] = (errors, theta_dg)
             else:
                 flt = monitors[name].filter
-                approaches["DeepGuard"] = (
-                    {k: _filtered(flt, e) for k, e in errors.items()},
-                    theta_dg,
-                )
+                dg_scores[name] = {k: _filtered(flt, e) for k, e in errors.items()}
+                approaches["DeepGuard"] = (dg_scores[name], theta_dg)
                 approaches["SelfOracle"] = (
                     {k: _window_max(e, cfg.selforacle_window) for k, e in errors.items()},
                     theta_so,
@@ -556,39 +555,21 @@ def run_campaign(
         for name in guarded_dets:
             monitor = monitors[name]
             enforcer = Enforcer(automaton, bands=monitor.bands)
-            g_logs = {}
-            bar = tqdm(cfg.runs, desc=f"{ads}/{name}: guarded runs", disable=not progress)
-            for setting, track in bar:
-                label = setting.label if setting else "nominal"
-                key = f"guarded/{ads}/{name}/{label}/track{track}"
-                _drive_cell(
-                    store,
-                    key,
-                    ads=ads,
-                    driver=driver,
-                    setting=setting,
-                    track=track,
-                    cfg=cfg,
-                    monitor=monitor,
-                    enforcer=enforcer,
-                    detector=name,
-                    threshold=monitor.bands.cuts[0],
-                )
-                g_logs[(setting, track)] = _read_run(store.root / key / "run.csv")
-            dg = next(
-                r
-                for r in table4
-                if r["approach"] == "DeepGuard" and r["ads"] == ads and r["detector"] == name
+            g_keys = _drive_runs(
+                store,
+                f"guarded/{ads}/{name}",
+                cfg,
+                progress,
+                ads=ads,
+                driver=driver,
+                monitor=monitor,
+                enforcer=enforcer,
+                detector=name,
+                threshold=monitor.bands.cuts[0],
             )
-            pred_scores = {
-                k: _filtered(
-                    monitor.filter, np.load(store.root / f"errors/{ads}/{name}/{k}" / "errors.npy")
-                )
-                for _, _, k in run_keys
-            }
-            predicted = [
-                bool(np.any(pred_scores[k] >= dg["threshold"])) for s, _, k in run_keys if s
-            ]
+            g_logs = {(s, t): _read_run(store.root / k / "run.csv") for s, t, k in g_keys}
+            theta = monitor.bands.cuts[0]  # DeepGuard's Table 4 threshold for this detector
+            predicted = [bool(np.any(dg_scores[name][k] >= theta)) for s, _, k in run_keys if s]
             unguarded = [logs[k] for s, _, k in run_keys if s]
             guarded = [g_logs[(s, t)] for s, t, _ in run_keys if s]
             nominal_guarded = [g_logs[(s, t)] for s, t, _ in run_keys if not s]
