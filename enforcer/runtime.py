@@ -96,7 +96,6 @@ class Enforcer:
         self._modes = tuple(s.mode for s in automaton.states)
         self._zones = automaton.zones
         self._n_zones = len(automaton.zones)
-        self._zone_of = bands.zone_of if bands is not None else None
         self._cuts = tuple(bands.cuts) if bands is not None else None
         # one cell per (state, symbol): next state, edit, intervened?, reason, the next state's
         # name/level/mode, and the throttle cap / brake floor to apply
@@ -152,11 +151,11 @@ class Enforcer:
                 return verdict, False, ""
             return 0, True, f"band index {verdict} out of range"
         if isinstance(verdict, float):  # a score (numpy floats included)
-            if self._zone_of is None:
+            if self._cuts is None:
                 return 0, True, "a score was given but the enforcer has no band thresholds"
             if verdict != verdict or verdict in (math.inf, -math.inf):
                 return 0, True, f"non-finite score {verdict}"
-            return self._zone_of(verdict), False, ""
+            return bisect_right(self._cuts, verdict), False, ""
         if isinstance(verdict, Verdict):
             band = verdict.band
             if verdict.fault:
