@@ -23,7 +23,8 @@ import torch
 
 from deepguard.monitors import DETECTORS, make_detector
 from deepguard.testbed.anomalies import AnomalyConfig, AnomalyInjector, Ramp
-from deepguard.testbed.data import load_dataset
+from deepguard.testbed.data import CollectConfig, collect, load_dataset
+from deepguard.testbed.errors import ArtifactMissing
 
 
 def inject(frames: np.ndarray, kind: str) -> np.ndarray:
@@ -51,6 +52,14 @@ def main() -> None:
         "--drop-last", type=int, default=0, help="drop the last tracks entirely (inner check)"
     )
     ap.add_argument("--max-train", type=int, default=0, help="cap on training frames (0: all)")
+    ap.add_argument(
+        "--test-seeds",
+        type=int,
+        nargs="*",
+        default=[],
+        help="unseen tracks (>= 1000) to collect held-out nominal frames on; then every track "
+        "of the dataset trains and --holdout is ignored",
+    )
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     data = load_dataset(args.tag)
@@ -59,13 +68,25 @@ def main() -> None:
         keep = ~np.isin(track, np.unique(track)[-args.drop_last :])
         frames, track = frames[keep], track[keep]
     tracks = np.unique(track)
-    held = np.isin(track, tracks[-args.holdout :])
-    train, test, train_groups = frames[~held], frames[held], track[~held]
+    if args.test_seeds:
+        test_tag = "heldout-" + "-".join(map(str, args.test_seeds))
+        try:
+            test = load_dataset(test_tag)["frames"]
+        except ArtifactMissing:
+            test = collect(
+                CollectConfig(seeds=tuple(args.test_seeds), tag=test_tag), progress=False
+            )["frames"]
+        train, train_groups = frames, track
+        held_names = list(args.test_seeds)
+    else:
+        held = np.isin(track, tracks[-args.holdout :])
+        train, test, train_groups = frames[~held], frames[held], track[~held]
+        held_names = tracks[-args.holdout :].tolist()
     if args.max_train:
         train, train_groups = train[: args.max_train], train_groups[: args.max_train]
     print(
-        f"train {len(train)} frames ({len(tracks) - args.holdout} tracks), "
-        f"held-out {len(test)} frames (tracks {tracks[-args.holdout :].tolist()})"
+        f"train {len(train)} frames ({len(np.unique(train_groups))} tracks), "
+        f"held-out {len(test)} frames (tracks {held_names})"
     )
     kinds = ("fog", "rain", "snow", "night")
     perturbed = {k: inject(test, k) for k in kinds}

@@ -16,8 +16,8 @@ SelfOracle zoo, with widths reduced so that one frame costs at most a few MB of 
 - ``vae``: D → 256 (ReLU) → μ, log σ² (latent 16) → 256 (ReLU) → D (sigmoid); loss = eq. 5 MSE
   + ``beta``·KL/D (SelfOracle's VAE drops the KL term; set ``beta=0`` for that); scoring uses
   the mean μ (no sampling), so scores are deterministic.
-- ``cae``: conv 3→32→16→8 (3×3, stride 2, ReLU), decoder mirrored with nearest upsampling back
-  to the exact stage sizes and 3×3 convs, sigmoid output.
+- ``cae``: conv 3→32→16→8 (3×3, stride 2, ReLU), decoder mirrored with 3×3 stride-2
+  transposed convs 8→16→32→3 back to the exact stage sizes, sigmoid output.
 - ``lstm``: sequence autoencoder over windows of ``window`` frames (default 5): each frame
   D → 128 (ReLU), LSTM encoder (hidden 64), the last state repeated ``window`` times into an LSTM
   decoder (hidden 64), then 64 → D (sigmoid). The error of frame t is eq. 5 for the last frame of
@@ -54,7 +54,6 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from torch import nn
 
@@ -194,6 +193,14 @@ class _VAE(nn.Module):
 
 
 class _ConvAE(nn.Module):
+    """Conv encoder (3×3, stride 2) and a mirrored transposed-conv decoder.
+
+    Each decoder stage is a 3×3 transposed convolution with stride 2 whose ``output_padding``
+    restores the exact size of the matching encoder stage (odd sizes included), so the output
+    has the input's shape without cropping. (Nearest upsampling + conv, the Keras idiom, costs
+    about 5× more per training step on a CPU for the same receptive field.)
+    """
+
     def __init__(self, shape: tuple[int, int, int], channels: Sequence[int]) -> None:
         super().__init__()
         c, h, w = shape
@@ -206,21 +213,18 @@ class _ConvAE(nn.Module):
             sizes.append((h, w))
             prev = ch
         self.encoder = nn.Sequential(*enc)
-        self.sizes = sizes
         outs = [*channels[::-1][1:], c]
-        self.dec = nn.ModuleList()
-        for ch in outs:
-            self.dec.append(nn.Conv2d(prev, ch, 3, padding=1))
+        dec: list[nn.Module] = []
+        for i, ch in enumerate(outs):
+            (hi, wi), (ho, wo) = sizes[-1 - i], sizes[-2 - i]
+            pad = (ho - (2 * hi - 1), wo - (2 * wi - 1))
+            dec.append(nn.ConvTranspose2d(prev, ch, 3, stride=2, padding=1, output_padding=pad))
+            dec.append(nn.Sigmoid() if i == len(outs) - 1 else nn.ReLU())
             prev = ch
+        self.decoder = nn.Sequential(*dec)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = self.encoder(x)
-        n = len(self.dec)
-        for i, conv in enumerate(self.dec):
-            y = F.interpolate(y, size=self.sizes[-2 - i], mode="nearest")
-            y = conv(y)
-            y = torch.sigmoid(y) if i == n - 1 else F.relu(y)
-        return y
+        return self.decoder(self.encoder(x))
 
 
 class _LSTMAE(nn.Module):

@@ -25,7 +25,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .metrics import RunTrace, WindowProtocol, evaluate, ttm_curve
+from .metrics import RunTrace, WindowProtocol, evaluate, frame_metrics, ttm_curve
 
 APPROACHES = ("DeepGuard", "SelfOracle", "DeepRoad")
 
@@ -531,6 +531,7 @@ def run_campaign(
                 anomalous = [RunTrace(scores[k], flags[k]) for s, _, k in run_keys if s]
                 nominal = [RunTrace(scores[k], flags[k]) for s, _, k in run_keys if not s]
                 m = evaluate(anomalous, nominal, theta, cfg.protocol)
+                per_frame = frame_metrics(anomalous, nominal, theta, cfg.protocol)
                 table4.append(
                     {
                         "approach": approach,
@@ -538,6 +539,7 @@ def run_campaign(
                         "detector": name,
                         "threshold": theta,
                         **m.as_row(),
+                        "auc_prc_frames": per_frame.auc_prc,
                     }
                 )
                 for row in ttm_curve(anomalous, nominal, theta, cfg.protocol):

@@ -15,6 +15,7 @@ T4_COLUMNS = (
     "ads",
     "detector",
     "auc_prc",
+    "auc_prc_frames",
     "tp",
     "fp",
     "tn",
@@ -133,6 +134,45 @@ def _plots(results: dict[str, Any], series: dict[str, Any], out: Path) -> list[s
     return written
 
 
+def _verdict(a: float | None, b: float | None, digits: int = 3) -> str:
+    if a is None or b is None or math.isnan(a) or math.isnan(b):
+        return "n/a"
+    a, b = round(a, digits), round(b, digits)
+    return "tie" if a == b else ("DeepGuard higher" if a > b else "SelfOracle higher")
+
+
+def comparison_lines(table4: list[dict[str, Any]], ttm: list[dict[str, Any]]) -> list[str]:
+    """One line per ADS × detector: DeepGuard against SelfOracle, same detector, same frames.
+
+    >>> pairs = (("DeepGuard", 0.9), ("SelfOracle", 0.8))
+    >>> rows = [{"approach": a, "ads": "d", "detector": "v", "auc_prc": 1.0,
+    ...          "auc_prc_frames": f, "tpr": 1.0} for a, f in pairs]
+    >>> comparison_lines(rows, [])[2]
+    '- d / v: AUC-PRC windows 1.000 vs 1.000 (tie), frames 0.900 vs 0.800 (DeepGuard higher)'
+    """
+    rows = {(r["approach"], r["ads"], r["detector"]): r for r in table4}
+    curve = {(r["approach"], r["ads"], r["detector"], r["ttm_seconds"]): r["tpr"] for r in ttm}
+    longest = max((r["ttm_seconds"] for r in ttm), default=None)
+    lines = ["DeepGuard against SelfOracle (same detector, same recorded frames):", ""]
+    for (approach, ads, det), dg in rows.items():
+        so = rows.get(("SelfOracle", ads, det))
+        if approach != "DeepGuard" or so is None:
+            continue
+        text = (
+            f"- {ads} / {det}: AUC-PRC windows {dg['auc_prc']:.3f} vs {so['auc_prc']:.3f} "
+            f"({_verdict(dg['auc_prc'], so['auc_prc'])}), frames "
+            f"{dg['auc_prc_frames']:.3f} vs {so['auc_prc_frames']:.3f} "
+            f"({_verdict(dg['auc_prc_frames'], so['auc_prc_frames'])})"
+        )
+        if longest is not None:
+            a = curve.get(("DeepGuard", ads, det, longest))
+            b = curve.get(("SelfOracle", ads, det, longest))
+            if a is not None and b is not None:
+                text += f"; TPR {longest:g} s before the misbehaviour {a:.2f} vs {b:.2f}"
+        lines.append(text)
+    return lines
+
+
 def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> Path:
     """Write ``report.md`` (tables + plots) to ``out``; returns its path."""
     plots = _plots(results, series, out)
@@ -150,7 +190,11 @@ def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> 
         "",
         "DeepGuard: AR-filtered reconstruction error vs θ from a Gamma fit of the filtered "
         "nominal series. SelfOracle: window maximum of raw errors vs θ from a Gamma fit of raw "
-        "nominal errors. DeepRoad: " + meta["deeproad_features"] + ".",
+        "nominal errors. DeepRoad: " + meta["deeproad_features"] + ". `auc_prc` scores each "
+        "window by its maximum (SelfOracle's protocol); `auc_prc_frames` takes every frame of "
+        "an anomaly window as a positive and every nominal frame as a negative.",
+        "",
+        *comparison_lines(results["table4"], results.get("ttm", [])),
         "",
         "## Table 5 — prevention (guarded runs, same seeds and ramps)",
         "",
