@@ -354,6 +354,60 @@ def _window_max(errors: np.ndarray, window: int) -> np.ndarray:
     return np.array([flt.update(float(e)) for e in errors], dtype=np.float64)
 
 
+def score_by_outcome(
+    ads: str,
+    detector: str,
+    run_keys: list[tuple[AnomalySetting | None, int, str]],
+    scores: dict[str, np.ndarray],
+    flags: dict[str, np.ndarray],
+    cuts: tuple[float, ...],
+) -> list[dict[str, Any]]:
+    """Per anomaly setting: how high DeepGuard's score got in the unguarded runs the ADS
+    survived versus, in the runs where it misbehaved, before the first misbehaviour.
+
+    This is what decides whether graded levels can spare the survivors: a guard can only let a
+    car drive on through an anomaly the ADS copes with if such runs score below the runs that
+    end in a misbehaviour.
+
+    >>> s = AnomalySetting(kind="fog")
+    >>> keys = [(s, 1, "a"), (s, 2, "b"), (None, 3, "c")]
+    >>> scores = {"a": np.array([0.1, 0.5, 0.2]), "b": np.array([0.1, 0.9, 0.3]),
+    ...           "c": np.zeros(3)}
+    >>> flags = {"a": np.array([0, 0, 0], bool), "b": np.array([0, 0, 1], bool),
+    ...          "c": np.zeros(3, bool)}
+    >>> row, = score_by_outcome("dave2", "vae", keys, scores, flags, (0.3, 0.6))
+    >>> row["runs"], row["misbehaved"], row["survived_max"], row["misbehaved_max_before"]
+    (2, 1, 0.5, 0.9)
+    >>> row["survived_above_top_band"]
+    0
+    """
+    rows = []
+    settings = sorted({s.label for s, _, _ in run_keys if s})
+    for label in settings:
+        keys = [k for s, _, k in run_keys if s and s.label == label]
+        survived, failed = [], []
+        for k in keys:
+            onsets = np.flatnonzero(flags[k])
+            if len(onsets) == 0:
+                survived.append(float(np.max(scores[k])))
+            elif onsets[0] > 0:
+                failed.append(float(np.max(scores[k][: onsets[0]])))
+        rows.append(
+            {
+                "ads": ads,
+                "detector": detector,
+                "anomaly": label,
+                "runs": len(keys),
+                "misbehaved": len(keys) - len(survived),
+                "survived_max": float(np.median(survived)) if survived else None,
+                "misbehaved_max_before": float(np.median(failed)) if failed else None,
+                "survived_above_top_band": int(sum(v >= cuts[-1] for v in survived)),
+                "top_band": float(cuts[-1]),
+            }
+        )
+    return rows
+
+
 # --------------------------------------------------------------------------- prevention
 def _distance_km(log: dict[str, np.ndarray], fps: float) -> float:
     return float(np.nansum(np.asarray(log["speed"], float)) / fps / 1000.0)
@@ -488,6 +542,7 @@ def run_campaign(
     table4: list[dict[str, Any]] = []
     table5: list[dict[str, Any]] = []
     curves: list[dict[str, Any]] = []
+    outcomes: list[dict[str, Any]] = []
     series: dict[str, Any] = {}
     for ads in cfg.ads:
         driver = ensure_ads(ads, data, cfg, cache_path, progress)
@@ -522,6 +577,9 @@ def run_campaign(
             else:
                 flt = monitors[name].filter
                 dg_scores[name] = {k: _filtered(flt, e) for k, e in errors.items()}
+                outcomes += score_by_outcome(
+                    ads, name, run_keys, dg_scores[name], flags, monitors[name].bands.cuts
+                )
                 approaches["DeepGuard"] = (dg_scores[name], theta_dg)
                 approaches["SelfOracle"] = (
                     {k: _window_max(e, cfg.selforacle_window) for k, e in errors.items()},
@@ -599,6 +657,7 @@ def run_campaign(
         "table4": table4,
         "table5": table5,
         "ttm": curves,
+        "score_by_outcome": outcomes,
         "meta": _meta(cfg, time.perf_counter() - t0),
     }
     (out / "results.json").write_text(json.dumps(_finite(results), indent=1))
@@ -606,6 +665,39 @@ def run_campaign(
 
     write_report(results, series, out)
     return results
+
+
+#: The keys every ``results.json`` carries (issue 5), per table row and in ``meta``.
+RESULT_KEYS: dict[str, tuple[str, ...]] = {
+    "table4": (
+        "approach", "ads", "detector", "auc_prc", "auc_prc_frames", "tp", "fp", "tn", "fn",
+        "tpr", "fpr", "f1", "precision",
+    ),
+    "table5": (
+        "ads", "detector", "predicted_pct", "prevented_pct", "prevented_on_road_pct",
+        "prevented_by_handover_pct", "not_prevented_pct", "nominal_interventions_per_km",
+        "needless_edit_pct",
+    ),
+    "meta": (
+        "train_tracks", "test_tracks", "anomalies", "fps", "threshold_far", "seconds", "versions",
+    ),
+}  # fmt: skip
+
+
+def missing_result_keys(results: dict[str, Any]) -> list[str]:
+    """What a ``results.json`` lacks of :data:`RESULT_KEYS` (empty: complete).
+
+    >>> missing_result_keys({"table4": [{"approach": "DeepGuard"}], "table5": [], "meta": {}})[:2]
+    ['table4[0].ads', 'table4[0].detector']
+    """
+    missing: list[str] = []
+    for table in ("table4", "table5"):
+        if table not in results:
+            missing.append(table)
+        for i, row in enumerate(results.get(table, [])):
+            missing += [f"{table}[{i}].{k}" for k in RESULT_KEYS[table] if k not in row]
+    meta = results.get("meta", {})
+    return missing + [f"meta.{k}" for k in RESULT_KEYS["meta"] if k not in meta]
 
 
 def _finite(obj: Any) -> Any:

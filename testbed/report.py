@@ -41,18 +41,23 @@ T5_COLUMNS = (
 
 
 def _cell(value: Any) -> str:
+    if value is None:
+        return "–"
     if isinstance(value, float):
-        return "–" if not math.isfinite(value) else f"{value:.3f}"
+        if not math.isfinite(value):
+            return "–"
+        # scores (reconstruction errors) are small: keep 3 significant digits for them
+        return f"{value:.3g}" if 0 < abs(value) < 0.1 else f"{value:.3f}"
     return str(value)
 
 
 def markdown_table(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
     """A GitHub-flavoured markdown table of ``rows``.
 
-    >>> print(markdown_table([{"a": 1, "b": 0.5}], ("a", "b")))
-    | a | b |
-    |---|---|
-    | 1 | 0.500 |
+    >>> print(markdown_table([{"a": 1, "b": 0.5, "c": 0.00681}], ("a", "b", "c")))
+    | a | b | c |
+    |---|---|---|
+    | 1 | 0.500 | 0.00681 |
     """
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for row in rows:
@@ -134,6 +139,19 @@ def _plots(results: dict[str, Any], series: dict[str, Any], out: Path) -> list[s
     return written
 
 
+OUTCOME_COLUMNS = (
+    "ads",
+    "detector",
+    "anomaly",
+    "runs",
+    "misbehaved",
+    "survived_max",
+    "misbehaved_max_before",
+    "survived_above_top_band",
+    "top_band",
+)
+
+
 def _verdict(a: float | None, b: float | None, digits: int = 3) -> str:
     if a is None or b is None or math.isnan(a) or math.isnan(b):
         return "n/a"
@@ -167,7 +185,7 @@ def comparison_lines(table4: list[dict[str, Any]], ttm: list[dict[str, Any]]) ->
         if longest is not None:
             a = curve.get(("DeepGuard", ads, det, longest))
             b = curve.get(("SelfOracle", ads, det, longest))
-            if a is not None and b is not None:
+            if a is not None and b is not None and math.isfinite(a) and math.isfinite(b):
                 text += f"; TPR {longest:g} s before the misbehaviour {a:.2f} vs {b:.2f}"
         lines.append(text)
     return lines
@@ -201,6 +219,19 @@ def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> 
         markdown_table(results["table5"], T5_COLUMNS),
         "",
     ]
+    if results.get("score_by_outcome"):
+        lines += [
+            "### DeepGuard's score in the unguarded runs, by outcome",
+            "",
+            "Median over runs of the highest filtered score: in runs the ADS survived, and in "
+            "runs where it misbehaved, before the first misbehaviour. A survivor scoring above "
+            "the top band (B3) is stopped by the guard (a needless edit); where survivors of one "
+            "anomaly score above the runs that fail under another, no placement of the bands "
+            "can spare them without also missing those failures.",
+            "",
+            markdown_table(results["score_by_outcome"], OUTCOME_COLUMNS),
+            "",
+        ]
     for name in plots:
         lines += [f"![{name}]({name})", ""]
     path = out / "report.md"

@@ -132,3 +132,18 @@ def test_edit_without_a_non_nominal_verdict_is_flagged() -> None:
     assert edits_without_cause(stale, recover_after=25) == 40 - 26
     uncaused = log(5, band=["N"] * 5, state=["NOMINAL"] * 5, intervened=[0, 0, 1, 0, 0])
     assert edits_without_cause(uncaused, recover_after=25) == 1
+
+
+def test_missing_result_keys_names_each_absent_column() -> None:
+    """The keys of issue 5's results.json (CI checks the quick demo's real file with it)."""
+    from deepguard.testbed.evaluation import RESULT_KEYS, missing_result_keys
+
+    complete = {
+        "table4": [dict.fromkeys(RESULT_KEYS["table4"], 0)],
+        "table5": [dict.fromkeys(RESULT_KEYS["table5"], 0)],
+        "meta": dict.fromkeys(RESULT_KEYS["meta"], 0),
+    }
+    assert missing_result_keys(complete) == []
+    broken = {**complete, "table4": [{k: 0 for k in RESULT_KEYS["table4"] if k != "auc_prc"}]}
+    del broken["table5"]
+    assert missing_result_keys(broken) == ["table4[0].auc_prc", "table5"]
