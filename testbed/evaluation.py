@@ -363,7 +363,8 @@ def score_by_outcome(
     cuts: tuple[float, ...],
 ) -> list[dict[str, Any]]:
     """Per anomaly setting: how high DeepGuard's score got in the unguarded runs the ADS
-    survived versus, in the runs where it misbehaved, before the first misbehaviour.
+    survived versus, in the runs where it misbehaved, before the first misbehaviour (a run
+    that misbehaves in its first frame counts as misbehaved but has no score before it).
 
     This is what decides whether graded levels can spare the survivors: a guard can only let a
     car drive on through an anomaly the ADS copes with if such runs score below the runs that
@@ -388,6 +389,8 @@ def score_by_outcome(
         survived, failed = [], []
         for k in keys:
             onsets = np.flatnonzero(flags[k])
+            if len(scores[k]) == 0:
+                continue
             if len(onsets) == 0:
                 survived.append(float(np.max(scores[k])))
             elif onsets[0] > 0:
@@ -694,9 +697,9 @@ def missing_result_keys(results: dict[str, Any]) -> list[str]:
     for table in ("table4", "table5"):
         if table not in results:
             missing.append(table)
-        for i, row in enumerate(results.get(table, [])):
+        for i, row in enumerate(results.get(table) or []):
             missing += [f"{table}[{i}].{k}" for k in RESULT_KEYS[table] if k not in row]
-    meta = results.get("meta", {})
+    meta = results.get("meta") or {}
     return missing + [f"meta.{k}" for k in RESULT_KEYS["meta"] if k not in meta]
 
 

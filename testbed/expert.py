@@ -106,7 +106,7 @@ class SteeringNoise:
     is the expert's clean command, so the data shows how to recover from a drift.
 
     >>> n = SteeringNoise(seed=1)
-    >>> len({round(n.sample(), 6) for _ in range(100)}) > 1
+    >>> len({round(n.sample(), 6) for _ in range(400)}) > 1  # switched on for some stretches
     True
     """
 

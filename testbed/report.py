@@ -176,11 +176,12 @@ def comparison_lines(table4: list[dict[str, Any]], ttm: list[dict[str, Any]]) ->
         so = rows.get(("SelfOracle", ads, det))
         if approach != "DeepGuard" or so is None:
             continue
+        w_dg, w_so = dg.get("auc_prc"), so.get("auc_prc")
+        f_dg, f_so = dg.get("auc_prc_frames"), so.get("auc_prc_frames")
         text = (
-            f"- {ads} / {det}: AUC-PRC windows {dg['auc_prc']:.3f} vs {so['auc_prc']:.3f} "
-            f"({_verdict(dg['auc_prc'], so['auc_prc'])}), frames "
-            f"{dg['auc_prc_frames']:.3f} vs {so['auc_prc_frames']:.3f} "
-            f"({_verdict(dg['auc_prc_frames'], so['auc_prc_frames'])})"
+            f"- {ads} / {det}: AUC-PRC windows {_cell(w_dg)} vs {_cell(w_so)} "
+            f"({_verdict(w_dg, w_so)}), frames {_cell(f_dg)} vs {_cell(f_so)} "
+            f"({_verdict(f_dg, f_so)})"
         )
         if longest is not None:
             a = curve.get(("DeepGuard", ads, det, longest))
@@ -188,7 +189,7 @@ def comparison_lines(table4: list[dict[str, Any]], ttm: list[dict[str, Any]]) ->
             if a is not None and b is not None and math.isfinite(a) and math.isfinite(b):
                 text += f"; TPR {longest:g} s before the misbehaviour {a:.2f} vs {b:.2f}"
         lines.append(text)
-    return lines
+    return lines if len(lines) > 2 else []
 
 
 def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> Path:
