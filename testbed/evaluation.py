@@ -15,6 +15,7 @@ the same command redoes none of them.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -255,6 +256,40 @@ def ensure_monitor(
     monitor = Monitor(detector, spec, flt, calibration=calibration)
     monitor.save(folder)
     return monitor
+
+
+def artifact_fingerprint(module: Any, *extra: Any) -> str:
+    """sha256 (16 hex digits) of a torch module's state and of ``extra`` values (cut points,
+    filter coefficients): what the cells of a campaign were computed with.
+
+    >>> import torch
+    >>> net = torch.nn.Linear(2, 1)
+    >>> a = artifact_fingerprint(net, (0.1, 0.2))
+    >>> a == artifact_fingerprint(net, (0.1, 0.2)), a == artifact_fingerprint(net, (0.1, 0.3))
+    (True, False)
+    """
+    h = hashlib.sha256()
+    for name, tensor in sorted(module.state_dict().items()):
+        h.update(name.encode())
+        h.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    h.update(repr(extra).encode())
+    return h.hexdigest()[:16]
+
+
+def _check_artifacts(out: Path, fingerprints: dict[str, str]) -> None:
+    """Refuse to resume ``out`` with other trained artifacts than those its cells came from."""
+    from .errors import TestbedError
+
+    path = out / "artifacts.json"
+    recorded = json.loads(path.read_text()) if path.is_file() else {}
+    changed = sorted(k for k, v in fingerprints.items() if recorded.get(k, v) != v)
+    if changed:
+        raise TestbedError(
+            f"{out} holds cells computed with other {', '.join(changed)} than the cache has now "
+            "(retrained or another --cache): resume with the same cache, or use a fresh --out"
+        )
+    recorded.update(fingerprints)
+    path.write_text(json.dumps(recorded, indent=1, sort_keys=True))
 
 
 # --------------------------------------------------------------------------- runs
@@ -550,6 +585,18 @@ def run_campaign(
     for ads in cfg.ads:
         driver = ensure_ads(ads, data, cfg, cache_path, progress)
         monitors = {d: ensure_monitor(d, data, cfg, cache_path, progress) for d in cfg.detectors}
+        _check_artifacts(
+            out,
+            {
+                f"ads {ads}": artifact_fingerprint(driver.model),
+                **{
+                    f"monitor {ads}/{d}": artifact_fingerprint(
+                        m.detector.net_, m.bands.cuts, getattr(m.filter, "coefs", None)
+                    )
+                    for d, m in monitors.items()
+                },
+            },
+        )
         run_keys = _drive_runs(
             store, f"unguarded/{ads}", cfg, progress, ads=ads, driver=driver, save_frames=True
         )

@@ -147,3 +147,15 @@ def test_missing_result_keys_names_each_absent_column() -> None:
     broken = {**complete, "table4": [{k: 0 for k in RESULT_KEYS["table4"] if k != "auc_prc"}]}
     del broken["table5"]
     assert missing_result_keys(broken) == ["table4[0].auc_prc", "table5"]
+
+
+def test_resuming_an_output_folder_with_retrained_artifacts_is_refused(tmp_path: Path) -> None:
+    """Cells (recorded errors, guarded runs) are only reused with the artifacts that made them."""
+    from deepguard.testbed.errors import TestbedError
+    from deepguard.testbed.evaluation import _check_artifacts
+
+    _check_artifacts(tmp_path, {"ads dave2": "aaaa", "monitor dave2/vae": "bbbb"})
+    _check_artifacts(tmp_path, {"ads dave2": "aaaa"})  # same artifacts: fine
+    _check_artifacts(tmp_path, {"monitor dave2/dae": "cccc"})  # a new detector: recorded
+    with pytest.raises(TestbedError, match="monitor dave2/vae"):
+        _check_artifacts(tmp_path, {"monitor dave2/vae": "dddd"})
