@@ -8,7 +8,9 @@ detector, the FPR on the held-out tracks and the
 fraction of held-out frames flagged under fog, rain, snow and night at full intensity (the
 testbed's ``AnomalyInjector``). Target: FPR in [0.02, 0.08]; VAE and denoising ≥ 0.90 flagged.
 
-Run: ``.venv/bin/python benchmarks/eval_monitors.py --detectors vae denoising --epochs 10``.
+Run: ``.venv/bin/python benchmarks/eval_monitors.py --detectors vae denoising --epochs 10``;
+``--test-seeds 1000 ... 1019`` holds out freshly collected unseen tracks instead (every dataset
+track then trains); ``--from-monitors CACHE/monitors/TAG`` scores the monitors a campaign trained.
 Leave-tracks-out check inside the training set (to choose a method without the test tracks):
 ``--drop-last 2`` drops the test tracks entirely and holds out the last ``--holdout`` of the rest.
 """
@@ -17,11 +19,12 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from deepguard.monitors import DETECTORS, make_detector
+from deepguard.monitors import DETECTORS, Monitor, make_detector
 from deepguard.testbed.anomalies import AnomalyConfig, AnomalyInjector, Ramp
 from deepguard.testbed.data import CollectConfig, collect, load_dataset
 from deepguard.testbed.errors import ArtifactMissing
@@ -60,6 +63,12 @@ def main() -> None:
         help="unseen tracks (>= 1000) to collect held-out nominal frames on; then every track "
         "of the dataset trains and --holdout is ignored",
     )
+    ap.add_argument(
+        "--from-monitors",
+        default="",
+        help="score saved Monitors (a campaign cache's monitors/<tag> folder, one sub-folder "
+        "per detector) instead of training detectors here",
+    )
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     data = load_dataset(args.tag)
@@ -97,15 +106,20 @@ def main() -> None:
     )
     for name in args.detectors:
         t0 = time.perf_counter()
-        det = make_detector(
-            name,
-            epochs=args.epochs,
-            val_fraction=args.val_fraction,
-            val_split=args.val_split,
-            cv_folds=args.cv_folds,
-            progress=False,
-        ).fit(train, groups=train_groups)
-        secs = time.perf_counter() - t0
+        if args.from_monitors:
+            (folder,) = sorted(Path(args.from_monitors).glob(f"{name}-*"))
+            det = Monitor.load(folder).detector
+            secs = det.training_.seconds
+        else:
+            det = make_detector(
+                name,
+                epochs=args.epochs,
+                val_fraction=args.val_fraction,
+                val_split=args.val_split,
+                cv_folds=args.cv_folds,
+                progress=False,
+            ).fit(train, groups=train_groups)
+            secs = time.perf_counter() - t0
         fpr = float(det.predict(test).mean())
         flags = [float(det.predict(perturbed[k]).mean()) for k in kinds]
         oof = ""
