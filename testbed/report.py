@@ -220,7 +220,12 @@ def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> 
         markdown_table(results["table5"], T5_COLUMNS),
         "",
     ]
-    if results.get("score_by_outcome"):
+    outcome = results.get("score_by_outcome") or []
+    detectors = list(dict.fromkeys(r["detector"] for r in outcome))
+    if len(detectors) > 1:  # one detector keeps the table readable; all are in results.json
+        shown = "vae" if "vae" in detectors else detectors[0]
+        outcome = [r for r in outcome if r["detector"] == shown]
+    if outcome:
         lines += [
             "### DeepGuard's score in the unguarded runs, by outcome",
             "",
@@ -228,9 +233,15 @@ def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> 
             "runs where it misbehaved, before the first misbehaviour. A survivor scoring above "
             "the top band (B3) is stopped by the guard (a needless edit); where survivors of one "
             "anomaly score above the runs that fail under another, no placement of the bands "
-            "can spare them without also missing those failures.",
+            "can spare them without also missing those failures."
+            + (
+                f" Shown for {outcome[0]['detector']}; every detector's rows are in "
+                "results.json (`score_by_outcome`)."
+                if len(detectors) > 1
+                else ""
+            ),
             "",
-            markdown_table(results["score_by_outcome"], OUTCOME_COLUMNS),
+            markdown_table(outcome, OUTCOME_COLUMNS),
             "",
         ]
     for name in plots:
