@@ -83,7 +83,11 @@ def _plots(results: dict[str, Any], series: dict[str, Any], out: Path) -> list[s
         for i, (level, mode) in enumerate(zip(levels, modes)):
             colour = "#cfe3ff" if mode == "manual" else colours.get(level, "white")
             ax.axvspan(i - 0.5, i + 0.5, color=colour, lw=0)
-        ax.plot(scores, color="black", lw=0.8, label="AR-filtered score")
+        # log scale: the bands sit close together near θ while an anomaly drives the score
+        # an order of magnitude above them
+        floor = min(s["cuts"]) / 10 if s["cuts"] else 1e-6
+        ax.plot([max(v, floor) for v in scores], color="black", lw=0.8, label="AR-filtered score")
+        ax.set_yscale("log")
         for cut, name in zip(
             s["cuts"],
             ("θ = B1", "B1+", "B2", "B3")[-len(s["cuts"]) :]
@@ -95,9 +99,10 @@ def _plots(results: dict[str, Any], series: dict[str, Any], out: Path) -> list[s
         ax.set(
             xlabel="step",
             ylabel="score",
-            title=f"Guarded {ads} with {det}: score and level "
+            title=f"Guarded {ads} with {det}: score and level\n"
             "(green N, yellow L1, orange L2, red L3, blue: the human drives)",
         )
+        ax.title.set_fontsize(9)
         fig.tight_layout()
         name = f"score-levels-{ads}-{det}.png"
         fig.savefig(out / name, dpi=110)
