@@ -206,7 +206,9 @@ def write_report(results: dict[str, Any], series: dict[str, Any], out: Path) -> 
         "",
         f"Train tracks {meta['train_tracks']}, test tracks {meta['test_tracks']} (disjoint); "
         f"anomalies {', '.join(meta['anomalies'])}; {meta['fps']:g} fps; thresholds at FAR "
-        f"{meta['threshold_far']}; {meta['seconds']:.0f} s on {meta['machine']}.",
+        f"{meta['threshold_far']}; this invocation took {meta['seconds']:.0f} s on "
+        f"{meta['machine']} (finished cells of an earlier, interrupted or partial run are "
+        "reused, not redone).",
         "",
         "## Table 4 — prediction (window protocol)",
         "",
