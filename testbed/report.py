@@ -110,12 +110,14 @@ def _plots(results: dict[str, Any], series: dict[str, Any], out: Path) -> list[s
         written.append(name)
     t4 = results["table4"]
     if t4:
-        fig, ax = plt.subplots(figsize=(9, 3.5))
-        labels = [f"{r['approach']}\n{r['ads']}/{r['detector']}" for r in t4]
+        many = len(t4) > 8  # a full campaign: one narrow bar pair per row, labels upright
+        fig, ax = plt.subplots(figsize=(max(9, 0.3 * len(t4)), 5 if many else 3.5))
+        sep = " " if many else "\n"
+        labels = [f"{r['approach']}{sep}{r['ads']}/{r['detector']}" for r in t4]
         x = range(len(t4))
         ax.bar([i - 0.2 for i in x], [r["tpr"] or 0 for r in t4], 0.4, label="TPR")
         ax.bar([i + 0.2 for i in x], [r["fpr"] or 0 for r in t4], 0.4, label="FPR")
-        ax.set_xticks(list(x), labels, fontsize=7)
+        ax.set_xticks(list(x), labels, fontsize=7, rotation=90 if many else 0)
         ax.set(ylim=(0, 1), title="TPR / FPR at θ(FAR)")
         ax.legend()
         fig.tight_layout()
