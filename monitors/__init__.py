@@ -41,6 +41,7 @@ _EXPORTS: dict[str, str] = {
     "NoFilter": "filters",
     "ScoreFilter": "filters",
     "WindowMax": "filters",
+    "filter_series": "filters",
     "make_filter": "filters",
     "BatchScores": "monitor",
     "Monitor": "monitor",
@@ -72,6 +73,7 @@ __all__ = [
     "UdacityLog",
     "WindowMax",
     "calibrate",
+    "filter_series",
     "load_frames",
     "load_image_folder",
     "load_udacity",
@@ -92,7 +94,15 @@ if TYPE_CHECKING:  # pragma: no cover
         make_detector,
     )
     from .errors import ArtifactError, CalibrationError, DataError, DetectorError, MonitorFault
-    from .filters import ARFilter, FilterMeta, NoFilter, ScoreFilter, WindowMax, make_filter
+    from .filters import (
+        ARFilter,
+        FilterMeta,
+        NoFilter,
+        ScoreFilter,
+        WindowMax,
+        filter_series,
+        make_filter,
+    )
     from .monitor import BatchScores, Monitor, MonitorMeta
     from .preprocess import Preprocessing
 

@@ -249,6 +249,19 @@ class ARFilter:
         )
 
 
+def filter_series(flt: ScoreFilter, errors: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Run ``flt`` over a whole time-ordered error series from a fresh state (reset before and
+    after): the offline twin of stepping it online.
+
+    >>> filter_series(WindowMax(2), [1.0, 3.0, 2.0, 0.5]).tolist()
+    [1.0, 3.0, 3.0, 2.0]
+    """
+    flt.reset()
+    out = np.array([flt.update(float(e)) for e in errors], dtype=np.float64)
+    flt.reset()
+    return out
+
+
 def filter_from_meta(meta: FilterMeta) -> ScoreFilter:
     """Rebuild a filter from its metadata.
 

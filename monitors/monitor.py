@@ -35,7 +35,15 @@ from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec, Verdic
 from .calibration import GammaCalibration, calibrate
 from .detectors import Detector, DetectorMeta
 from .errors import ArtifactError, DetectorError
-from .filters import ARFilter, FilterMeta, NoFilter, ScoreFilter, filter_from_meta, make_filter
+from .filters import (
+    ARFilter,
+    FilterMeta,
+    NoFilter,
+    ScoreFilter,
+    filter_from_meta,
+    filter_series,
+    make_filter,
+)
 
 __all__ = ["METADATA_FILE", "WEIGHTS_FILE", "BatchScores", "Monitor", "MonitorMeta"]
 
@@ -190,9 +198,8 @@ class Monitor:
         by ``step`` over the frames (raises ``DetectorError`` on malformed frames)."""
         errors = self.detector.decision_function(frames)
         self.reset()
-        scores = np.array([self.filter.update(e) for e in errors], dtype=np.float64)
+        scores = filter_series(self.filter, errors)
         bands = np.array([self.bands.zone_of(s) for s in scores], dtype=np.int64)
-        self.reset()
         return BatchScores(errors=errors, scores=scores, bands=bands)
 
     def recalibrate(

@@ -211,21 +211,14 @@ def ensure_ads(
     return ADSDriver(model, name)
 
 
-def _filtered(flt: Any, errors: np.ndarray) -> np.ndarray:
-    flt.reset()
-    out = np.array([flt.update(float(e)) for e in errors], dtype=np.float64)
-    flt.reset()
-    return out
-
-
 def ensure_monitor(
     name: str, data: dict[str, np.ndarray], cfg: CampaignConfig, cache: Path, progress: bool
 ) -> Any:
     """DeepGuard's monitor for detector ``name``: the autoencoder (trained on nominal frames,
-    validation = the tail of every training track), an AR(m) filter fitted on the validation
-    error series, and the spec's bands resolved by a Gamma calibration of the *filtered*
+    calibration errors = out-of-fold errors of whole training tracks), an AR(m) filter fitted on
+    that error series, and the spec's bands resolved by a Gamma calibration of the *filtered*
     nominal series (so that θ(FAR) is the false-alarm rate of the score actually compared)."""
-    from deepguard.monitors import ARFilter, Monitor, calibrate, make_detector
+    from deepguard.monitors import ARFilter, Monitor, calibrate, filter_series, make_detector
     from deepguard.specs import load_spec, shipped_spec_path
 
     folder = (
@@ -251,7 +244,7 @@ def ensure_monitor(
         torch.set_num_threads(threads)
     series = detector.val_errors_
     flt = ARFilter.fit(series, horizon=cfg.ar_horizon, mode=cfg.ar_mode)
-    calibration = calibrate(_filtered(flt, series), far=cfg.threshold_far)
+    calibration = calibrate(filter_series(flt, series), far=cfg.threshold_far)
     spec = load_spec(shipped_spec_path(cfg.spec))
     monitor = Monitor(detector, spec, flt, calibration=calibration)
     monitor.save(folder)
@@ -380,13 +373,6 @@ def _errors_cell(store: CellStore, key: str, run_key: str, scorer: Any) -> np.nd
     np.save(path, errors)
     store.mark(key, {"frames": int(len(errors))})
     return errors
-
-
-def _window_max(errors: np.ndarray, window: int) -> np.ndarray:
-    from deepguard.monitors import WindowMax
-
-    flt = WindowMax(window)
-    return np.array([flt.update(float(e)) for e in errors], dtype=np.float64)
 
 
 def score_by_outcome(
@@ -557,6 +543,7 @@ def run_campaign(
     import torch
 
     from deepguard.enforcer import Enforcer, compile_spec
+    from deepguard.monitors import WindowMax, filter_series
     from deepguard.specs import load_spec, shipped_spec_path
 
     from .data import cache_dir
@@ -626,13 +613,16 @@ def run_campaign(
                 approaches["DeepRoad"] = (errors, theta_dg)
             else:
                 flt = monitors[name].filter
-                dg_scores[name] = {k: _filtered(flt, e) for k, e in errors.items()}
+                dg_scores[name] = {k: filter_series(flt, e) for k, e in errors.items()}
                 outcomes += score_by_outcome(
                     ads, name, run_keys, dg_scores[name], flags, monitors[name].bands.cuts
                 )
                 approaches["DeepGuard"] = (dg_scores[name], theta_dg)
                 approaches["SelfOracle"] = (
-                    {k: _window_max(e, cfg.selforacle_window) for k, e in errors.items()},
+                    {
+                        k: filter_series(WindowMax(cfg.selforacle_window), e)
+                        for k, e in errors.items()
+                    },
                     theta_so,
                 )
             for approach, (scores, theta) in approaches.items():
