@@ -114,6 +114,30 @@ class RunRecorder:
 
 
 def read_log(path: str | os.PathLike[str]) -> list[dict[str, str]]:
-    """Rows of a run log as dicts of strings (use pandas ``read_csv`` for analysis)."""
+    """Rows of a run log as dicts of strings (:func:`read_run` for analysis)."""
     with Path(path).open(newline="") as fh:
         return list(csv.DictReader(fh))
+
+
+def read_run(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """The columns of a run log (:data:`FIELDS`, the writer's) as numpy arrays, types inferred.
+
+    Raises :class:`~deepguard.testbed.errors.TestbedError` when the file's header is not
+    :data:`FIELDS` (a log of another version, or not a run log).
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with RunRecorder(d / "run.csv", model="dave2", track=3) as rec:
+    ...     rec.write(frameId=0, speed=12.5, misbehaviour=False)
+    >>> run = read_run(d / "run.csv")
+    >>> run["speed"].tolist(), run["misbehaviour"].tolist(), len(run) == len(FIELDS)
+    ([12.5], [0], True)
+    """
+    import pandas as pd
+
+    from .errors import TestbedError
+
+    frame = pd.read_csv(path)
+    if tuple(frame.columns) != FIELDS:
+        raise TestbedError(f"{path} is not a run log of this version (columns differ from FIELDS)")
+    return {c: frame[c].to_numpy() for c in frame.columns}
