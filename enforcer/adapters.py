@@ -10,7 +10,7 @@ enforcer still runs in a minimal process.
 >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
 >>> class FoggyMonitor:  # any object with step(frame) -> Verdict and reset()
 ...     def reset(self): pass
-...     def step(self, frame): return Verdict(band=4, score=1.0, error=1.0)  # B3
+...     def step(self, frame): return Verdict(zone=4, score=1.0, error=1.0)  # B3
 >>> spec = load_spec(shipped_spec_path())
 >>> guard = Guard(FoggyMonitor(), Enforcer(compile_spec(spec), bands=spec.bands.resolve()))
 >>> out = guard.step(frame=None, command=(0.0, 1.0, 0.0), speed=10.0)
@@ -91,7 +91,7 @@ def _gym_wrapper() -> type:
         >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
         >>> class Quiet:
         ...     def reset(self): pass
-        ...     def step(self, frame): return Verdict(band=0, score=0.0, error=0.0)
+        ...     def step(self, frame): return Verdict(zone=0, score=0.0, error=0.0)
         >>> spec = load_spec(shipped_spec_path())
         >>> env = GuardedEnv(gym.make("CarRacing-v3"), Quiet(), Enforcer(compile_spec(spec)))
         >>> _ = env.reset(seed=1)

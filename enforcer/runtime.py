@@ -157,7 +157,7 @@ class Enforcer:
                 return 0, True, f"non-finite score {verdict}"
             return bisect_right(self._cuts, verdict), False, ""
         if isinstance(verdict, Verdict):
-            band = verdict.band
+            band = verdict.zone
             if verdict.fault:
                 return 0, True, verdict.reason or "monitor fault"
             if isinstance(band, int) and 0 <= band < self._n_zones:
@@ -169,11 +169,11 @@ class Enforcer:
             return 0, True, f"unknown band {verdict!r}"
         if verdict is None:
             return 0, True, "no verdict"
-        band = getattr(verdict, "band", None)
-        if band is not None:  # a verdict-like object from another monitor implementation
+        zone = getattr(verdict, "zone", None)
+        if zone is not None:  # a verdict-like object from another monitor implementation
             if getattr(verdict, "fault", False):
                 return 0, True, str(getattr(verdict, "reason", "")) or "monitor fault"
-            return self._zone(band)
+            return self._zone(zone)
         if hasattr(verdict, "__index__"):  # numpy integers: a band index
             return self._zone(int(verdict.__index__()))
         if hasattr(verdict, "__float__"):  # numpy float32 and friends: a score

@@ -186,7 +186,7 @@ class Monitor:
             score = float(self.filter.update(error))
             if not math.isfinite(score):
                 return Verdict.faulted(f"filter produced a non-finite score ({score})")
-            return Verdict(band=self.bands.zone_of(score), score=score, error=error)
+            return Verdict(zone=self.bands.zone_of(score), score=score, error=error)
         except Exception as exc:  # noqa: BLE001 - the control loop must never see an exception
             return Verdict.faulted(f"monitor error: {type(exc).__name__}: {exc}")
 

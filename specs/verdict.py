@@ -72,14 +72,15 @@ class ResolvedBands(BaseModel):
 class Verdict(NamedTuple):
     """What a monitor says about one frame; the enforcer's input.
 
-    ``band`` is the zone index into the spec's zones (0 = nominal). On a fault the monitor sets
-    ``fault=True`` and the scores to NaN; the enforcer then applies the spec's fail-safe band.
+    ``zone`` is the index into the spec's zones (0 = nominal); the enforcer's ``Decision.band``
+    is that zone's name (``"B2"``). On a fault the monitor sets ``fault=True`` and the scores to
+    NaN; the enforcer then applies the spec's fail-safe band.
 
-    >>> Verdict(band=0, score=0.01, error=0.012).fault
+    >>> Verdict(zone=0, score=0.01, error=0.012).fault
     False
     """
 
-    band: int
+    zone: int
     score: float
     error: float
     fault: bool = False
@@ -92,4 +93,4 @@ class Verdict(NamedTuple):
         >>> Verdict.faulted("NaN pixels").fault
         True
         """
-        return cls(band=NOMINAL_ZONE, score=math.nan, error=math.nan, fault=True, reason=reason)
+        return cls(zone=NOMINAL_ZONE, score=math.nan, error=math.nan, fault=True, reason=reason)

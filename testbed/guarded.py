@@ -6,7 +6,7 @@ are re-exported here (wrap ``AnomalyEnv`` inside ``GuardedEnv``).
 >>> from deepguard.specs import Verdict
 >>> class Mon:
 ...     def reset(self): pass
-...     def step(self, frame): return Verdict(band=4, score=1.0, error=1.0)  # B3
+...     def step(self, frame): return Verdict(zone=4, score=1.0, error=1.0)  # B3
 >>> from deepguard.enforcer import Enforcer, compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> spec = load_spec(shipped_spec_path())

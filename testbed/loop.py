@@ -103,7 +103,7 @@ def _to_verdict_fields(verdict: Any) -> tuple[float, float, Any]:
     return (
         float(getattr(verdict, "error", float("nan"))),
         float(getattr(verdict, "score", float("nan"))),
-        getattr(verdict, "band", ""),
+        getattr(verdict, "zone", ""),
     )
 
 
@@ -192,7 +192,7 @@ def drive(
             if decision.mode == "manual":
                 manual_steps += 1
                 handover_at = None
-                if manual_steps >= config.reengage_after and getattr(verdict, "band", 0) == 0:
+                if manual_steps >= config.reengage_after and getattr(verdict, "zone", 0) == 0:
                     event, manual_steps = "reengage", 0
                     driver.reset()
             elif decision.handover:

@@ -34,7 +34,7 @@ def test_guard_is_transparent_with_a_quiet_monitor() -> None:
             pass
 
         def step(self, frame: object) -> Verdict:
-            return Verdict(band=0, score=0.0, error=0.0)
+            return Verdict(zone=0, score=0.0, error=0.0)
 
     guard = Guard(Quiet(), Enforcer(compile_spec(SPEC)))
     for _ in range(50):

@@ -90,7 +90,7 @@ def test_edits_only_restrict(trace: list) -> None:
         17,
         object(),
         Verdict.faulted("camera unplugged"),
-        Verdict(band=99, score=0.1, error=0.1),
+        Verdict(zone=99, score=0.1, error=0.1),
     ],
 )
 def test_bad_verdicts_fall_back_to_the_fail_safe_band_and_are_audited(verdict: object) -> None:

@@ -112,8 +112,8 @@ def test_step_equals_score_batch_and_bands_follow_scores(trained: dict, name: st
     assert all(type(v) is Verdict and not v.fault for v in verdicts)
     np.testing.assert_allclose([v.error for v in verdicts], batch.errors, rtol=1e-5)
     np.testing.assert_allclose([v.score for v in verdicts], batch.scores, rtol=1e-5)
-    assert [v.band for v in verdicts] == [mon.bands.zone_of(v.score) for v in verdicts]
-    assert verdicts[-1].band == len(mon.bands.zones) - 1  # heavy fog: top band B3
+    assert [v.zone for v in verdicts] == [mon.bands.zone_of(v.score) for v in verdicts]
+    assert verdicts[-1].zone == len(mon.bands.zones) - 1  # heavy fog: top band B3
     mon.reset()
     assert mon.step(frames[0]).score == pytest.approx(batch.scores[0], rel=1e-5)
 
@@ -144,7 +144,7 @@ def test_monitor_never_raises_on_garbage(trained: dict, frame: object) -> None:
     if v.fault:
         assert math.isnan(v.score) and v.reason
     else:
-        assert math.isfinite(v.score) and 0 <= v.band < len(mon.bands.zones)
+        assert math.isfinite(v.score) and 0 <= v.zone < len(mon.bands.zones)
     assert not mon.step(road_frames(1, seed=2)[0]).fault  # still works afterwards
 
 

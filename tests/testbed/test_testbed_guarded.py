@@ -21,7 +21,7 @@ class Scripted:
         self.frames.append(frame)
         b = self.bands[min(self.i, len(self.bands) - 1)]
         self.i += 1
-        return Verdict(band=b, score=float(b), error=float(b))
+        return Verdict(zone=b, score=float(b), error=float(b))
 
 
 def test_wrapper_is_transparent_when_nominal(spec) -> None:

@@ -43,7 +43,7 @@ class BrightnessMonitor:
         self.steps += 1
         d = abs(float(frame[:84].mean()) - 120.0) / 120.0
         band = 0 if d < 0.3 else 1 if d < 0.4 else 3 if d < 0.5 else 4
-        return Verdict(band=band, score=d, error=d)
+        return Verdict(zone=band, score=d, error=d)
 
 
 def test_misbehaviour_restart_and_log(tmp_path) -> None:
