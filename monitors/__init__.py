@@ -17,6 +17,8 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _EXPORTS: dict[str, str] = {
+    "MAX_EXTRAPOLATION": "calibration",
+    "MAX_QUANTILE_RATIO": "calibration",
     "MIN_SAMPLES": "calibration",
     "GammaCalibration": "calibration",
     "calibrate": "calibration",
@@ -29,13 +31,18 @@ _EXPORTS: dict[str, str] = {
     "Detector": "detectors",
     "DetectorConfig": "detectors",
     "DetectorMeta": "detectors",
+    "DetectorName": "detectors",
+    "ErrorStream": "detectors",
     "TrainingSummary": "detectors",
+    "detector_class": "detectors",
     "make_detector": "detectors",
     "ArtifactError": "errors",
     "CalibrationError": "errors",
     "DataError": "errors",
     "DetectorError": "errors",
+    "GammaFitWarning": "errors",
     "MonitorFault": "errors",
+    "OutputError": "errors",
     "ARFilter": "filters",
     "FilterMeta": "filters",
     "NoFilter": "filters",
@@ -43,28 +50,40 @@ _EXPORTS: dict[str, str] = {
     "WindowMax": "filters",
     "filter_series": "filters",
     "make_filter": "filters",
+    "check_frame": "frames",
     "BatchScores": "monitor",
     "Monitor": "monitor",
-    "MonitorMeta": "monitor",
+    "MonitorMeta": "artifact",
+    "MonitorCalibration": "policy",
+    "calibrate_monitor": "policy",
+    "calibrate_scores": "policy",
+    "fit_score_filter": "policy",
     "Preprocessing": "preprocess",
 }
 
 __all__ = [
+    "DETECTORS",
+    "MAX_EXTRAPOLATION",
+    "MAX_QUANTILE_RATIO",
+    "MIN_SAMPLES",
     "ARFilter",
     "ArtifactError",
     "BatchScores",
     "CalibrationError",
-    "DETECTORS",
     "DataError",
     "Detector",
     "DetectorConfig",
     "DetectorError",
     "DetectorMeta",
+    "DetectorName",
+    "ErrorStream",
     "FilterMeta",
     "GammaCalibration",
-    "MIN_SAMPLES",
+    "GammaFitWarning",
     "Monitor",
+    "MonitorCalibration",
     "MonitorFault",
+    "OutputError",
     "MonitorMeta",
     "NoFilter",
     "Preprocessing",
@@ -73,7 +92,12 @@ __all__ = [
     "UdacityLog",
     "WindowMax",
     "calibrate",
+    "calibrate_monitor",
+    "calibrate_scores",
+    "check_frame",
+    "detector_class",
     "filter_series",
+    "fit_score_filter",
     "load_frames",
     "load_image_folder",
     "load_udacity",
@@ -83,17 +107,36 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .calibration import MIN_SAMPLES, GammaCalibration, calibrate, resolve_bands
+    from .artifact import MonitorMeta
+    from .calibration import (
+        MAX_EXTRAPOLATION,
+        MAX_QUANTILE_RATIO,
+        MIN_SAMPLES,
+        GammaCalibration,
+        calibrate,
+        resolve_bands,
+    )
     from .data import UdacityLog, load_frames, load_image_folder, load_udacity
     from .detectors import (
         DETECTORS,
         Detector,
         DetectorConfig,
         DetectorMeta,
+        DetectorName,
+        ErrorStream,
         TrainingSummary,
+        detector_class,
         make_detector,
     )
-    from .errors import ArtifactError, CalibrationError, DataError, DetectorError, MonitorFault
+    from .errors import (
+        ArtifactError,
+        CalibrationError,
+        DataError,
+        DetectorError,
+        GammaFitWarning,
+        MonitorFault,
+        OutputError,
+    )
     from .filters import (
         ARFilter,
         FilterMeta,
@@ -103,7 +146,9 @@ if TYPE_CHECKING:  # pragma: no cover
         filter_series,
         make_filter,
     )
-    from .monitor import BatchScores, Monitor, MonitorMeta
+    from .frames import check_frame
+    from .monitor import BatchScores, Monitor
+    from .policy import MonitorCalibration, calibrate_monitor, calibrate_scores, fit_score_filter
     from .preprocess import Preprocessing
 
 

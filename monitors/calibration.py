@@ -2,6 +2,24 @@
 
 As SelfOracle, the location is fixed at 0 (``scipy.stats.gamma.fit(errors, floc=0)``).
 
+A degenerate fit is never used silently. :func:`calibrate` raises ``CalibrationError`` when
+
+- the fit fails or gives non-finite parameters (e.g. errors near 1e308);
+- a θ is not finite (e.g. FAR 1e-300);
+- a θ exceeds :data:`MAX_EXTRAPOLATION` (10) times the largest nominal error: the Gamma's tail
+  extrapolated an order of magnitude past the data;
+- the θ at FAR 0.05 or at a requested FAR exceeds :data:`MAX_QUANTILE_RATIO` (3) times the
+  empirical (1 − FAR) quantile of the errors, checked where at least :data:`MIN_TAIL_COUNT` (5)
+  errors lie above that quantile (n·FAR ≥ 5): a few extreme errors inflate the fitted tail
+  (one outlier of 10⁶ among 200 errors of 0.04 gives θ = 28,690, 4·10⁵ times the quantile,
+  where the honest θ is 0.075; on Gamma samples of n ≥ 20 the ratio stayed below 2.8).
+
+It warns (:class:`GammaFitWarning`, naming the Kolmogorov–Smirnov statistic D and its p-value)
+when D > :data:`WARN_KS_STATISTIC` (0.1) with p < :data:`WARN_PVALUE` (0.01): the Gamma
+describes the errors only roughly, so the false-alarm rates are approximate. (The p-value ignores
+that the parameters were fitted, so it is a lenient screen, not a test.)
+:meth:`GammaCalibration.threshold` applies the first three θ rules to every other FAR.
+
 >>> import numpy as np
 >>> errors = np.random.default_rng(0).gamma(4.0, 0.01, size=500)
 >>> cal = calibrate(errors, far=[0.05, 0.01])
@@ -14,6 +32,7 @@ True
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -22,10 +41,44 @@ from scipy import stats
 
 from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec
 
-__all__ = ["MIN_SAMPLES", "GammaCalibration", "calibrate", "resolve_bands"]
+from .errors import GammaFitWarning
+
+__all__ = [
+    "MAX_EXTRAPOLATION",
+    "MAX_QUANTILE_RATIO",
+    "MIN_SAMPLES",
+    "MIN_TAIL_COUNT",
+    "WARN_KS_STATISTIC",
+    "WARN_PVALUE",
+    "GammaCalibration",
+    "calibrate",
+    "resolve_bands",
+]
 
 #: Fewest nominal errors accepted for a fit.
 MIN_SAMPLES = 20
+#: Largest θ accepted, as a multiple of the largest nominal error.
+MAX_EXTRAPOLATION = 10.0
+#: Largest θ accepted, as a multiple of the empirical (1 − FAR) quantile of the errors ...
+MAX_QUANTILE_RATIO = 3.0
+#: ... where at least this many errors lie above that quantile (n · FAR).
+MIN_TAIL_COUNT = 5
+#: A fit with a KS statistic above this and a p-value below :data:`WARN_PVALUE` warns.
+WARN_KS_STATISTIC = 0.1
+WARN_PVALUE = 1e-2
+
+
+def _theta(far: float, shape: float, loc: float, scale: float, error_max: float) -> float:
+    """θ = ppf(1 − far), refused when not finite or far beyond the nominal errors."""
+    theta = float(stats.gamma.ppf(1.0 - far, shape, loc=loc, scale=scale))
+    if not math.isfinite(theta):
+        raise CalibrationError(f"θ at FAR {far:g} is {theta}: the false-alarm rate is too small")
+    if theta > MAX_EXTRAPOLATION * error_max:
+        raise CalibrationError(
+            f"θ at FAR {far:g} is {theta:.6g}, over {MAX_EXTRAPOLATION:g}× the largest nominal "
+            f"error ({error_max:.6g}): the fit is extrapolated too far to trust"
+        )
+    return theta
 
 
 class GammaCalibration(BaseModel):
@@ -62,7 +115,7 @@ class GammaCalibration(BaseModel):
         """
         if not 0.0 < far < 1.0:
             raise CalibrationError(f"a false-alarm rate must lie in (0, 1), got {far}")
-        return float(stats.gamma.ppf(1.0 - far, self.shape, loc=self.loc, scale=self.scale))
+        return _theta(far, self.shape, self.loc, self.scale, self.error_max)
 
     def far_of(self, error: float) -> float:
         """The expected false-alarm rate of threshold ``error`` (the fit's survival function)."""
@@ -107,7 +160,8 @@ def calibrate(
     """Fit ``scipy.stats.gamma`` (loc = 0) to nominal errors; θ = ppf(1 − FAR) for each FAR.
 
     Raises :class:`~deepguard.specs.CalibrationError` for fewer than :data:`MIN_SAMPLES` errors,
-    non-finite or non-positive errors, or a FAR outside (0, 1).
+    non-finite or non-positive errors, a FAR outside (0, 1), or a degenerate fit (see the
+    module doc); warns with :class:`GammaFitWarning` for a poor one.
 
     >>> import numpy as np
     >>> e = np.random.default_rng(1).gamma(2.0, 0.02, size=200)
@@ -124,13 +178,13 @@ def calibrate(
     for f in fars:
         if not (isinstance(f, (int, float)) and 0.0 < f < 1.0):
             raise CalibrationError(f"a false-alarm rate must lie in (0, 1), got {f!r}")
-    shape, loc, scale = stats.gamma.fit(arr, floc=0)
-    if not (math.isfinite(shape) and math.isfinite(scale) and shape > 0 and scale > 0):
-        raise CalibrationError(f"Gamma fit failed: shape={shape}, scale={scale}")
+    shape, loc, scale = _fit(arr)
     ks = stats.kstest(arr, "gamma", args=(shape, loc, scale))
-    thetas = tuple(
-        (float(f), float(stats.gamma.ppf(1.0 - f, shape, loc=loc, scale=scale))) for f in fars
-    )
+    error_max = float(arr.max())
+    thetas = tuple((float(f), _theta(float(f), shape, loc, scale, error_max)) for f in fars)
+    for f in sorted({0.05, *(f for f, _ in thetas)}):
+        _check_tail(arr, f, _theta(f, shape, loc, scale, error_max))
+    _warn_if_poor(float(ks.statistic), float(ks.pvalue), arr.size)
     return GammaCalibration(
         shape=float(shape),
         loc=float(loc),
@@ -143,8 +197,45 @@ def calibrate(
         error_mean=float(arr.mean()),
         error_std=float(arr.std()),
         error_min=float(arr.min()),
-        error_max=float(arr.max()),
+        error_max=error_max,
     )
+
+
+def _fit(arr: np.ndarray) -> tuple[float, float, float]:
+    """``scipy.stats.gamma.fit`` with loc = 0; ``CalibrationError`` when it fails."""
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            shape, loc, scale = stats.gamma.fit(arr, floc=0)
+    except (ValueError, FloatingPointError, OverflowError, RuntimeError) as exc:
+        raise CalibrationError(f"Gamma fit failed: {exc}") from None
+    if not (math.isfinite(shape) and math.isfinite(scale) and shape > 0 and scale > 0):
+        raise CalibrationError(f"Gamma fit failed: shape={shape}, scale={scale}")
+    return float(shape), float(loc), float(scale)
+
+
+def _check_tail(arr: np.ndarray, far: float, theta: float) -> None:
+    """Refuse θ far above the empirical (1 − far) quantile (module doc)."""
+    if arr.size * far < MIN_TAIL_COUNT:
+        return
+    quantile = float(np.quantile(arr, 1.0 - far))
+    if theta > MAX_QUANTILE_RATIO * quantile:
+        raise CalibrationError(
+            f"θ at FAR {far:g} is {theta:.6g}, {theta / quantile:.3g}× the empirical quantile "
+            f"of the {arr.size} nominal errors ({quantile:.6g}): a few extreme errors inflate "
+            "the Gamma's tail (an outlier in the calibration data?)"
+        )
+
+
+def _warn_if_poor(statistic: float, pvalue: float, n: int) -> None:
+    """Warn about a poor fit by its Kolmogorov–Smirnov statistic (module doc)."""
+    if statistic > WARN_KS_STATISTIC and pvalue < WARN_PVALUE:
+        warnings.warn(
+            f"the Gamma fits the {n} nominal errors poorly (KS statistic {statistic:.3f} > "
+            f"{WARN_KS_STATISTIC}, p = {pvalue:.2g}): the false-alarm rates are approximate",
+            GammaFitWarning,
+            stacklevel=3,
+        )
 
 
 def resolve_bands(

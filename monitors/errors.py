@@ -7,9 +7,20 @@ True
 
 from __future__ import annotations
 
+from pydantic import ValidationError
+
 from deepguard.specs import CalibrationError, DeepGuardError, MonitorFault
 
-__all__ = ["ArtifactError", "CalibrationError", "DataError", "DetectorError", "MonitorFault"]
+__all__ = [
+    "ArtifactError",
+    "CalibrationError",
+    "DataError",
+    "DetectorError",
+    "GammaFitWarning",
+    "MonitorFault",
+    "OutputError",
+    "one_line",
+]
 
 
 class DetectorError(DeepGuardError, ValueError):
@@ -22,3 +33,31 @@ class ArtifactError(DeepGuardError, ValueError):
 
 class DataError(DeepGuardError, ValueError):
     """Frames could not be read (unknown format, missing images, inconsistent shapes)."""
+
+
+class GammaFitWarning(UserWarning):
+    """A Gamma calibration fits its nominal errors poorly (see
+    :mod:`deepguard.monitors.calibration`)."""
+
+
+class OutputError(DeepGuardError, ValueError):
+    """An output path cannot be written (a file where a folder belongs, a missing folder...)."""
+
+
+def one_line(exc: ValidationError) -> str:
+    """A pydantic validation error as one line: ``field: message; ...``.
+
+    >>> from pydantic import BaseModel
+    >>> class M(BaseModel):
+    ...     x: int
+    >>> try:
+    ...     M(x="a")
+    ... except ValidationError as exc:
+    ...     print(one_line(exc))
+    x: Input should be a valid integer, unable to parse string as an integer
+    """
+    parts = []
+    for err in exc.errors():
+        where = ".".join(str(p) for p in err.get("loc", ()))
+        parts.append(f"{where}: {err['msg']}" if where else str(err["msg"]))
+    return "; ".join(parts)

@@ -3,6 +3,17 @@
 ``step(frame)`` returns a :class:`~deepguard.specs.Verdict` for one frame and never raises: a
 frame it cannot score (wrong shape or dtype, NaN, an exception inside) gives
 ``Verdict.faulted(reason)``, which the enforcer maps to the spec's fail-safe band.
+``score_batch(frames)`` gives the same numbers for a whole sequence and flags the same frames.
+
+Calibration policy (one for every entry point, see :mod:`deepguard.monitors.policy`): the score
+filter is fitted on the nominal calibration errors, by default the detector's ``val_errors_``
+(the out-of-fold errors of every training frame when the detector was fitted with groups and
+``val_split="crossfit"``), and the Gamma that resolves the spec's FAR bands is fitted on that
+series *after the filter*, at the detector's ``config.far``, so that θ(FAR) is the false-alarm
+rate of the score the bands are actually compared with (for ``filter="none"`` the filtered
+series is the raw one). :meth:`Monitor.from_detector`, :meth:`Monitor.recalibrate`, a
+``Monitor`` built without an explicit ``calibration``, ``deepguard monitor train|calibrate`` and
+the campaign apply it; the detector's own ``threshold_`` stays the raw-error θ of ``predict``.
 
 >>> import numpy as np, torch
 >>> _ = torch.set_num_threads(1)
@@ -18,79 +29,48 @@ frame it cannot score (wrong shape or dtype, NaN, an exception inside) gives
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import os
-from collections import deque
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, ValidationError
 
-from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec, Verdict
+from deepguard.specs import NOMINAL_ZONE, Bands, CalibrationError, ResolvedBands, Spec, Verdict
 
-from .calibration import GammaCalibration, calibrate
-from .detectors import Detector, DetectorMeta
+from .artifact import METADATA_FILE, WEIGHTS_FILE, MonitorMeta, load_artifact, save_artifact
+from .calibration import GammaCalibration
+from .detectors import Detector
 from .errors import ArtifactError, DetectorError
-from .filters import (
-    ARFilter,
-    FilterMeta,
-    NoFilter,
-    ScoreFilter,
-    filter_from_meta,
-    filter_series,
-    make_filter,
-)
+from .filters import ARFilter, Mode, NoFilter, ScoreFilter, filter_from_meta
+from .frames import check_frame, check_frames
+from .policy import FilterKind, calibrate_monitor, calibrate_scores
 
 __all__ = ["METADATA_FILE", "WEIGHTS_FILE", "BatchScores", "Monitor", "MonitorMeta"]
 
-METADATA_FILE = "monitor.json"
-WEIGHTS_FILE = "weights.pt"
-FORMAT = "deepguard-monitor"
-FORMAT_VERSION = 1
-
-
-class MonitorMeta(BaseModel):
-    """The JSON metadata saved next to the weights."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    format: Literal["deepguard-monitor"] = FORMAT
-    format_version: int = FORMAT_VERSION
-    detector: DetectorMeta
-    filter: FilterMeta
-    bands: ResolvedBands
-    spec_bands: Bands | None = None
-    calibration: GammaCalibration | None = None
-    weights_file: str = WEIGHTS_FILE
-    weights_sha256: str
-    torch_version: str
-
 
 class BatchScores(NamedTuple):
-    """Offline scores of a frame sequence (``score_batch``)."""
+    """Offline scores of a frame sequence (``score_batch``), one entry per frame.
+
+    A frame ``step`` would fault on has ``faults`` True, NaN error and score, band
+    ``NOMINAL_ZONE`` (as :meth:`Verdict.faulted`) and its reason in ``reasons`` (``""`` else).
+    """
 
     errors: np.ndarray
     scores: np.ndarray
     bands: np.ndarray
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    faults: np.ndarray
+    reasons: tuple[str, ...]
 
 
 class Monitor:
     """Preprocessing + detector + filter + bands, stepped frame by frame.
 
-    ``bands`` may be resolved cut points, or a spec / its ``Bands`` (``scale: far`` bands are
-    resolved with ``calibration``, by default the detector's ``calibration_``).
+    ``bands`` may be resolved cut points, or a spec / its ``Bands``; ``scale: far`` bands are
+    resolved with ``calibration``, by default the policy's (module doc) on the detector's
+    ``val_errors_`` (or the detector's ``calibration_`` when there is no filter).
     """
 
     def __init__(
@@ -101,23 +81,33 @@ class Monitor:
         *,
         calibration: GammaCalibration | None = None,
     ) -> None:
-        if detector.net_ is None:
+        if not detector.is_fitted:
             raise DetectorError("a Monitor needs a fitted detector")
         self.detector = detector
         self.filter: ScoreFilter = filter if filter is not None else NoFilter()
         if isinstance(bands, Spec):
             bands = bands.bands
         self.spec_bands: Bands | None = bands if isinstance(bands, Bands) else None
-        cal = calibration if calibration is not None else detector.calibration_
+        if calibration is None and isinstance(bands, Bands) and bands.scale == "far":
+            calibration = self._policy_calibration()
         #: The calibration the FAR bands were resolved with (saved in the metadata).
-        self.calibration: GammaCalibration | None = cal
+        self.calibration: GammaCalibration | None = calibration
         if isinstance(bands, Bands):
-            bands = bands.resolve(cal.threshold if cal is not None else None)
+            bands = bands.resolve(calibration.threshold if calibration is not None else None)
         self.bands: ResolvedBands = bands
-        pre = detector.preprocessing
-        self._shape = tuple(pre.input_shape)
-        self._pre = pre
-        self._buf: deque[torch.Tensor] = deque(maxlen=detector.window)
+        self._shape = tuple(detector.preprocessing.input_shape)
+        self._stream = detector.stream()
+
+    def _policy_calibration(self) -> GammaCalibration | None:
+        det = self.detector
+        if det.val_errors_ is not None:
+            return calibrate_scores(self.filter, det.val_errors_, det.config.far)
+        if isinstance(self.filter, NoFilter):  # the raw series is the filtered series
+            return det.calibration_
+        raise CalibrationError(
+            "FAR bands need a calibration: the detector has no nominal errors to filter "
+            "(pass calibration=, or use Monitor.from_detector(..., errors=...))"
+        )
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -126,61 +116,40 @@ class Monitor:
         detector: Detector,
         spec: Spec | Bands | ResolvedBands,
         *,
-        filter: Literal["ar", "window_max", "none"] = "ar",
+        filter: FilterKind = "ar",
         errors: np.ndarray | None = None,
         horizon: int = 1,
-        mode: Literal["forecast", "max"] = "max",
+        mode: Mode = "max",
         maxlag: int = 10,
         window: int = 5,
     ) -> Monitor:
-        """A monitor whose filter is fitted on nominal ``errors`` (default: the detector's
-        validation errors, in recording order)."""
-        series = errors if errors is not None else detector.val_errors_
-        if filter == "ar":
-            if series is None:
-                raise CalibrationError("no nominal errors to fit the AR filter on")
-            flt: ScoreFilter = ARFilter.fit(series, maxlag=maxlag, horizon=horizon, mode=mode)
-        else:
-            flt = make_filter(filter, window=window)
-        cal = calibrate(series, far=detector.config.far) if errors is not None else None
+        """A monitor calibrated by the policy (module doc): the filter fitted on nominal
+        ``errors`` (default: the detector's ``val_errors_``, in recording order), the FAR bands
+        by the Gamma of the filtered series at ``detector.config.far``."""
+        flt, cal = calibrate_monitor(
+            detector,
+            errors,
+            filter=filter,
+            horizon=horizon,
+            mode=mode,
+            maxlag=maxlag,
+            window=window,
+        )
         return cls(detector, spec, flt, calibration=cal)
 
     # ------------------------------------------------------------------ online
     def reset(self) -> None:
         """Start a new run: forget the filter history and the frame window."""
         self.filter.reset()
-        self._buf.clear()
-
-    def _check(self, frame: object) -> np.ndarray | str:
-        if not isinstance(frame, np.ndarray):
-            return f"frame is a {type(frame).__name__}, not a numpy array"
-        if frame.shape != self._shape:
-            return f"frame shape {frame.shape} != expected {self._shape}"
-        if frame.dtype != np.uint8:
-            if frame.dtype.kind != "f":
-                return f"frame dtype {frame.dtype} is not uint8 or float"
-            if not np.isfinite(frame).all():
-                return "frame has NaN or infinite pixels"
-            if frame.min() < 0 or frame.max() > 255:
-                return "float frame pixels outside [0, 255]"
-            frame = frame.astype(np.float32)
-        return np.ascontiguousarray(frame)
+        self._stream.reset()
 
     def step(self, frame: np.ndarray) -> Verdict:
         """Score one ``(H, W, C)`` frame; never raises (faults become fault verdicts)."""
         try:
-            checked = self._check(frame)
+            checked = check_frame(frame, self._shape)
             if isinstance(checked, str):
                 return Verdict.faulted(checked)
-            x = self._pre.apply(checked[None])
-            det = self.detector
-            if det.window > 1:
-                self._buf.append(x.reshape(-1))
-                items = list(self._buf)
-                items = [items[0]] * (det.window - len(items)) + items
-                error = det.error_window(torch.stack(items))
-            else:
-                error = det.error_window(x)
+            error = self._stream.update(checked)
             if not math.isfinite(error):
                 return Verdict.faulted(f"detector produced a non-finite error ({error})")
             score = float(self.filter.update(error))
@@ -193,33 +162,40 @@ class Monitor:
     __call__ = step
 
     # ------------------------------------------------------------------ offline
-    def score_batch(self, frames: np.ndarray) -> BatchScores:
+    def score_batch(self, frames: Sequence[object] | np.ndarray) -> BatchScores:
         """Score a time-ordered sequence in one batch: the same numbers as ``reset()`` followed
-        by ``step`` over the frames (raises ``DetectorError`` on malformed frames)."""
-        errors = self.detector.decision_function(frames)
+        by ``step`` over the frames, and the same frames faulted; leaves the monitor reset.
+        Raises ``DetectorError`` only if ``frames`` is not a sequence of frames."""
+        checked = check_frames(frames, self._shape)
+        n = len(checked.reasons)
+        reasons = list(checked.reasons)
+        errors, scores = np.full(n, math.nan), np.full(n, math.nan)
+        bands = np.full(n, NOMINAL_ZONE, dtype=np.int64)
+        raw = self.detector.decision_function(checked.frames) if len(checked.index) else []
         self.reset()
-        scores = filter_series(self.filter, errors)
-        bands = np.array([self.bands.zone_of(s) for s in scores], dtype=np.int64)
-        return BatchScores(errors=errors, scores=scores, bands=bands)
+        for i, error in zip(checked.index.tolist(), raw):
+            error = float(error)
+            if not math.isfinite(error):
+                reasons[i] = f"detector produced a non-finite error ({error})"
+                continue
+            score = float(self.filter.update(error))
+            if not math.isfinite(score):
+                reasons[i] = f"filter produced a non-finite score ({score})"
+                continue
+            errors[i], scores[i], bands[i] = error, score, self.bands.zone_of(score)
+        self.reset()
+        faults = np.array([bool(r) for r in reasons], dtype=bool)
+        return BatchScores(errors, scores, bands, faults, tuple(reasons))
 
     def recalibrate(
         self, frames: np.ndarray, *, far: float | None = None, refit_filter: bool = True
     ) -> GammaCalibration:
-        """Re-fit the Gamma calibration (and an AR filter) on nominal ``frames``; re-resolve
-        FAR-based bands. Returns the new calibration."""
-        errors = self.detector.decision_function(frames)
+        """Re-calibrate on nominal ``frames`` by the policy (module doc): the detector's θ on
+        their errors, an AR filter refitted on them (unless ``refit_filter=False``), and the
+        FAR bands re-resolved by the Gamma of the filtered errors. Returns that Gamma."""
         det = self.detector
-        if far is not None:
-            try:
-                det.config = type(det.config).model_validate(
-                    {**det.config.model_dump(), "far": far}
-                )
-            except ValidationError as exc:
-                raise CalibrationError(f"bad false-alarm rate {far!r}: {exc}") from None
-        cal = calibrate(errors, far=det.config.far)
-        det.calibration_, det.threshold_ = cal, cal.threshold(det.config.far)
-        det.val_errors_ = errors
-        self.calibration = cal
+        errors = det.decision_function(frames)
+        det.calibrate(errors, far=far)
         if refit_filter and isinstance(self.filter, ARFilter):
             old = self.filter
             self.filter = ARFilter.fit(
@@ -228,6 +204,8 @@ class Monitor:
                 horizon=old.horizon,
                 mode=old.mode,
             )
+        cal = calibrate_scores(self.filter, errors, det.config.far)
+        self.calibration = cal
         if self.spec_bands is not None:
             self.bands = self.spec_bands.resolve(cal.threshold)
         self.reset()
@@ -236,7 +214,7 @@ class Monitor:
     # ------------------------------------------------------------------ persistence
     @property
     def meta(self) -> MonitorMeta:
-        """Metadata without the weights hash (filled in by :meth:`save`)."""
+        """Metadata without the hashes (filled in by :meth:`save`)."""
         return MonitorMeta(
             detector=self.detector.meta,
             filter=self.filter.meta(),
@@ -248,46 +226,21 @@ class Monitor:
         )
 
     def save(self, directory: str | os.PathLike[str]) -> Path:
-        """Write ``weights.pt`` (state_dict) and ``monitor.json`` (metadata + sha256)."""
-        out = Path(directory)
-        out.mkdir(parents=True, exist_ok=True)
-        weights = out / WEIGHTS_FILE
-        torch.save(self.detector._net().state_dict(), weights)
-        meta = self.meta.model_copy(update={"weights_sha256": _sha256(weights)})
-        (out / METADATA_FILE).write_text(meta.model_dump_json(indent=2) + "\n")
-        return out
+        """Write ``weights.pt`` (state_dict) and ``monitor.json`` (metadata + sha256 of the
+        weights and of the metadata, see :mod:`deepguard.monitors.artifact`)."""
+        return save_artifact(directory, self.meta, self.detector.state_dict())
 
     @classmethod
     def load(cls, directory: str | os.PathLike[str]) -> Monitor:
-        """Load a saved monitor; refuses a corrupted or mismatched one with ``ArtifactError``.
+        """Load a saved monitor; refuses a corrupted, edited or mismatched one with
+        ``ArtifactError``.
 
         >>> Monitor.load("/nonexistent")  # doctest: +IGNORE_EXCEPTION_DETAIL
         Traceback (most recent call last):
         ...
         deepguard.monitors.errors.ArtifactError: no monitor.json in /nonexistent
         """
-        src = Path(directory)
-        meta_path = src / METADATA_FILE
-        if not meta_path.is_file():
-            raise ArtifactError(f"no {METADATA_FILE} in {src}")
-        try:
-            raw = json.loads(meta_path.read_text())
-            meta = MonitorMeta.model_validate(raw)
-        except (json.JSONDecodeError, ValidationError, UnicodeDecodeError) as exc:
-            raise ArtifactError(f"{meta_path}: invalid monitor metadata: {exc}") from None
-        weights = src / meta.weights_file
-        if not weights.is_file():
-            raise ArtifactError(f"{meta_path} names {meta.weights_file}, which is missing")
-        digest = _sha256(weights)
-        if digest != meta.weights_sha256:
-            raise ArtifactError(
-                f"{weights}: sha256 {digest[:16]}… does not match the metadata "
-                f"({meta.weights_sha256[:16]}…): the weights are corrupted or from another monitor"
-            )
-        try:
-            state = torch.load(weights, map_location="cpu", weights_only=True)
-        except Exception as exc:  # noqa: BLE001
-            raise ArtifactError(f"{weights}: cannot load weights: {exc}") from None
+        meta, state, weights = load_artifact(directory)
         try:
             det = Detector.from_meta(meta.detector, state)
         except (RuntimeError, KeyError, TypeError, ValueError) as exc:

@@ -10,7 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from deepguard.monitors import MIN_SAMPLES, GammaCalibration, calibrate, resolve_bands
+from deepguard.monitors import (
+    MIN_SAMPLES,
+    GammaCalibration,
+    GammaFitWarning,
+    calibrate,
+    resolve_bands,
+)
 from deepguard.specs import CalibrationError, DeepGuardError, load_spec, shipped_spec_path
 
 
@@ -108,3 +114,67 @@ def test_thresholds_decrease_with_far(shape: float, scale: float, fars: list[flo
     assert all(b <= a for a, b in zip(thetas, thetas[1:]))
     for far, theta in pairs:
         assert cal.far_of(theta) == pytest.approx(far, rel=1e-6)
+
+
+NOMINAL = np.random.default_rng(0).gamma(4.0, 0.01, size=200)
+
+
+@pytest.mark.parametrize(
+    "errors, far, match",
+    [
+        (np.r_[NOMINAL, 1e6], 0.05, "empirical quantile"),  # θ would be 28,690
+        (np.r_[NOMINAL, 1e6], 0.001, "empirical quantile"),  # checked at FAR 0.05 as well
+        (np.r_[NOMINAL, 10.0], 0.05, "empirical quantile"),  # θ 4× too high
+        (NOMINAL, 1e-300, "not finite|too small"),  # θ = inf
+        # a finite θ far past the data: 30 heavy-tailed errors, FAR 1e-15
+        (np.random.default_rng(0).gamma(0.3, 0.01, 30), 1e-15, "largest nominal error"),
+        (np.random.default_rng(1).uniform(1e307, 1.7e308, 50), 0.05, "fit failed"),
+        (np.r_[NOMINAL, 1e308], 0.05, "fit failed"),
+    ],
+    ids=[
+        "outlier",
+        "outlier-small-far",
+        "moderate-outlier",
+        "far-1e-300",
+        "extrapolated",
+        "near-1e308",
+        "one-1e308",
+    ],
+)
+def test_degenerate_fits_are_refused(errors: np.ndarray, far: float, match: str) -> None:
+    with pytest.raises(CalibrationError, match=match):
+        calibrate(errors, far=far)
+
+
+def test_threshold_refuses_a_degenerate_far_of_a_good_fit() -> None:
+    cal = calibrate(NOMINAL)
+    with pytest.raises(CalibrationError, match="too small"):
+        cal.threshold(1e-300)
+    narrow = cal.model_copy(update={"error_max": cal.threshold(0.05) / 20})
+    with pytest.raises(CalibrationError, match="largest nominal error"):
+        narrow.threshold(0.05)
+
+
+def test_a_poor_fit_warns_with_the_ks_statistic() -> None:
+    rng = np.random.default_rng(2)
+    bimodal = np.r_[rng.gamma(50.0, 0.001, 500), rng.gamma(50.0, 0.003, 500)]
+    with pytest.warns(GammaFitWarning, match=r"KS statistic 0\.\d+ > 0\.1, p = "):
+        cal = calibrate(bimodal)
+    assert cal.ks_statistic > 0.1
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    shape=st.floats(0.5, 30.0),
+    scale=st.floats(1e-4, 1.0),
+    n=st.integers(50, 2000),
+    seed=st.integers(0, 2**16),
+)
+def test_gamma_samples_are_never_refused_nor_warned_about(shape, scale, n, seed) -> None:
+    import warnings
+
+    errors = np.random.default_rng(seed).gamma(shape, scale, size=n)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", GammaFitWarning)
+        cal = calibrate(errors, far=[0.05, 0.01, 0.001])
+    assert all(math.isfinite(t) and t > 0 for _, t in cal.thresholds)

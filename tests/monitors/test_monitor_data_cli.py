@@ -149,3 +149,73 @@ def test_cli_module_does_not_import_torch() -> None:
     code = "import sys, deepguard.monitors.cli; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.fixture
+def no_training(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Any training fails the test: the command must stop before it."""
+    from deepguard.monitors import Detector
+
+    def fit(*args: object, **kwargs: object) -> None:
+        raise AssertionError("training started")
+
+    monkeypatch.setattr(Detector, "fit", fit)
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--spec", "no/such/spec.yaml"], "spec"),
+        (["--out", "{tmp}/a_file"], "exists and is not a folder"),
+        (["--out", "{tmp}/a_file/sub"], "is not a folder"),
+        (["--val-fraction", "0.0"], None),  # argparse: exit 2, usage
+        (["--resize", "12xabc"], None),
+        (["--horizon", "0"], None),
+        (["--crop", "0", "99", "0", "0"], "crop"),
+    ],
+)
+def test_cli_train_checks_inputs_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture, no_training: None, extra: list, message
+) -> None:
+    from deepguard.monitors.cli import main
+
+    np.savez(tmp_path / "nominal.npz", frames=road_frames(40, seed=0))
+    (tmp_path / "a_file").write_text("not a folder")
+    extra = [e.replace("{tmp}", str(tmp_path)) for e in extra]
+    argv = ["monitor", "train", str(tmp_path / "nominal.npz"), "--out", str(tmp_path / "m")]
+    if message is None:
+        with pytest.raises(SystemExit) as info:
+            main([*argv, *extra])
+        assert info.value.code == 2
+        return
+    assert main([*argv, *extra, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error:") and "\n" not in err and message in err
+
+
+def test_cli_score_and_calibrate_check_outputs_first(
+    tmp_path: Path, capsys: pytest.CaptureFixture, trained: dict
+) -> None:
+    from deepguard.monitors.cli import main
+    from deepguard.specs import load_spec, shipped_spec_path
+
+    spec = load_spec(shipped_spec_path("deepguard-calibrated"))
+    saved = Monitor.from_detector(trained["sae"], spec).save(tmp_path / "m")
+    np.savez(tmp_path / "f.npz", frames=road_frames(30, seed=1))
+    missing = str(tmp_path / "no" / "scores.csv")
+    assert (
+        main(
+            ["monitor", "score", str(tmp_path / "f.npz"), "--monitor", str(saved)]
+            + ["--out", missing]
+        )
+        == 2
+    )
+    assert "does not exist" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    argv = ["monitor", "calibrate", str(tmp_path / "f.npz"), "--monitor", str(saved)]
+    assert main([*argv, "--out", str(tmp_path / "file")]) == 2
+    assert "not a folder" in capsys.readouterr().err
+    assert main([*argv, "--spec", str(tmp_path / "nope.yaml")]) == 2
+    assert "nope.yaml" in capsys.readouterr().err
+    assert main(["monitor", "score", str(tmp_path / "f.npz"), "--monitor", str(tmp_path)]) == 2
+    assert "no monitor.json" in capsys.readouterr().err

@@ -7,7 +7,26 @@ import importlib
 
 import pytest
 
-MODULES = ["calibration", "cli", "data", "detectors", "filters", "monitor", "preprocess", "errors"]
+from deepguard.monitors import DETECTORS
+
+MODULES = [
+    "artifact",
+    "calibration",
+    "cli",
+    "data",
+    "errors",
+    "filters",
+    "frames",
+    "monitor",
+    "policy",
+    "preprocess",
+    "detectors",
+    *(
+        f"detectors.{m}"
+        for m in ("base", "config", "factory", "registry", "splits", "stream", "training")
+    ),
+    *(f"detectors.{name}" for name in DETECTORS),  # one module per architecture
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -14,7 +14,6 @@ from monitor_synth import PRE, SHAPE, fog, night, road_frames, snow
 
 from deepguard.monitors import (
     DETECTORS,
-    ArtifactError,
     DetectorError,
     Monitor,
     WindowMax,
@@ -183,34 +182,6 @@ def test_save_load_round_trip_identical_scores(trained: dict, tmp_path, name: st
     assert loaded.calibration == mon.calibration is not None
     meta = json.loads((tmp_path / "m" / "monitor.json").read_text())
     assert len(meta["weights_sha256"]) == 64 and meta["filter"]["kind"] == "ar"
-
-
-def test_tampered_weights_and_metadata_are_refused(trained: dict, tmp_path) -> None:
-    mon = Monitor.from_detector(trained["sae"], CALIBRATED, filter="none")
-    d = mon.save(tmp_path / "m")
-    weights = d / "weights.pt"
-    raw = bytearray(weights.read_bytes())
-    raw[len(raw) // 2] ^= 0xFF
-    weights.write_bytes(bytes(raw))
-    with pytest.raises(ArtifactError, match="sha256"):
-        Monitor.load(d)
-
-    d2 = mon.save(tmp_path / "m2")
-    meta = json.loads((d2 / "monitor.json").read_text())
-    meta["detector"]["config"]["hidden"] = [64]  # weights no longer fit the declared net
-    (d2 / "monitor.json").write_text(json.dumps(meta))
-    with pytest.raises(ArtifactError, match="does not fit"):
-        Monitor.load(d2)
-
-    meta["unexpected"] = True
-    (d2 / "monitor.json").write_text(json.dumps(meta))
-    with pytest.raises(ArtifactError, match="invalid"):
-        Monitor.load(d2)
-    (d2 / "monitor.json").write_text("{not json")
-    with pytest.raises(ArtifactError):
-        Monitor.load(d2)
-    with pytest.raises(ArtifactError, match="no monitor.json"):
-        Monitor.load(tmp_path / "missing")
 
 
 def test_default_preprocessing_crops_carracing_indicator_bar() -> None:
