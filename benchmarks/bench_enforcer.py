@@ -84,7 +84,7 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"Python {platform.python_version()}, rtamt {version('rtamt')}"
     )
-    print(f"trace: {args.steps} steps ({len(enforcer.audit)} audited decisions)")
+    print(f"trace: {args.steps} steps ({enforcer.audit.last_seq} audited decisions)")
     print(
         f"deepguard Enforcer.step   median {ours_med:6.3f} us/step "
         f"(p90 {statistics.quantiles(ours, n=10)[-1]:.3f})"

@@ -1,6 +1,6 @@
 """Loop speed: unguarded vs guarded closed-loop steps per second with an ADS, side by side.
 
-Unguarded: CarRacing step + anomaly injection + ADS inference + oracles. Guarded adds the
+Unguarded: CarRacing step + anomaly injection + ADS inference + requirement checks. Guarded adds the
 monitor (a small detector trained here on cached nominal frames, or an untrained one with
 ``--untrained``) and the enforcer. Runs alternate (A B A B …) so both see the same machine
 load; the figure is the median per-run speed.
@@ -18,12 +18,15 @@ import time
 
 
 def main(argv: list[str] | None = None) -> int:
+    from deepguard.monitors import DETECTORS
+    from deepguard.testbed.names import MODEL_NAMES
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--model", default="dave2")
+    p.add_argument("--model", choices=MODEL_NAMES, default="dave2")
     p.add_argument("--steps", type=int, default=600)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--track", type=int, default=1000)
-    p.add_argument("--detector", default="vae")
+    p.add_argument("--detector", choices=DETECTORS, default="vae")
     p.add_argument("--anomaly", default="none")
     p.add_argument("--cache", default=None)
     p.add_argument("--threads", type=int, default=1)

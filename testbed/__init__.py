@@ -1,19 +1,28 @@
 """DeepGuard testbed: a closed CarRacing-v3 driving loop with DAVE-2/Epoch/Chauffeur,
-injected weather, misbehaviour oracles from the spec, recording, and a gymnasium wrapper.
+injected weather, requirement checks from the spec, recording, and a gymnasium wrapper.
 
 Importing this package is light (no torch, no gymnasium); the submodules load them lazily:
 
 * :mod:`.sim` — CarRacing adapter (headless, seeded), :class:`~.sim.VehicleState`, restarts
 * :mod:`.expert` — pure-pursuit expert, steering noise, delayed human model
 * :mod:`.data` — nominal data collection into the cache (``runs/cache``)
-* :mod:`.models` — DAVE-2, Epoch, Chauffeur in torch, behavioural cloning, :class:`ADSDriver`
+* :mod:`.names`, :mod:`.networks`, :mod:`.models` — DAVE-2, Epoch, Chauffeur: their names,
+  their torch networks, behavioural cloning and :class:`~.models.ADSDriver`
 * :mod:`.anomalies` — rain, fog, snow, night, day/night with intensity ramps
-* :mod:`.oracles` — SR1/SR2 oracles compiled from a spec
-* :mod:`.recording` — per-run CSV log and frames
-* :mod:`.loop` — :func:`~.loop.drive` (one run, oracles, restarts, guard, hand-over, log)
-* :mod:`.guarded` — ``GuardedEnv`` (gymnasium), ``AnomalyEnv``, ``Guard`` (plain loops)
-* :mod:`.campaign` — unseen-track campaigns, ``nominal_monitor``, guarded vs unguarded
-* :mod:`.cli` — ``collect``, ``train-ads``, ``drive`` sub-commands
+* :mod:`.requirements` — SR1/SR2 requirement checks compiled from a spec
+* :mod:`.recording` — per-run CSV log (:data:`~.recording.FIELDS`) and frames
+* :mod:`.loop` — :func:`~.loop.drive` (one run, checks, restarts, guard, hand-over, log)
+* :mod:`.handover` — the human's side of a hand-over in the closed loop
+* :mod:`.guarded` — ``AnomalyEnv``, ``GuardedCarRacing`` (gymnasium; ``GuardedEnv`` and
+  ``Guard`` are in :mod:`deepguard.enforcer`)
+* :mod:`.sweep` — misbehaviour-rate sweeps of one driver, ``nominal_monitor``, guarded vs
+  unguarded on one seed
+* the evaluation pipeline (``deepguard demo`` / ``evaluate``, paper Tables 4-5):
+  :mod:`.config` (campaigns) → :mod:`.artifacts` (dataset, ADS, monitors, cached) →
+  :mod:`.runs` (driving the run sets into the resumable :mod:`.cells`) → :mod:`.tables`
+  (Table 4/5 rows) → :mod:`.results` (``results.json``, typed) → :mod:`.report`;
+  :func:`.evaluation.run_campaign` runs them in order
+* :mod:`.cli` — ``collect``, ``train-ads``, ``drive``, ``demo``, ``evaluate`` sub-commands
 
 >>> from deepguard.testbed import TestbedError
 """

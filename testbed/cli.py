@@ -1,5 +1,11 @@
-"""Testbed sub-commands for the ``deepguard`` console script: ``collect``, ``train-ads``,
-``drive``. Importing this module loads neither torch nor gymnasium.
+"""The testbed's commands for the ``deepguard`` console script: ``collect``, ``train-ads``,
+``drive``, ``demo`` and ``evaluate``. Importing this module loads neither numpy, torch nor
+gymnasium: the handlers import what they need.
+
+Every handler checks its input first (campaign file, spec, output folders, configuration
+values) and refuses a bad one with a :class:`~deepguard.testbed.errors.TestbedError` (or the
+spec language's ``SpecError``) before anything is trained or driven; the ``deepguard`` facade
+prints it as one line and exits 2.
 
 >>> import argparse
 >>> parser = argparse.ArgumentParser(prog="deepguard")
@@ -13,30 +19,90 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-MODELS = ("dave2", "epoch", "chauffeur")
+from .errors import TestbedError
+from .names import MODEL_NAMES
+
+_Config = TypeVar("_Config")
 
 
+# --------------------------------------------------------------------------- input checks
+def writable_folder(path: str | os.PathLike[str], what: str) -> Path:
+    """``path`` as a folder this command may create or write into; :class:`TestbedError`
+    when it, or the nearest of its parents that exists, is a file or is not writable.
+
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "f"
+    >>> _ = f.write_text("")
+    >>> try:
+    ...     writable_folder(f / "out", "--out")
+    ... except TestbedError as exc:
+    ...     print(str(exc).endswith("f is a file, not a folder"))
+    True
+    """
+    folder = Path(path)
+    for existing in (folder, *folder.parents):
+        if not existing.exists():
+            continue
+        if not existing.is_dir():
+            raise TestbedError(f"{what} {folder}: {existing} is a file, not a folder")
+        if not os.access(existing, os.W_OK):
+            raise TestbedError(f"{what} {folder}: {existing} is not writable")
+        break
+    return folder
+
+
+def writable_file(path: str | os.PathLike[str], what: str) -> Path:
+    """``path`` as a file this command may write (its folder as :func:`writable_folder`)."""
+    file = Path(path)
+    if file.is_dir():
+        raise TestbedError(f"{what} {file} is a folder, not a file")
+    writable_folder(file.parent, what)
+    return file
+
+
+def _cache(path: str | None) -> Path:
+    """The artifact cache (``--cache``, else the default), created and writable."""
+    from .data import cache_dir
+
+    return writable_folder(cache_dir(path), "--cache")
+
+
+def _valid(config: type[_Config], what: str, /, **values: Any) -> _Config:
+    """``config(**values)``, a pydantic ValidationError turned into one line."""
+    from pydantic import ValidationError
+
+    try:
+        return config(**values)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(map(str, first["loc"])) or what
+        message = str(first["msg"]).removeprefix("Value error, ")
+        raise TestbedError(f"{what}: {where}: {message}") from None
+
+
+# --------------------------------------------------------------------------- collect, train
 def _collect(args: argparse.Namespace) -> int:
     from .data import CollectConfig, collect, dataset_path
 
     seeds = tuple(range(args.first_seed, args.first_seed + args.tracks))
-    cfg = CollectConfig(seeds=seeds, steps=args.steps, every=args.every, tag=args.tag)
-    t0 = time.perf_counter()
-    data = collect(cfg, cache=args.cache)
-    print(
-        json.dumps(
-            {
-                "dataset": str(dataset_path(args.tag, args.cache)),
-                "frames": int(len(data["frames"])),
-                "seconds": round(time.perf_counter() - t0, 1),
-            }
-        )
+    cfg = _valid(
+        CollectConfig, "collect", seeds=seeds, steps=args.steps, every=args.every, tag=args.tag
     )
+    cache = _cache(args.cache)
+    t0 = time.perf_counter()
+    data = collect(cfg, cache=cache)
+    summary = {
+        "dataset": str(dataset_path(args.tag, cache)),
+        "frames": int(len(data["frames"])),
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
+    print(json.dumps(summary))
     return 0
 
 
@@ -44,34 +110,43 @@ def _train(args: argparse.Namespace) -> int:
     from .data import load_dataset
     from .models import TrainConfig, model_path, train_ads
 
-    cfg = TrainConfig(
+    cfg = _valid(
+        TrainConfig,
+        "train-ads",
         epochs=args.epochs,
         batch_size=args.batch_size,
         seed=args.seed,
         threads=args.threads,
         max_samples=args.max_samples,
     )
-    _, stats = train_ads(args.model, load_dataset(args.tag, args.cache), cfg, cache=args.cache)
-    print(json.dumps({"weights": str(model_path(args.model, args.cache)), **stats}))
+    cache = _cache(args.cache)
+    _, stats = train_ads(args.model, load_dataset(args.tag, cache), cfg, cache=cache)
+    print(json.dumps({"weights": str(model_path(args.model, cache)), **stats}))
     return 0
 
 
-def _drive(args: argparse.Namespace) -> int:
-    from .anomalies import AnomalyConfig, Ramp
-    from .loop import DriveConfig, drive
-    from .models import ADSDriver
+# --------------------------------------------------------------------------- drive
+def _drive_config(args: argparse.Namespace) -> Any:
+    from deepguard.specs import shipped_spec_path
 
-    anomaly = AnomalyConfig(
-        kind=args.anomaly,
-        seed=args.anomaly_seed,
-        ramp=Ramp(
-            start=args.ramp_start,
-            duration=args.ramp_steps,
-            lo=args.intensity_from,
-            hi=args.intensity,
-        ),
+    from .anomalies import AnomalyConfig, Ramp
+    from .loop import DriveConfig
+
+    shipped_spec_path(args.spec)  # an unknown spec: SpecError naming the shipped ones
+    ramp = _valid(
+        Ramp,
+        "--ramp-start/--ramp-steps/--intensity-from/--intensity",
+        start=args.ramp_start,
+        duration=args.ramp_steps,
+        lo=args.intensity_from,
+        hi=args.intensity,
     )
-    cfg = DriveConfig(
+    anomaly = _valid(
+        AnomalyConfig, "--anomaly", kind=args.anomaly, seed=args.anomaly_seed, ramp=ramp
+    )
+    return _valid(
+        DriveConfig,
+        "drive",
         model=args.model,
         track=args.track,
         steps=args.steps,
@@ -82,65 +157,104 @@ def _drive(args: argparse.Namespace) -> int:
         detector=args.detector or "",
         human_delay=args.human_delay,
     )
-    monitor = enforcer = None
-    if args.guarded:
-        from .data import cache_dir
 
-        mon_dir = (
-            Path(args.monitor)
-            if args.monitor
-            else (cache_dir(args.cache) / f"monitor-{args.detector or 'vae'}")
+
+def _monitor_folder(args: argparse.Namespace, cache: Path) -> Path:
+    folder = Path(args.monitor) if args.monitor else cache / f"monitor-{args.detector or 'vae'}"
+    if not folder.is_dir():
+        raise TestbedError(
+            f"--guarded needs a saved Monitor (--monitor DIR; {folder} does not exist)"
         )
-        if not mon_dir.exists():
-            print(
-                f"deepguard drive: --guarded needs a saved Monitor (--monitor DIR; {mon_dir} "
-                "does not exist)",
-                file=sys.stderr,
-            )
-            return 2
-        from deepguard.enforcer import Enforcer, compile_spec
-        from deepguard.monitors import Monitor
-        from deepguard.specs import load_spec, shipped_spec_path
+    return folder
 
-        monitor = Monitor.load(mon_dir)
-        spec = load_spec(shipped_spec_path(args.spec))
-        enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
-    log = (
-        Path(args.log)
-        if args.log
-        else Path(args.out)
-        / (f"{args.model}-t{args.track}-{args.anomaly}-{'guarded' if args.guarded else 'raw'}.csv")
-    )
-    driver = ADSDriver.load(args.model, args.cache)
+
+def _guard(monitor_dir: Path, spec_name: str) -> tuple[Any, Any]:
+    """The saved monitor and an enforcer of the spec with the monitor's bands."""
+    from deepguard.enforcer import Enforcer, compile_spec
+    from deepguard.monitors import Monitor
+    from deepguard.specs import load_spec, shipped_spec_path
+
+    monitor = Monitor.load(monitor_dir)
+    spec = load_spec(shipped_spec_path(spec_name))
+    return monitor, Enforcer(compile_spec(spec), bands=monitor.bands)
+
+
+def _drive(args: argparse.Namespace) -> int:
+    from .loop import drive
+    from .models import ADSDriver
+
+    cfg = _drive_config(args)
+    cache = _cache(args.cache)
+    monitor_dir = _monitor_folder(args, cache) if args.guarded else None
+    kind = "guarded" if args.guarded else "raw"
+    default_log = Path(args.out) / f"{args.model}-t{args.track}-{args.anomaly}-{kind}.csv"
+    log = writable_file(args.log or default_log, "--log")
+    monitor, enforcer = _guard(monitor_dir, args.spec) if monitor_dir else (None, None)
+    driver = ADSDriver.load(args.model, cache)
     res = drive(cfg, driver, monitor=monitor, enforcer=enforcer, log=log, progress=True)
+    first = res.misbehaviours[0].step if res.misbehaviours else None
+    summary = {
+        "log": str(log),
+        "steps": res.steps,
+        "misbehaviours": len(res.misbehaviours),
+        "crashes": res.crashes,
+        "first_misbehaviour_step": first,
+        "max_level": res.max_level,
+        "handovers": res.handovers,
+        "steps_per_second": round(res.steps_per_second, 1),
+    }
+    print(json.dumps(summary))
+    return 0
+
+
+# --------------------------------------------------------------------------- demo, evaluate
+def _print_tables(results: Any) -> None:
+    from .report import T4_COLUMNS, T5_COLUMNS, markdown_table
+
+    print("\nTable 4 — prediction\n")
+    print(markdown_table(results.table4, T4_COLUMNS))
+    if results.table5:
+        print("\nTable 5 — prevention\n")
+        print(markdown_table(results.table5, T5_COLUMNS))
+
+
+def _evaluate(cfg: Any, out: str | None, cache: str | None, progress: bool) -> int:
+    from .evaluation import run_campaign
+
+    folder = writable_folder(out or Path("runs") / cfg.name, "--out")
+    cache_path = _cache(cache)
+    t0 = time.perf_counter()
+    results = run_campaign(cfg, folder, cache=cache_path, progress=progress)
+    _print_tables(results)
     print(
-        json.dumps(
-            {
-                "log": str(log),
-                "steps": res.steps,
-                "misbehaviours": len(res.misbehaviours),
-                "crashes": res.crashes,
-                "first_misbehaviour_step": res.misbehaviours[0].step if res.misbehaviours else None,
-                "max_level": res.max_level,
-                "handovers": res.handovers,
-                "steps_per_second": round(res.steps_per_second, 1),
-            }
-        )
+        f"\nwrote {folder / 'report.md'}, {folder / 'results.json'} and plots "
+        f"in {time.perf_counter() - t0:.0f} s"
     )
     return 0
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def _demo(args: argparse.Namespace) -> int:
+    from .config import demo_config, quick_demo_config
+
+    cfg = quick_demo_config() if args.quick else demo_config()
+    return _evaluate(cfg, args.out, args.cache, not args.no_progress)
+
+
+def _evaluate_campaign(args: argparse.Namespace) -> int:
+    from .config import load_campaign
+
+    cfg = load_campaign(args.campaign)
+    return _evaluate(cfg, args.out, args.cache, not args.no_progress)
+
+
+# --------------------------------------------------------------------------- the parsers
+def _cache_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cache", default=None, help="artifact cache (default runs/cache)")
 
 
-def register(subparsers: Any) -> None:
-    """Add ``collect``, ``train-ads`` and ``drive`` to an argparse sub-parser group.
-
-    Each sub-command sets ``func`` (``args.func(args)`` returns the exit code).
-    """
-    p = subparsers.add_parser("collect", help="record nominal expert data (testbed)")
-    _common(p)
+def _register_data(sub: Any) -> None:
+    p = sub.add_parser("collect", help="record nominal expert data (testbed)")
+    _cache_option(p)
     p.add_argument("--tracks", type=int, default=12)
     p.add_argument("--first-seed", type=int, default=1)
     p.add_argument("--steps", type=int, default=1300, help="steps per track")
@@ -148,9 +262,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--tag", default="default")
     p.set_defaults(func=_collect)
 
-    p = subparsers.add_parser("train-ads", help="train an ADS model by behavioural cloning")
-    _common(p)
-    p.add_argument("--model", choices=MODELS, required=True)
+    p = sub.add_parser("train-ads", help="train an ADS model by behavioural cloning")
+    _cache_option(p)
+    p.add_argument("--model", choices=MODEL_NAMES, required=True)
     p.add_argument("--epochs", type=int, default=6)
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--seed", type=int, default=0)
@@ -159,9 +273,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--tag", default="default")
     p.set_defaults(func=_train)
 
-    p = subparsers.add_parser("drive", help="one closed-loop run; writes a CSV log")
-    _common(p)
-    p.add_argument("--model", choices=MODELS, default="dave2")
+
+def _register_drive(sub: Any) -> None:
+    p = sub.add_parser("drive", help="one closed-loop run; writes a CSV log")
+    _cache_option(p)
+    p.add_argument("--model", choices=MODEL_NAMES, default="dave2")
     p.add_argument("--track", type=int, default=1000, help="track seed (unseen: >= 1000)")
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument(
@@ -189,12 +305,52 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=_drive)
 
 
+def _register_evaluation(sub: Any) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="end-to-end demo: train, calibrate, drive unguarded and guarded, report",
+        description="Collect nominal data, train DAVE-2 and the default detectors, calibrate at "
+        "FAR 0.05, drive unguarded and guarded runs on unseen tracks, and write report.md, "
+        "results.json and plots. Trained artifacts are cached and reused.",
+    )
+    p.add_argument("--out", default=None, help="output folder (default runs/demo[-quick])")
+    _cache_option(p)
+    p.add_argument("--quick", action="store_true", help="reduced version (what CI runs)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_demo)
+
+    p = sub.add_parser(
+        "evaluate",
+        help="run (or resume) a campaign declared in YAML: ADS x detectors x anomalies x tracks",
+    )
+    p.add_argument("--campaign", required=True, help="campaign YAML")
+    p.add_argument("--out", default=None, help="output folder (default runs/<campaign name>)")
+    _cache_option(p)
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_evaluate_campaign)
+
+
+def register(subparsers: Any) -> None:
+    """Add ``collect``, ``train-ads``, ``drive``, ``demo`` and ``evaluate`` to an argparse
+    sub-parser group. Each sets ``func`` (``args.func(args)`` returns the exit code)."""
+    _register_data(subparsers)
+    _register_drive(subparsers)
+    _register_evaluation(subparsers)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m deepguard.testbed.cli``)."""
+    """Stand-alone entry point (``python -m deepguard.testbed.cli``); like the facade, a
+    refused input is one line on stderr and exit code 2."""
+    from deepguard.specs import DeepGuardError
+
     parser = argparse.ArgumentParser(prog="deepguard-testbed")
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except DeepGuardError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

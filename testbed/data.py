@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from .errors import ArtifactMissing
+from .errors import ArtifactMissing, TestbedError
 from .expert import Expert, ExpertConfig, SteeringNoise
 from .sim import ZOOM_FRAMES, CarRacingSim
 
@@ -29,13 +29,17 @@ EVAL_SEED0 = 1000
 
 
 def cache_dir(path: str | os.PathLike[str] | None = None) -> Path:
-    """The artifact cache: ``path``, else ``$DEEPGUARD_CACHE``, else ``runs/cache``.
+    """The artifact cache (created): ``path``, else ``$DEEPGUARD_CACHE``, else ``runs/cache``;
+    :class:`~.errors.TestbedError` when it cannot be created.
 
     >>> cache_dir("/tmp/x").name
     'x'
     """
     p = Path(path or os.environ.get("DEEPGUARD_CACHE", "runs/cache"))
-    p.mkdir(parents=True, exist_ok=True)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise TestbedError(f"cannot use {p} as the artifact cache: {exc.strerror or exc}") from None
     return p
 
 

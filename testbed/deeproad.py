@@ -30,6 +30,10 @@ from deepguard.specs import DeepGuardError
 
 CROP_BOTTOM = 12  # CarRacing's indicator bar
 SIDE = 24
+#: The embedding in words (results files record it: it differs from the paper's VGG19).
+FEATURES = (
+    "down-sampled pixels 24x24x3 + PCA(50) + mean distance to 5-NN (VGG19 cannot be fetched here)"
+)
 
 
 def embed(frames: np.ndarray, side: int = SIDE, crop_bottom: int = CROP_BOTTOM) -> np.ndarray:

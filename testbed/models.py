@@ -1,23 +1,13 @@
-"""ADS models DAVE-2, Epoch and Chauffeur (torch), behavioural cloning, and driver wrappers.
+"""The ADS models DAVE-2, Epoch and Chauffeur: preprocessing, behavioural cloning, saved
+weights, and the driver that steers with a trained model.
 
-Layers follow SelfOracle's Keras definitions, scaled to CarRacing's 96×96 frame (the bottom
-12 indicator rows are cropped: input 3×84×96, values in [0, 1]):
+The networks are in :mod:`.networks` (:func:`build_model` is importable from here too). The
+models output the steering only; throttle and brake come from a speed controller that slows
+down with the steering magnitude (:func:`deepguard.testbed.control.steer_speed_target`).
 
-* ``dave2``: 5×5/2 conv 24, 36, 48, 3×3 conv 64, 64 (ELU), dropout 0.5, dense 100-50-10-1.
-* ``epoch``: (3×3 conv, ReLU, 2×2 max-pool, dropout) × 32, 64, 128, dense 1024, dropout 0.5,
-  dense 1; on a 2× average-pooled input (42×48) to keep the dense layer CPU-sized.
-* ``chauffeur``: conv 16 (5×5), 20 (5×5), 40 (3×3), 60 (3×3), 80 (2×2), 128 (2×2) with 2×2
-  max-pools (first conv strided), a 64-d frame feature, then a GRU(64) over the features of the
-  last 4 frames taken 2 steps apart (the original's LSTM over CNN features, made small).
-
-The models output the steering only; throttle and brake come from a speed controller that
-slows down with the steering magnitude (:func:`deepguard.testbed.control.steer_speed_target`).
-
->>> import torch
->>> build_model("dave2")(torch.zeros(2, 3, 84, 96)).shape
-torch.Size([2])
->>> build_model("chauffeur")(torch.zeros(2, 4, 3, 84, 96)).shape
-torch.Size([2])
+>>> from deepguard.testbed.models import MODEL_NAMES
+>>> MODEL_NAMES
+('dave2', 'epoch', 'chauffeur')
 """
 
 from __future__ import annotations
@@ -26,124 +16,34 @@ import os
 import time
 from collections import deque
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from .control import speed_command, steer_speed_target
 from .data import cache_dir, load_dataset
-from .errors import ArtifactMissing, TestbedError
+from .errors import ArtifactMissing
+from .names import MODEL_NAMES, ModelName
+from .networks import build_model
 from .sim import INDICATOR_ROWS
 
-MODEL_NAMES: tuple[str, ...] = ("dave2", "epoch", "chauffeur")
-ModelName = Literal["dave2", "epoch", "chauffeur"]
+__all__ = [
+    "MODEL_NAMES",
+    "SEQ_GAP",
+    "SEQ_LEN",
+    "ADSConfig",
+    "ADSDriver",
+    "ModelName",
+    "TrainConfig",
+    "build_model",
+    "load_model",
+    "model_path",
+    "preprocess",
+    "train_ads",
+]
 #: Chauffeur's sequence: this many frames, this many steps apart.
 SEQ_LEN, SEQ_GAP = 4, 2
-
-
-def _nn() -> Any:
-    import torch.nn as nn
-
-    return nn
-
-
-def build_model(name: str) -> Any:
-    """A freshly initialised torch module for ``name`` (``dave2``, ``epoch``, ``chauffeur``)."""
-    import torch
-
-    nn = _nn()
-    if name == "dave2":
-        return nn.Sequential(
-            nn.Conv2d(3, 24, 5, stride=2),
-            nn.ELU(),
-            nn.Conv2d(24, 36, 5, stride=2),
-            nn.ELU(),
-            nn.Conv2d(36, 48, 5, stride=2),
-            nn.ELU(),
-            nn.Conv2d(48, 64, 3),
-            nn.ELU(),
-            nn.Conv2d(64, 64, 3),
-            nn.ELU(),
-            nn.Dropout(0.5),
-            nn.Flatten(),
-            nn.Linear(64 * 3 * 5, 100),
-            nn.ELU(),
-            nn.Linear(100, 50),
-            nn.ELU(),
-            nn.Linear(50, 10),
-            nn.ELU(),
-            nn.Linear(10, 1),
-            nn.Flatten(0),
-        )
-    if name == "epoch":
-        return nn.Sequential(
-            nn.AvgPool2d(2),
-            nn.Conv2d(3, 32, 3, padding=1),
-            nn.ReLU(),
-            nn.MaxPool2d(2),
-            nn.Dropout(0.25),
-            nn.Conv2d(32, 64, 3, padding=1),
-            nn.ReLU(),
-            nn.MaxPool2d(2),
-            nn.Dropout(0.25),
-            nn.Conv2d(64, 128, 3, padding=1),
-            nn.ReLU(),
-            nn.MaxPool2d(2),
-            nn.Dropout(0.5),
-            nn.Flatten(),
-            nn.Linear(128 * 5 * 6, 1024),
-            nn.ReLU(),
-            nn.Dropout(0.5),
-            nn.Linear(1024, 1),
-            nn.Flatten(0),
-        )
-    if name == "chauffeur":
-
-        class Chauffeur(nn.Module):
-            def __init__(self) -> None:
-                super().__init__()
-                self.cnn = nn.Sequential(
-                    nn.Conv2d(3, 16, 5, stride=2, padding=2),
-                    nn.ReLU(),
-                    nn.MaxPool2d(2),
-                    nn.Conv2d(16, 20, 5, padding=2),
-                    nn.ReLU(),
-                    nn.MaxPool2d(2),
-                    nn.Conv2d(20, 40, 3, padding=1),
-                    nn.ReLU(),
-                    nn.MaxPool2d(2),
-                    nn.Conv2d(40, 60, 3, padding=1),
-                    nn.ReLU(),
-                    nn.Conv2d(60, 80, 2, padding=1),
-                    nn.ReLU(),
-                    nn.MaxPool2d(2),
-                    nn.Conv2d(80, 128, 2, padding=1),
-                    nn.ReLU(),
-                    nn.Dropout(0.5),
-                    nn.Flatten(),
-                    nn.LazyLinear(64),
-                    nn.ReLU(),
-                )
-                self.gru = nn.GRU(64, 64, batch_first=True)
-                self.head = nn.Linear(64, 1)
-
-            def features(self, x: torch.Tensor) -> torch.Tensor:
-                return self.cnn(x)
-
-            def from_features(self, f: torch.Tensor) -> torch.Tensor:
-                out, _ = self.gru(f)
-                return self.head(out[:, -1]).squeeze(-1)
-
-            def forward(self, x: torch.Tensor) -> torch.Tensor:
-                b, t = x.shape[:2]
-                f = self.cnn(x.reshape(b * t, *x.shape[2:])).reshape(b, t, -1)
-                return self.from_features(f)
-
-        m = Chauffeur()
-        m(torch.zeros(1, 1, 3, 84, 96))  # materialise the lazy layer
-        return m
-    raise TestbedError(f"unknown ADS model {name!r}; known: {', '.join(MODEL_NAMES)}")
 
 
 def preprocess(frames: np.ndarray) -> np.ndarray:
@@ -215,6 +115,48 @@ def model_path(name: str, cache: str | os.PathLike[str] | None = None) -> Path:
     return cache_dir(cache) / f"ads-{name}.pt"
 
 
+class _Samples:
+    """The training samples: preprocessed frames, steering labels and, for Chauffeur, the
+    frame sequences (indices into the frames) that form one sample each."""
+
+    def __init__(self, name: str, data: dict[str, np.ndarray]) -> None:
+        import torch
+
+        self.frames = torch.from_numpy(preprocess(data["frames"]))
+        self.labels = torch.from_numpy(data["steering"].astype(np.float32))
+        self.seq = _sequences(data["track"], data["step"]) if name == "chauffeur" else None
+        self.n = len(self.seq) if self.seq is not None else len(self.frames)
+
+    def batch(self, idx: np.ndarray) -> tuple[Any, Any]:
+        """Inputs and labels of the samples ``idx``."""
+        import torch
+
+        if self.seq is None:
+            return self.frames[idx], self.labels[idx]
+        rows = torch.from_numpy(self.seq[idx])
+        return self.frames[rows], self.labels[rows[:, -1]]
+
+
+def _train_epoch(
+    model: Any, opt: Any, samples: _Samples, perm: np.ndarray, cfg: TrainConfig, gen: Any, bar: Any
+) -> float:
+    """One pass over ``perm`` in batches (``bar``: the batch starts); the mean training loss."""
+    import torch
+
+    total, count = 0.0, 0
+    for start in bar:
+        idx = perm[start : start + cfg.batch_size]
+        x, y = _augment(*samples.batch(idx), cfg, gen)
+        loss = torch.nn.functional.mse_loss(model(x), y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        total += float(loss.detach()) * len(idx)
+        count += len(idx)
+        bar.set_postfix(loss=f"{total / count:.4f}")
+    return total / max(count, 1)
+
+
 def train_ads(
     name: str,
     data: dict[str, np.ndarray] | None = None,
@@ -237,13 +179,10 @@ def train_ads(
     rng = np.random.default_rng(cfg.seed)
     data = data if data is not None else load_dataset(cache=cache)
     t0 = time.perf_counter()
-    frames = torch.from_numpy(preprocess(data["frames"]))
-    labels = torch.from_numpy(data["steering"].astype(np.float32))
-    seq = _sequences(data["track"], data["step"]) if name == "chauffeur" else None
-    n = len(seq) if seq is not None else len(frames)
-    order = np.arange(n)
-    if cfg.max_samples and n > cfg.max_samples:
-        order = rng.choice(n, cfg.max_samples, replace=False)
+    samples = _Samples(name, data)
+    order = np.arange(samples.n)
+    if cfg.max_samples and samples.n > cfg.max_samples:
+        order = rng.choice(samples.n, cfg.max_samples, replace=False)
     model = build_model(name)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.epochs)
@@ -251,32 +190,16 @@ def train_ads(
     loss_v = float("nan")
     for epoch in range(cfg.epochs):
         perm = rng.permutation(order)
-        total, count = 0.0, 0
         bar = tqdm(
             range(0, len(perm), cfg.batch_size),
             desc=f"train {name} {epoch + 1}/{cfg.epochs}",
             disable=not progress,
             leave=False,
         )
-        for start in bar:
-            idx = perm[start : start + cfg.batch_size]
-            if seq is not None:
-                rows = torch.from_numpy(seq[idx])
-                x, y = frames[rows], labels[rows[:, -1]]
-            else:
-                x, y = frames[idx], labels[idx]
-            x, y = _augment(x, y, cfg, gen)
-            loss = torch.nn.functional.mse_loss(model(x), y)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(idx)
-            count += len(idx)
-            bar.set_postfix(loss=f"{total / count:.4f}")
+        loss_v = _train_epoch(model, opt, samples, perm, cfg, gen, bar)
         sched.step()
-        loss_v = total / max(count, 1)
     model.eval()
-    stats = {"train_loss": loss_v, "seconds": time.perf_counter() - t0, "samples": float(n)}
+    stats = {"train_loss": loss_v, "seconds": time.perf_counter() - t0, "samples": float(samples.n)}
     if save:
         torch.save(
             {"name": name, "state_dict": model.state_dict(), "stats": stats},

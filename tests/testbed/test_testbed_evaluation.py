@@ -1,22 +1,24 @@
-"""The evaluation campaign: validated campaign files, resumable cells, prevention accounting
-and the no-edit-without-cause check on hand-made logs."""
+"""The evaluation campaign: validated campaign files, resumable cells, prevention accounting,
+the no-edit-without-cause check on hand-made logs, and results.json as a typed model."""
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from deepguard.specs import SpecError
-from deepguard.testbed.evaluation import (
-    CampaignConfig,
-    CellStore,
-    edits_without_cause,
-    load_campaign,
-    prevention_row,
-    quick_demo_config,
-)
+from deepguard.testbed.cells import CellStore, check_artifacts
+from deepguard.testbed.config import CampaignConfig, load_campaign, quick_demo_config
+from deepguard.testbed.errors import TestbedError
+from deepguard.testbed.results import CampaignResults, PredictionRow, campaign_meta
+from deepguard.testbed.tables import edits_without_cause, prevention_row
 
 
 def log(
@@ -109,15 +111,24 @@ def test_prevention_accounting_on_hand_made_runs() -> None:
         predicted=[True, True, False],
         recover_after=25,
     )
-    assert row["misbehaviours"] == 2
-    assert row["predicted_pct"] == 100.0
-    assert row["prevented_pct"] == 50.0
-    assert row["prevented_by_handover_pct"] == 50.0 and row["prevented_on_road_pct"] == 0.0
-    assert row["not_prevented_pct"] == 50.0
-    assert row["needless_edit_pct"] == 100.0
+    assert row.misbehaviours == 2
+    assert row.predicted_pct == 100.0
+    assert row.prevented_pct == 50.0
+    assert row.prevented_by_handover_pct == 50.0 and row.prevented_on_road_pct == 0.0
+    assert row.not_prevented_pct == 50.0
+    assert row.needless_edit_pct == 100.0
     km = n * 10.0 / 50 / 1000
-    assert row["nominal_interventions_per_km"] == pytest.approx(1 / km)
-    assert row["edits_without_cause"] == 0
+    assert row.nominal_interventions_per_km == pytest.approx(1 / km)
+    assert row.edits_without_cause == 0
+
+
+def test_rates_without_cases_are_null_not_nan() -> None:
+    """No misbehaviour to predict and no nominal run: the rates are undefined (null in JSON)."""
+    quiet = [log(50)]
+    row = prevention_row(CampaignConfig(), "dave2", "vae", quiet, quiet, [], [False], 25)
+    assert row.misbehaviours == 0 and row.predicted_pct is None
+    assert row.nominal_interventions_per_km is None and row.needless_edit_pct == 0.0
+    assert json.loads(row.model_dump_json())["prevented_pct"] is None
 
 
 def test_edit_without_a_non_nominal_verdict_is_flagged() -> None:
@@ -134,28 +145,70 @@ def test_edit_without_a_non_nominal_verdict_is_flagged() -> None:
     assert edits_without_cause(uncaused, recover_after=25) == 1
 
 
-def test_missing_result_keys_names_each_absent_column() -> None:
-    """The keys of issue 5's results.json (CI checks the quick demo's real file with it)."""
-    from deepguard.testbed.evaluation import RESULT_KEYS, missing_result_keys
-
-    complete = {
-        "table4": [dict.fromkeys(RESULT_KEYS["table4"], 0)],
-        "table5": [dict.fromkeys(RESULT_KEYS["table5"], 0)],
-        "meta": dict.fromkeys(RESULT_KEYS["meta"], 0),
-    }
-    assert missing_result_keys(complete) == []
-    broken = {**complete, "table4": [{k: 0 for k in RESULT_KEYS["table4"] if k != "auc_prc"}]}
-    del broken["table5"]
-    assert missing_result_keys(broken) == ["table4[0].auc_prc", "table5"]
-
-
 def test_resuming_an_output_folder_with_retrained_artifacts_is_refused(tmp_path: Path) -> None:
     """Cells (recorded errors, guarded runs) are only reused with the artifacts that made them."""
-    from deepguard.testbed.errors import TestbedError
-    from deepguard.testbed.evaluation import _check_artifacts
-
-    _check_artifacts(tmp_path, {"ads dave2": "aaaa", "monitor dave2/vae": "bbbb"})
-    _check_artifacts(tmp_path, {"ads dave2": "aaaa"})  # same artifacts: fine
-    _check_artifacts(tmp_path, {"monitor dave2/dae": "cccc"})  # a new detector: recorded
+    check_artifacts(tmp_path, {"ads dave2": "aaaa", "monitor dave2/vae": "bbbb"})
+    check_artifacts(tmp_path, {"ads dave2": "aaaa"})  # same artifacts: fine
+    check_artifacts(tmp_path, {"monitor dave2/dae": "cccc"})  # a new detector: recorded
     with pytest.raises(TestbedError, match="monitor dave2/vae"):
-        _check_artifacts(tmp_path, {"monitor dave2/vae": "dddd"})
+        check_artifacts(tmp_path, {"monitor dave2/vae": "dddd"})
+
+
+def test_campaign_files_name_unknown_detectors_and_effects(tmp_path: Path) -> None:
+    """A typo in a campaign is refused when it is read, not after hours of training."""
+    path = tmp_path / "c.yaml"
+    path.write_text("detectors: [vae, vea]\n")
+    with pytest.raises(SpecError) as info:
+        load_campaign(path)
+    assert info.value.field == "detectors.1" and "unknown detector" in str(info.value)
+    path.write_text("anomalies:\n  - kind: fog\n  - kind: smog\n")
+    with pytest.raises(SpecError) as info:
+        load_campaign(path)
+    assert info.value.field == "anomalies.1.kind" and info.value.line == 3
+
+
+def _results(**table4: float) -> CampaignResults:
+    values = {"auc_prc": 1.0, "tpr": 1.0, "fpr": 0.0, "f1": 1.0, "precision": 1.0, **table4}
+    row = PredictionRow(
+        approach="DeepGuard", ads="dave2", detector="vae", threshold=0.01,
+        tp=1, fp=0, tn=2, fn=0, auc_prc_frames=0.5, **values,
+    )  # fmt: skip
+    return CampaignResults(
+        table4=(row,), table5=(), ttm=(), score_by_outcome=(),
+        meta=campaign_meta(quick_demo_config(), 1.0),
+    )  # fmt: skip
+
+
+finite_or_not = st.floats(allow_nan=True, allow_infinity=True)
+
+
+@given(auc=finite_or_not, tpr=finite_or_not)
+def test_results_json_round_trips_with_undefined_rates_as_null(auc: float, tpr: float) -> None:
+    results = _results(auc_prc=auc, tpr=tpr)
+    text = results.model_dump_json()
+    row = json.loads(text)["table4"][0]
+    assert row["auc_prc"] == (auc if math.isfinite(auc) else None)
+    assert row["tpr"] == (tpr if math.isfinite(tpr) else None)
+    assert CampaignResults.model_validate_json(text) == results
+
+
+def test_results_file_is_validated_by_the_model(tmp_path: Path) -> None:
+    """The schema is the model: a results.json lacking a column or with an extra one fails."""
+    path = _results().write(tmp_path / "results.json")
+    assert CampaignResults.read(path) == _results()
+    data = json.loads(path.read_text())
+    assert list(data) == ["table4", "table5", "ttm", "score_by_outcome", "meta"]
+    del data["table4"][0]["auc_prc"]
+    with pytest.raises(ValidationError, match="table4.0.auc_prc"):
+        CampaignResults.model_validate(data)
+    data = json.loads(path.read_text())
+    data["meta"]["colour"] = "red"
+    with pytest.raises(ValidationError, match="meta.colour"):
+        CampaignResults.model_validate(data)
+
+
+def test_the_full_campaign_results_file_loads() -> None:
+    """The results.json shipped with the full campaign is a valid CampaignResults."""
+    path = Path(__file__).resolve().parents[2] / "examples/results/full-campaign/results.json"
+    results = CampaignResults.read(path)
+    assert results.table4 and results.table5 and results.meta.campaign

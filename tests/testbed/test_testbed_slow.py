@@ -28,16 +28,16 @@ def dave2():
 
 
 def test_dave2_nominal_success_on_unseen_tracks(dave2) -> None:
-    from deepguard.testbed.campaign import run_campaign, unseen_tracks
+    from deepguard.testbed.sweep import misbehaviour_sweep, unseen_tracks
 
-    (row,) = run_campaign(dave2, unseen_tracks(10), steps=800, progress=False)
+    (row,) = misbehaviour_sweep(dave2, unseen_tracks(10), steps=800, progress=False)
     assert row["rate"] <= 0.1  # ≥ 90 % of unseen-track runs without a misbehaviour
 
 
 def test_dave2_misbehaves_in_heavy_fog_not_in_light_fog(dave2) -> None:
-    from deepguard.testbed.campaign import run_campaign, unseen_tracks
+    from deepguard.testbed.sweep import misbehaviour_sweep, unseen_tracks
 
-    heavy, light = run_campaign(
+    heavy, light = misbehaviour_sweep(
         dave2, unseen_tracks(10), steps=600, anomalies=[("fog", 1.0), ("fog", 0.15)], progress=False
     )
     assert heavy["rate"] >= 0.3 and light["rate"] <= 0.2
@@ -45,7 +45,7 @@ def test_dave2_misbehaves_in_heavy_fog_not_in_light_fog(dave2) -> None:
 
 def test_guard_escalates_before_the_unguarded_misbehaviour(dave2, tmp_path) -> None:
     from deepguard.testbed.anomalies import AnomalyConfig, Ramp
-    from deepguard.testbed.campaign import guarded_vs_unguarded, nominal_monitor
+    from deepguard.testbed.sweep import guarded_vs_unguarded, nominal_monitor
 
     monitor = nominal_monitor("vae", save=False)
     fog = AnomalyConfig(kind="fog", seed=1000, ramp=Ramp(start=100, duration=400))

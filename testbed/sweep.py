@@ -1,9 +1,11 @@
-"""Campaigns: many runs, one table. Nominal success rate on unseen tracks and unguarded
-misbehaviour rates per anomaly type and intensity.
+"""Quick studies of one driver outside a campaign (:mod:`.evaluation` runs those): the
+unguarded misbehaviour rate per anomaly and intensity on unseen tracks (nominal success rate
+for ``("none", 0)``), a monitor fitted on the cached nominal data, and one seed driven unguarded
+then guarded.
 
 >>> from deepguard.testbed.models import ADSDriver, build_model
->>> rows = run_campaign(ADSDriver(build_model("dave2"), "dave2"), tracks=[1000], steps=10,
-...                     anomalies=[("none", 0.0)])
+>>> rows = misbehaviour_sweep(ADSDriver(build_model("dave2"), "dave2"), tracks=[1000], steps=10,
+...                           anomalies=[("none", 0.0)], progress=False)
 >>> rows[0]["runs"], rows[0]["anomaly"]
 (1, 'none')
 """
@@ -29,7 +31,7 @@ def unseen_tracks(n: int = 10, first: int = EVAL_SEED0) -> list[int]:
     return list(range(first, first + n))
 
 
-def run_campaign(
+def misbehaviour_sweep(
     driver: Any,
     tracks: Sequence[int],
     steps: int = 800,

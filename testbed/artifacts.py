@@ -1,0 +1,100 @@
+"""The trained artifacts of a campaign, built once and then reused from the cache: the nominal
+expert dataset, the behavioural-cloning ADS and DeepGuard's monitors.
+
+Their cache folders are named after what they were made from (training tracks, steps, epochs,
+filter and FAR), so that campaigns with other budgets do not share them.
+
+>>> from deepguard.testbed.config import quick_demo_config
+>>> artifact_tag(quick_demo_config())
+'t1-2-3-s300'
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .config import CampaignConfig
+
+if TYPE_CHECKING:
+    from deepguard.monitors import Monitor
+
+    from .models import ADSDriver
+
+
+def artifact_tag(cfg: CampaignConfig) -> str:
+    """The dataset's name in the cache: training tracks and steps per track."""
+    tracks = "-".join(map(str, cfg.train_tracks))
+    return f"t{tracks}-s{cfg.collect_steps}"
+
+
+def ensure_dataset(cfg: CampaignConfig, cache: Path, progress: bool) -> dict[str, np.ndarray]:
+    """The nominal expert dataset on the training tracks (collected once, then cached)."""
+    from .data import CollectConfig, collect, dataset_path, load_dataset
+
+    tag = artifact_tag(cfg)
+    if dataset_path(tag, cache).exists():
+        return load_dataset(tag, cache)
+    return collect(
+        CollectConfig(seeds=cfg.train_tracks, steps=cfg.collect_steps, tag=tag),
+        cache=cache,
+        progress=progress,
+    )
+
+
+def ensure_ads(
+    name: str, data: dict[str, np.ndarray], cfg: CampaignConfig, cache: Path, progress: bool
+) -> ADSDriver:
+    """The behavioural-cloning ADS ``name`` as a driver (trained once, then cached)."""
+    from .errors import ArtifactMissing
+    from .models import ADSDriver, TrainConfig, load_model, train_ads
+
+    folder = cache / "ads" / f"{artifact_tag(cfg)}-e{cfg.ads_epochs}"
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        model = load_model(name, folder)
+    except ArtifactMissing:
+        model, _ = train_ads(
+            name, data, TrainConfig(epochs=cfg.ads_epochs), cache=folder, progress=progress
+        )
+    return ADSDriver(model, name)
+
+
+def ensure_monitor(
+    name: str, data: dict[str, np.ndarray], cfg: CampaignConfig, cache: Path, progress: bool
+) -> Monitor:
+    """DeepGuard's monitor for detector ``name`` (trained once, then cached): the autoencoder
+    trained on the nominal frames (its calibration errors are the out-of-fold errors of whole
+    training tracks), its AR(m) filter and the spec's bands, as
+    :meth:`deepguard.monitors.Monitor.from_detector` calibrates them (the Gamma fit of the
+    *filtered* nominal series, so that θ(FAR) is the false-alarm rate of the score compared)."""
+    import torch
+
+    from deepguard.monitors import ArtifactError, Monitor, make_detector
+    from deepguard.specs import load_spec, shipped_spec_path
+
+    folder = (
+        cache
+        / "monitors"
+        / f"{artifact_tag(cfg)}-e{cfg.detector_epochs}"
+        / (f"{name}-h{cfg.ar_horizon}-{cfg.ar_mode}-far{cfg.threshold_far:g}")
+    )
+    try:
+        return Monitor.load(folder)
+    except ArtifactError:  # missing or stale: train anew
+        pass
+    detector = make_detector(
+        name, epochs=cfg.detector_epochs, far=cfg.threshold_far, progress=progress
+    )
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)  # training uses both cores; the loop runs single-threaded
+    try:
+        detector.fit(data["frames"], groups=data["track"])
+    finally:
+        torch.set_num_threads(threads)
+    spec = load_spec(shipped_spec_path(cfg.spec))
+    monitor = Monitor.from_detector(detector, spec, horizon=cfg.ar_horizon, mode=cfg.ar_mode)
+    monitor.save(folder)
+    return monitor

@@ -1,0 +1,98 @@
+"""A campaign's resumable store: every finished run ("cell") is kept under the output folder as
+it completes, so a killed campaign restarted with the same command redoes none of them, and
+``artifacts.json`` records which trained artifacts the cells were computed with.
+
+>>> import tempfile
+>>> store = CellStore(tempfile.mkdtemp())
+>>> store.done("a/b"), store.mark("a/b", {"x": 1}), store.done("a/b"), store.summary("a/b")
+(False, None, True, {'x': 1})
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from .errors import TestbedError
+
+#: The file of an output folder that records the artifacts' fingerprints.
+ARTIFACTS_FILE = "artifacts.json"
+
+
+class CellStore:
+    """Finished cells of a campaign under ``root``: a cell is done once its marker exists."""
+
+    def __init__(self, root: str | os.PathLike[str]) -> None:
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+
+    def path(self, key: str) -> Path:
+        """Folder for the artifacts of cell ``key`` (created)."""
+        p = self.root / key
+        p.mkdir(parents=True, exist_ok=True)
+        return p
+
+    def _marker(self, key: str) -> Path:
+        return self.root / key / "done.json"
+
+    def done(self, key: str) -> bool:
+        """Whether cell ``key`` finished."""
+        return self._marker(key).is_file()
+
+    def mark(self, key: str, summary: dict[str, Any]) -> None:
+        """Record cell ``key`` as finished (atomically: written, then renamed)."""
+        marker = self._marker(key)
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        tmp = marker.with_suffix(".tmp")
+        tmp.write_text(json.dumps(summary, indent=1, default=float))
+        tmp.replace(marker)
+
+    def summary(self, key: str) -> dict[str, Any]:
+        """What :meth:`mark` stored for ``key``."""
+        return json.loads(self._marker(key).read_text())
+
+
+def artifact_fingerprint(module: Any, *extra: Any) -> str:
+    """sha256 (16 hex digits) of a torch module's state and of ``extra`` values (cut points,
+    filter coefficients): what the cells of a campaign were computed with.
+
+    >>> import torch
+    >>> net = torch.nn.Linear(2, 1)
+    >>> a = artifact_fingerprint(net, (0.1, 0.2))
+    >>> a == artifact_fingerprint(net, (0.1, 0.2)), a == artifact_fingerprint(net, (0.1, 0.3))
+    (True, False)
+    """
+    h = hashlib.sha256()
+    for name, tensor in sorted(module.state_dict().items()):
+        h.update(name.encode())
+        h.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    h.update(repr(extra).encode())
+    return h.hexdigest()[:16]
+
+
+def check_artifacts(out: str | os.PathLike[str], fingerprints: dict[str, str]) -> None:
+    """Refuse (:class:`TestbedError`) to resume ``out`` with other trained artifacts than those
+    its cells came from; record the fingerprints of new ones.
+
+    >>> import tempfile
+    >>> out = tempfile.mkdtemp()
+    >>> check_artifacts(out, {"ads dave2": "aaaa"})
+    >>> try:
+    ...     check_artifacts(out, {"ads dave2": "bbbb"})  # the ADS was retrained since
+    ... except TestbedError as exc:
+    ...     print("refused:", "computed with other ads dave2" in str(exc))
+    refused: True
+    """
+    path = Path(out) / ARTIFACTS_FILE
+    recorded = json.loads(path.read_text()) if path.is_file() else {}
+    changed = sorted(k for k, v in fingerprints.items() if recorded.get(k, v) != v)
+    if changed:
+        raise TestbedError(
+            f"{out} holds cells computed with other {', '.join(changed)} than the cache has now "
+            "(retrained or another --cache): resume with the same cache, or use a fresh --out"
+        )
+    recorded.update(fingerprints)
+    path.write_text(json.dumps(recorded, indent=1, sort_keys=True))

@@ -1,0 +1,174 @@
+"""What a campaign is: the matrix of ADS × detectors × anomalies × tracks and its budgets, the
+two built-in campaigns of ``deepguard demo``, and campaign files (YAML).
+
+>>> cfg = quick_demo_config()
+>>> cfg.ads, cfg.detectors, [(s.label if s else "nominal", t) for s, t in cfg.runs]
+(('dave2',), ('vae',), [('nominal', 1000), ('fog@1', 1000)])
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from .metrics import WindowProtocol
+from .names import ModelName
+
+
+def _known_detector(name: str) -> str:
+    from deepguard.monitors import DETECTORS
+
+    if name not in DETECTORS:
+        raise ValueError(f"unknown detector {name!r}; known: {', '.join(DETECTORS)}")
+    return name
+
+
+#: A detector's name, checked against :data:`deepguard.monitors.DETECTORS`.
+KnownDetector = Annotated[str, AfterValidator(_known_detector)]
+
+
+class AnomalySetting(BaseModel):
+    """One anomaly condition: effect(s) and the intensity the ramp ends at.
+
+    >>> AnomalySetting(kind="rain+fog", intensity=0.5).label
+    'rain+fog@0.5'
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kind: str
+    intensity: float = Field(1.0, gt=0, le=1)
+
+    @field_validator("kind")
+    @classmethod
+    def _known_effects(cls, kind: str) -> str:
+        from pydantic import ValidationError
+
+        from .anomalies import AnomalyConfig
+
+        try:  # the effects the simulator can render, by the anomalies' own rule
+            AnomalyConfig(kind=kind)
+        except ValidationError as exc:
+            raise ValueError(str(exc.errors()[0]["msg"]).removeprefix("Value error, ")) from None
+        return kind
+
+    @property
+    def label(self) -> str:
+        """``fog@1``: the effect(s) and the final intensity."""
+        return f"{self.kind}@{self.intensity:g}"
+
+
+class CampaignConfig(BaseModel):
+    """A campaign: the matrix of ADS × detectors × anomalies × tracks, and its budgets.
+
+    >>> CampaignConfig().ads
+    ('dave2',)
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str = "demo"
+    ads: tuple[ModelName, ...] = ("dave2",)
+    detectors: tuple[KnownDetector, ...] = ("vae", "denoising", "dae")
+    deeproad: bool = True
+    anomalies: tuple[AnomalySetting, ...] = (
+        AnomalySetting(kind="fog"),
+        AnomalySetting(kind="rain"),
+        AnomalySetting(kind="snow"),
+        AnomalySetting(kind="night"),
+    )
+    train_tracks: tuple[int, ...] = tuple(range(1, 11))
+    test_tracks: tuple[int, ...] = (1000, 1001, 1002)
+    steps: int = Field(600, ge=50, description="control steps per run")
+    ramp_start: int = Field(100, ge=0)
+    ramp_steps: int = Field(300, ge=1)
+    collect_steps: int = Field(1200, ge=50)
+    ads_epochs: int = Field(5, ge=1)
+    detector_epochs: int = Field(10, ge=1)
+    threshold_far: float = Field(0.05, gt=0, lt=1)
+    spec: Literal["deepguard-calibrated", "deepguard"] = "deepguard-calibrated"
+    ar_horizon: int = Field(10, ge=1, description="AR forecast horizon (steps)")
+    ar_mode: Literal["forecast", "max"] = "max"
+    selforacle_window: int = Field(15, ge=1, description="SelfOracle window-max length")
+    protocol: WindowProtocol = WindowProtocol()
+    guarded: bool = True
+    guarded_detectors: tuple[str, ...] | None = Field(
+        None, description="detectors whose DeepGuard monitor drives guarded runs (None = all)"
+    )
+
+    @model_validator(mode="after")
+    def _disjoint(self) -> CampaignConfig:
+        shared = sorted(set(self.train_tracks) & set(self.test_tracks))
+        if shared:
+            raise ValueError(f"test tracks must be unseen: {shared} are also training tracks")
+        unknown = sorted(set(self.guarded_detectors or ()) - set(self.detectors))
+        if unknown:
+            raise ValueError(f"guarded_detectors {unknown} are not among the detectors")
+        return self
+
+    @property
+    def runs(self) -> list[tuple[AnomalySetting | None, int]]:
+        """(anomaly or None for nominal, track) of every run of one ADS."""
+        settings: list[AnomalySetting | None] = [None, *self.anomalies]
+        return [(s, track) for s in settings for track in self.test_tracks]
+
+    @property
+    def guarded_by(self) -> tuple[str, ...]:
+        """The detectors whose monitor drives guarded runs (none unless ``guarded``)."""
+        if not self.guarded:
+            return ()
+        return self.guarded_detectors if self.guarded_detectors is not None else self.detectors
+
+
+def demo_config() -> CampaignConfig:
+    """``deepguard demo``: DAVE-2; VAE, denoising and deep AE scored side by side with
+    SelfOracle and DeepRoad; guarded runs with the paper's best detector, the VAE.
+
+    >>> demo_config().guarded_by
+    ('vae',)
+    """
+    return CampaignConfig(guarded_detectors=("vae",))
+
+
+def quick_demo_config() -> CampaignConfig:
+    """The reduced demo that CI runs (``deepguard demo --quick``).
+
+    >>> quick_demo_config().name
+    'demo-quick'
+    """
+    return CampaignConfig(
+        name="demo-quick",
+        detectors=("vae",),
+        anomalies=(AnomalySetting(kind="fog"),),
+        train_tracks=(1, 2, 3),
+        test_tracks=(1000,),
+        steps=260,
+        ramp_start=30,
+        ramp_steps=120,
+        collect_steps=300,
+        ads_epochs=1,
+        detector_epochs=2,
+    )
+
+
+def load_campaign(path: str | os.PathLike[str]) -> CampaignConfig:
+    """Read and validate a campaign YAML; a :class:`~deepguard.specs.SpecError` names the wrong
+    field and its line, like a spec's.
+
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "mini.yaml"
+    >>> _ = path.write_text("name: mini\\ndetectors: [vae]\\nanomalies: [{kind: fog}]\\n")
+    >>> load_campaign(path).detectors
+    ('vae',)
+    """
+    from deepguard.specs import SpecError, parse_yaml_model
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise SpecError(f"cannot read campaign: {reason}", source=str(path)) from exc
+    return parse_yaml_model(text, CampaignConfig, source=str(path))
