@@ -1,26 +1,91 @@
 """The ``deepguard`` command line (also ``python -m deepguard``).
 
-Formal core: ``check``, ``compile``, ``schema``, ``mutate``. Monitors and testbed add their own
-commands when their modules are installed (``deepguard monitor ...``, ``collect``, ``drive``...).
+Formal core: ``check``, ``compile``, ``schema``, ``mutate``. The plugins (:data:`PLUGINS`) add
+theirs: ``deepguard monitor ...``, ``collect``, ``drive``, ``demo``, ``log``... On an install
+without a plugin's extra its commands are listed as "(needs the ... extra)" and running one
+prints the ``pip install`` line. Exit codes: 0 done / all proved, 1 a property is violated,
+2 anything that went wrong (one line on stderr, never a traceback).
+
+>>> main(["check", "no-such-spec.yaml"]) == EXIT_INVALID  # one line on stderr
+True
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from deepguard.specs import DeepGuardError, SpecError
 
-#: Packages that contribute subcommands through ``register(subparsers)``.
-PLUGINS = ("deepguard.monitors.cli", "deepguard.testbed.cli", "deepguard.testbed.evaluation_cli")
+if TYPE_CHECKING:
+    from deepguard.specs import Spec
+
+#: Modules that contribute subcommands through ``register(subparsers)``; one that does not
+#: exist (not installed, or not written yet) is skipped.
+PLUGINS = ("deepguard.monitors.cli", "deepguard.testbed.cli", "deepguard.enforcer.cli")
+
+#: The extra (``pip install 'deepguard-rt[EXTRA]'``) a plugin's commands need; a plugin not
+#: named here runs on the core install.
+PLUGIN_EXTRAS = {"deepguard.monitors.cli": "monitors", "deepguard.testbed.cli": "testbed"}
+
+_MONITORS = ("numpy", "PIL", "scipy", "statsmodels", "torch", "tqdm")
+#: The modules each extra installs (the import names of pyproject's optional dependencies).
+EXTRA_MODULES: dict[str, tuple[str, ...]] = {
+    "monitors": _MONITORS,
+    "testbed": (*_MONITORS, "gymnasium", "Box2D", "matplotlib", "pandas", "sklearn"),
+}
 
 EXIT_OK, EXIT_VIOLATED, EXIT_INVALID = 0, 1, 2
 
 
-def _load(path: str):  # noqa: ANN202 - returns a Spec
+def install_hint(extra: str) -> str:
+    """The command that installs ``extra``.
+
+    >>> install_hint("testbed")
+    "pip install 'deepguard-rt[testbed]'"
+    """
+    return f"pip install 'deepguard-rt[{extra}]'"
+
+
+def missing_modules(extra: str) -> tuple[str, ...]:
+    """The modules of ``extra`` that cannot be imported here (found without importing them).
+
+    >>> missing_modules("no-such-extra")
+    ()
+    """
+    missing = []
+    for module in EXTRA_MODULES.get(extra, ()):
+        if module in sys.modules:
+            found = sys.modules[module] is not None
+        else:
+            try:
+                found = importlib.util.find_spec(module) is not None
+            except (ImportError, ValueError):  # an import hook refused it, or a broken entry
+                found = False
+        if not found:
+            missing.append(module)
+    return tuple(missing)
+
+
+def extra_of_module(module: str) -> str:
+    """The smallest extra that installs ``module`` (or a submodule's package); ``all`` if none.
+
+    >>> extra_of_module("torch.nn"), extra_of_module("gymnasium"), extra_of_module("rtamt")
+    ('monitors', 'testbed', 'all')
+    """
+    top = module.split(".")[0]
+    for extra, modules in EXTRA_MODULES.items():
+        if top in modules:
+            return extra
+    return "all"
+
+
+def _load(path: str) -> Spec:
     from deepguard.specs import load_spec
 
     return load_spec(path)
@@ -96,11 +161,78 @@ def cmd_mutate(args: argparse.Namespace) -> int:
     return EXIT_OK if report.score == 1.0 and report.false_alarms == 0 else EXIT_VIOLATED
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (exit 2), like every CLI error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_INVALID, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class _CommandRecorder:
+    """Stands in for the sub-parser set: records a plugin's commands and help, adds nothing."""
+
+    def __init__(self) -> None:
+        self.commands: list[tuple[str, str]] = []
+        self._scratch = _Parser().add_subparsers()
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        self.commands.append((name, str(kwargs.get("help") or "")))
+        return self._scratch.add_parser(name, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._scratch, name)
+
+
+def _needs_extra(command: str, extra: str) -> Callable[[argparse.Namespace], int]:
+    """The handler of a command whose extra is missing: one line naming it, exit 2."""
+
+    def handler(args: argparse.Namespace) -> int:
+        missing = missing_modules(extra)
+        names = ", ".join(missing[:3])
+        if len(missing) > 3:
+            names += f" and {len(missing) - 3} more"
+        print(
+            f"deepguard {command}: needs the {extra} extra ({names} not installed): "
+            f"{install_hint(extra)}",
+            file=sys.stderr,
+        )
+        return EXIT_INVALID
+
+    return handler
+
+
+def _add_plugin(sub: Any, name: str) -> None:
+    """Register plugin ``name``'s commands; stand-ins that name the extra when it is missing."""
+    extra = PLUGIN_EXTRAS.get(name)
+    try:
+        module = importlib.import_module(name)
+        if extra is None or not missing_modules(extra):
+            module.register(sub)
+            return
+        recorder = _CommandRecorder()
+        module.register(recorder)
+    except ModuleNotFoundError as exc:
+        missing = exc.name or ""
+        if missing == name or name.startswith(f"{missing}."):
+            return  # the plugin itself is not there
+        if extra is not None and missing.split(".")[0] in EXTRA_MODULES[extra]:
+            return  # it needs its extra even to register: hidden
+        raise
+    for command, help_text in recorder.commands:
+        p = sub.add_parser(
+            command,
+            help=f"{help_text} (needs the {extra} extra)".lstrip(),
+            description=f"Needs the {extra} extra: {install_hint(extra)}",
+            add_help=False,  # any arguments, --help included, get the install line
+        )
+        p.set_defaults(func=_needs_extra(command, extra), takes_any_arguments=True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand."""
     from deepguard import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="deepguard",
         description="DeepGuard: verified runtime safety guards for DNN-driven vehicles",
     )
@@ -131,21 +263,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_mutate)
 
     for name in PLUGINS:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:  # the plugin exists but something it needs is missing
-                raise
-            continue
-        module.register(sub)
+        _add_plugin(sub, name)
     return parser
 
 
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the console script: the command's exit code (2 for any error)."""
     try:
+        parser = build_parser()
+        args, unknown = parser.parse_known_args(argv)
+        if unknown and not getattr(args, "takes_any_arguments", False):
+            parser.error(f"unrecognized arguments: {' '.join(unknown)}")
         return int(args.func(args) or 0)
     except SpecError as exc:
         for error in exc.errors:
@@ -156,6 +289,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INVALID
     except KeyboardInterrupt:
         return 130
+    except ModuleNotFoundError as exc:
+        extra = extra_of_module(exc.name or "")
+        print(f"error: {exc.name} is not installed: {install_hint(extra)}", file=sys.stderr)
+        return EXIT_INVALID
+    except OSError as exc:  # a file that cannot be read or written
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    except Exception as exc:  # noqa: BLE001 - last resort: a traceback would read as exit 1
+        print(f"error: unexpected {_first_line(exc)}", file=sys.stderr)
+        return EXIT_INVALID
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,7 +1,8 @@
 """The DeepGuard enforcer: spec → automaton compiler, runtime O → O′ editor, audit log.
 
-Imports neither torch nor gymnasium (``GuardedEnv``, the gymnasium wrapper, imports gymnasium
-when first used), so it runs in a minimal process on a vehicle computer.
+Imports neither torch, numpy nor gymnasium, so it runs in a minimal process on a vehicle
+computer: ``GuardedEnv``, the gymnasium wrapper, lives in :mod:`deepguard.enforcer.gym`, which
+is imported (with gymnasium) on the first access to ``deepguard.enforcer.GuardedEnv``.
 
 >>> from deepguard.enforcer import Enforcer, compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -13,13 +14,14 @@ when first used), so it runs in a minimal process on a vehicle computer.
 from typing import Any
 
 from .adapters import INFO_KEY, Guard, GuardStep
-from .audit import AuditLog
+from .audit import AuditLog, JsonlSink
 from .automaton import Automaton, StateInfo, Symbol, Table, make_alphabet, symbol_index
 from .compiler import compile_spec, level_edit, zone_levels
 from .edits import IDENTITY, Command, Edit
-from .runtime import Decision, Enforcer
+from .runtime import FAIL_SAFE_COMMAND, Decision, Enforcer
 
 __all__ = [
+    "FAIL_SAFE_COMMAND",
     "IDENTITY",
     "INFO_KEY",
     "Guard",
@@ -32,6 +34,7 @@ __all__ = [
     "Edit",
     "Enforcer",
     "StateInfo",
+    "JsonlSink",
     "Symbol",
     "Table",
     "compile_spec",
@@ -44,7 +47,7 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name == "GuardedEnv":  # loads gymnasium, so only on demand
-        from . import adapters
+        from .gym import GuardedEnv
 
-        return adapters.GuardedEnv
+        return GuardedEnv
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from deepguard.enforcer import Enforcer, compile_spec
+from deepguard.enforcer import Enforcer, Guard, compile_spec
 from deepguard.monitors import Monitor, make_detector
 from deepguard.specs import load_spec, shipped_spec_path
 from deepguard.testbed import ArtifactMissing
 from deepguard.testbed.anomalies import AnomalyConfig, Ramp
 from deepguard.testbed.data import cache_dir
-from deepguard.testbed.guarded import AnomalyEnv, Guard, GuardedEnv
+from deepguard.testbed.guarded import AnomalyEnv, GuardedCarRacing
 from deepguard.testbed.models import ADSDriver, build_model
 from deepguard.testbed.sim import ZOOM_FRAMES, CarRacingSim, make_env
 
@@ -42,12 +42,14 @@ except Exception:  # noqa: BLE001 - any missing/old artifact: train a small one
     monitor = Monitor.from_detector(detector, spec, filter="ar")
 enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
 
-# 2. the gymnasium wrapper: fog rises, the guard edits O into O'
+# 2. the gymnasium wrapper: fog rises, the guard edits O into O'. GuardedCarRacing is
+#    deepguard.enforcer.GuardedEnv with CarRacing's speed and its zoom-in skipped; for another
+#    env: GuardedEnv(env, monitor, enforcer, speed_fn=lambda env: <its speed in m/s>)
 fog = AnomalyConfig(kind="fog", ramp=Ramp(start=100, duration=200))
-env = GuardedEnv(AnomalyEnv(make_env(), fog), monitor, enforcer, skip_frames=ZOOM_FRAMES)
+env = GuardedCarRacing(AnomalyEnv(make_env(), fog), monitor, enforcer)
 obs, _ = env.reset(seed=1001)
 for t in range(400):
-    obs, _, _, _, info = env.step(ads.act(obs, env.unwrapped.car.hull.linearVelocity.length))
+    obs, _, _, _, info = env.step(ads.act(obs, env.vehicle_speed()))
     g = info["deepguard"]
     if t % 50 == 0 or g["handover"]:
         print(

@@ -34,6 +34,6 @@ for t in range(220):
         )
 
 print(
-    f"\n{len(enforcer.audit)} audited decisions, "
-    f"{len(enforcer.audit.interventions())} interventions; final state {enforcer.state}"
+    f"\n{enforcer.audit.last_seq} audited decisions, "
+    f"{enforcer.audit.intervention_count} interventions; final state {enforcer.state}"
 )

@@ -1,6 +1,6 @@
-"""The closed driving loop: one run of an ADS on a track, with injected anomalies, oracles,
-automatic restarts, an optional guard (monitor + enforcer) with hand-over to the human model,
-and a CSV log.
+"""The closed driving loop: one run of an ADS on a track, with injected anomalies, requirement
+checks, automatic restarts, an optional guard (monitor + enforcer, stepped through
+:class:`deepguard.enforcer.Guard`) with hand-over to the human model, and a CSV log.
 
 >>> from deepguard.testbed.models import ADSDriver, build_model
 >>> cfg = DriveConfig(steps=30, track=1001)
@@ -15,16 +15,21 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from deepguard.enforcer import Guard, GuardStep
+from deepguard.specs import load_spec, shipped_spec_path
+
 from .anomalies import AnomalyConfig, AnomalyInjector
+from .errors import TestbedError
 from .expert import Expert, ExpertConfig
-from .oracles import oracles_from_spec
+from .handover import HandoverProtocol, HumanEvent
 from .recording import RunRecorder
-from .sim import ZOOM_FRAMES, CarRacingSim
+from .requirements import RequirementChecks, checks_from_spec
+from .sim import ZOOM_FRAMES, CarRacingSim, VehicleState
 
 
 class Driver(Protocol):
@@ -97,14 +102,203 @@ class RunResult:
         return self.steps / self.seconds if self.seconds else float("nan")
 
 
-def _to_verdict_fields(verdict: Any) -> tuple[float, float, Any]:
+class _StepTrace(NamedTuple):
+    """What one control step did: the inputs of its log row."""
+
+    obs: np.ndarray
+    intensity: float
+    command: Any
+    driver: str
+    guarded: GuardStep | None
+    applied: Any
+    after: VehicleState
+    violated: tuple[str, ...]
+    misbehaviour: bool
+    restart: bool
+
+
+def _verdict_numbers(verdict: Any) -> tuple[float, float]:
+    """(loss, score) of a verdict for the log; NaN for what it lacks."""
+    nan = float("nan")
     if verdict is None:
-        return float("nan"), float("nan"), ""
-    return (
-        float(getattr(verdict, "error", float("nan"))),
-        float(getattr(verdict, "score", float("nan"))),
-        getattr(verdict, "zone", ""),
+        return nan, nan
+    return float(getattr(verdict, "error", nan)), float(getattr(verdict, "score", nan))
+
+
+def _log_row(sim: CarRacingSim, t: _StepTrace) -> dict[str, Any]:
+    """The log row of step ``t`` (columns: :data:`~deepguard.testbed.recording.FIELDS`)."""
+    d = None if t.guarded is None else t.guarded.decision
+    loss, score = _verdict_numbers(None if t.guarded is None else t.guarded.verdict)
+    return {
+        "frameId": sim.frame_id,
+        "lap": sim.lap,
+        "intensity": t.intensity,
+        "loss": loss,
+        "score": score,
+        "band": "" if d is None else d.band,
+        "steering": t.command[0],
+        "throttle": t.command[1],
+        "brake": t.command[2],
+        "speed": t.after.speed,
+        "cte": t.after.cte,
+        "wheels_off": t.after.wheels_off_road,
+        "crashed": "SR2" in t.violated,
+        "misbehaviour": t.misbehaviour,
+        "violated": "|".join(t.violated),
+        "restart": t.restart,
+        "level": 0 if d is None else d.level,
+        "state": "" if d is None else d.state,
+        "mode": "auto" if d is None else d.mode,
+        "warning": False if d is None else d.warning,
+        "handover": False if d is None else d.handover,
+        "intervened": False if d is None else d.intervened,
+        "edited_steering": t.applied[0],
+        "edited_throttle": t.applied[1],
+        "edited_brake": t.applied[2],
+        "driver": t.driver,
+    }
+
+
+@dataclass
+class _Run:
+    """The parts and the running state of one :func:`drive` run."""
+
+    config: DriveConfig
+    driver: Driver
+    human: Any
+    guard: Guard | None
+    checks: RequirementChecks
+    inject: AnomalyInjector
+    sim: CarRacingSim
+    rec: RunRecorder | None
+    res: RunResult
+    protocol: HandoverProtocol
+    violated_before: set[str] = field(default_factory=set)
+    event: HumanEvent = "none"
+
+    def step(self, frame: np.ndarray, step: int) -> np.ndarray:
+        """Control step ``step`` from ``frame``; returns the next frame."""
+        obs = self.inject(frame, step)
+        speed = self.sim.state().speed
+        intensity = self.inject.intensity(step)
+        if self.guard is not None and self.guard.enforcer.mode == "manual":
+            command, who = self.human.act(self.sim), "human"
+        else:
+            command, who = self.driver.act(obs, speed), self.driver.name
+        guarded = None
+        if self.guard is not None:
+            guarded = self._guarded(self.guard, obs, command, speed, step)
+        applied = command if guarded is None else np.asarray(guarded.command, dtype=np.float64)
+        frame = self.sim.step(applied)
+        after = self.sim.state()
+        names, new, restart = self._judge(after, step, intensity)
+        trace = _StepTrace(
+            obs, intensity, command, who, guarded, applied, after, names, new, restart
+        )
+        if self.rec is not None:
+            self.rec.write(frame=obs, **_log_row(self.sim, trace))
+        if restart:
+            frame = self.sim.restart(back=self.config.restart_back)
+            self.violated_before = set()
+            self.driver.reset()
+        return frame
+
+    def _guarded(
+        self, guard: Guard, obs: np.ndarray, command: Any, speed: float, step: int
+    ) -> GuardStep:
+        """Step ``guard`` on the ADS's or the human's command; tally; answer hand-overs."""
+        g = guard.step(obs, tuple(command), speed, human=self.event)
+        d, res = g.decision, self.res
+        res.interventions += int(d.intervened)
+        res.max_level = max(res.max_level, d.level)
+        if d.level:
+            res.first_level_step.setdefault(d.level, step)
+        nominal = not d.fault and d.band == guard.enforcer.automaton.zones[0]
+        self.event = self.protocol.update(d.mode, d.handover, nominal)
+        if self.event == "reengage":
+            self.driver.reset()
+        return g
+
+    def _judge(
+        self, after: VehicleState, step: int, intensity: float
+    ) -> tuple[tuple[str, ...], bool, bool]:
+        """(violated requirements, new misbehaviour?, restart?) after a step."""
+        names = tuple(c.name for c in self.checks.violated(after))
+        new = bool(set(names) - self.violated_before)
+        restart = False
+        if new:
+            self.res.misbehaviours.append(Misbehaviour(self.sim.frame_id, step, names, intensity))
+            restart = bool(set(names) & set(self.config.restart_on))
+        self.violated_before = set(names)
+        return names, new, restart
+
+    def finish(self, seconds: float) -> RunResult:
+        """Close the simulator and the log; the run's summary."""
+        self.res.seconds = seconds
+        self.res.laps = self.sim.lap
+        self.res.handovers = self.protocol.requests
+        self.sim.close()
+        if self.rec is not None:
+            self.rec.close()
+        return self.res
+
+
+def _recorder(
+    config: DriveConfig, driver: str, monitor: Any, log: str | os.PathLike[str] | None
+) -> RunRecorder | None:
+    """The run's CSV log (``None`` without ``log``), its constant columns filled in."""
+    if log is None:
+        return None
+    threshold = config.threshold
+    if threshold is None and monitor is not None and getattr(monitor, "bands", None) is not None:
+        threshold = float(monitor.bands.cuts[0])  # θ of B1
+    detector = config.detector or getattr(getattr(monitor, "detector", None), "name", "") or ""
+    return RunRecorder(
+        log,
+        save_frames=config.save_frames,
+        model=driver,
+        detector=detector,
+        threshold="" if threshold is None else threshold,
+        track=config.track,
+        anomaly=config.anomaly.kind,
     )
+
+
+def _start(
+    config: DriveConfig,
+    driver: Driver,
+    monitor: Any,
+    enforcer: Any,
+    log: str | os.PathLike[str] | None,
+    human: Any,
+) -> tuple[_Run, np.ndarray]:
+    """Everything a run needs, reset, and the first frame after the zoom-in."""
+    checks = checks_from_spec(load_spec(shipped_spec_path(config.spec)))
+    if config.guarded and (monitor is None or enforcer is None):
+        raise TestbedError("a guarded run needs a monitor and an enforcer")
+    human = human or Expert(ExpertConfig())
+    inject = AnomalyInjector(config.anomaly)
+    sim = CarRacingSim(seed=config.track)
+    frame = sim.reset()
+    for _ in range(ZOOM_FRAMES):
+        frame = sim.step(np.array([0.0, 0.0, 0.0]))
+    driver.reset()
+    for part in (monitor, enforcer):  # a guard's parts; reset even when the run is unguarded
+        if part is not None:
+            part.reset()
+    run = _Run(
+        config=config,
+        driver=driver,
+        human=human,
+        guard=Guard(monitor, enforcer) if config.guarded else None,
+        checks=checks,
+        inject=inject,
+        sim=sim,
+        rec=_recorder(config, driver.name, monitor, log),
+        res=RunResult(steps=config.steps, log=Path(log) if log is not None else None),
+        protocol=HandoverProtocol(config.human_delay, config.reengage_after),
+    )
+    return run, frame
 
 
 def drive(
@@ -120,136 +314,16 @@ def drive(
 
     The 50 zoom-in frames are a warm-up (the car stands still, not logged). After a
     misbehaviour of a requirement in ``restart_on`` the car restarts at rest on the centreline.
-    Guarded: the monitor scores the (anomalous) frame, the enforcer edits O → O′; after a
-    hand-over request the human (the expert by default) takes over ``human_delay`` steps later,
-    drives ``reengage_after`` steps, then re-engages (when the verdict is nominal).
+    Guarded: a :class:`~deepguard.enforcer.Guard` of ``monitor`` and ``enforcer`` scores the
+    (anomalous) frame and edits O → O′; the human (the expert by default) answers hand-over
+    requests as :class:`~deepguard.testbed.handover.HandoverProtocol` says: takes over
+    ``human_delay`` steps after a request, drives ``reengage_after`` steps, then re-engages the
+    ADS at a nominal verdict.
     """
     from tqdm import tqdm
 
-    from deepguard.specs import load_spec, shipped_spec_path
-
-    spec = load_spec(shipped_spec_path(config.spec))
-    oracles = oracles_from_spec(spec)
-    if config.guarded and (monitor is None or enforcer is None):
-        from .errors import TestbedError
-
-        raise TestbedError("a guarded run needs a monitor and an enforcer")
-    human = human or Expert(ExpertConfig())
-    inject = AnomalyInjector(config.anomaly)
-    sim = CarRacingSim(seed=config.track)
-    frame = sim.reset()
-    for _ in range(ZOOM_FRAMES):
-        frame = sim.step(np.array([0.0, 0.0, 0.0]))
-    driver.reset()
-    if monitor is not None:
-        monitor.reset()
-    if enforcer is not None:
-        enforcer.reset()
-    rec = None
-    threshold = config.threshold
-    if threshold is None and monitor is not None and getattr(monitor, "bands", None) is not None:
-        threshold = float(monitor.bands.cuts[0])  # θ of B1
-    detector = config.detector or getattr(getattr(monitor, "detector", None), "name", "") or ""
-    if log is not None:
-        rec = RunRecorder(
-            log,
-            save_frames=config.save_frames,
-            model=driver.name,
-            detector=detector,
-            threshold="" if threshold is None else threshold,
-            track=config.track,
-            anomaly=config.anomaly.kind,
-        )
-    res = RunResult(steps=config.steps, log=Path(log) if log is not None else None)
-    violated_before: set[str] = set()
-    handover_at: int | None = None
-    manual_steps = 0
-    event = "none"
+    run, frame = _start(config, driver, monitor, enforcer, log, human)
     t0 = time.perf_counter()
     for step in tqdm(range(config.steps), disable=not progress, desc=f"drive {driver.name}"):
-        obs = inject(frame, step)
-        st = sim.state()
-        intensity = inject.intensity(step)
-        decision = verdict = None
-        if enforcer is not None and enforcer.mode == "manual":
-            command = human.act(sim)
-            drv = "human"
-        else:
-            command = driver.act(obs, st.speed)
-            drv = driver.name
-        applied = command
-        if config.guarded:
-            verdict = monitor.step(obs)
-            decision = enforcer.step(verdict, tuple(command), st.speed, human=event)
-            event = "none"
-            applied = np.asarray(decision.command, dtype=np.float64)
-            if decision.intervened:
-                res.interventions += 1
-            if decision.level > res.max_level:
-                res.max_level = decision.level
-            if decision.level and decision.level not in res.first_level_step:
-                res.first_level_step[decision.level] = step
-            if decision.mode == "manual":
-                manual_steps += 1
-                handover_at = None
-                if manual_steps >= config.reengage_after and getattr(verdict, "zone", 0) == 0:
-                    event, manual_steps = "reengage", 0
-                    driver.reset()
-            elif decision.handover:
-                if handover_at is None:
-                    handover_at = step
-                    res.handovers += 1
-                if step - handover_at >= config.human_delay:
-                    event = "takeover"
-        frame = sim.step(applied)
-        after = sim.state()
-        bad = oracles.check(after)
-        names = tuple(o.name for o in bad)
-        new = set(names) - violated_before
-        restart = False
-        if new:
-            res.misbehaviours.append(Misbehaviour(sim.frame_id, step, names, intensity))
-            if set(names) & set(config.restart_on):
-                restart = True
-        violated_before = set(names)
-        if rec is not None:
-            loss, score, band = _to_verdict_fields(verdict)
-            rec.write(
-                frame=obs,
-                frameId=sim.frame_id,
-                lap=sim.lap,
-                intensity=intensity,
-                loss=loss,
-                score=score,
-                band=band if decision is None else decision.band,
-                steering=command[0],
-                throttle=command[1],
-                brake=command[2],
-                speed=after.speed,
-                cte=after.cte,
-                wheels_off=after.wheels_off_road,
-                crashed="SR2" in names,
-                misbehaviour=bool(new),
-                violated="|".join(names),
-                restart=restart,
-                level=0 if decision is None else decision.level,
-                state="" if decision is None else decision.state,
-                mode="auto" if decision is None else decision.mode,
-                warning=False if decision is None else decision.warning,
-                handover=False if decision is None else decision.handover,
-                intervened=False if decision is None else decision.intervened,
-                edited_steering=applied[0],
-                edited_throttle=applied[1],
-                edited_brake=applied[2],
-                driver=drv,
-            )
-        if restart:
-            frame = sim.restart(back=config.restart_back)
-            violated_before = set()
-            driver.reset()
-    res.seconds = time.perf_counter() - t0
-    res.laps = sim.lap
-    sim.close()
-    if rec is not None:
-        rec.close()
-    return res
+        frame = run.step(frame, step)
+    return run.finish(time.perf_counter() - t0)

@@ -96,6 +96,25 @@ def make_env(fast: bool = True, **kwargs: Any) -> Any:
     return CarRacing(**kwargs)
 
 
+def car_speed(env: Any) -> float:
+    """Speed (m/s) of a CarRacing car, read from ``env.unwrapped.car`` through any wrappers;
+    NaN before the first reset (no car yet).
+
+    >>> env = make_env()
+    >>> math.isnan(car_speed(env))
+    True
+    >>> _ = env.reset(seed=1)
+    >>> car_speed(env)
+    0.0
+    >>> env.close()
+    """
+    car = getattr(getattr(env, "unwrapped", env), "car", None)
+    if car is None:
+        return math.nan
+    vx, vy = car.hull.linearVelocity
+    return math.hypot(float(vx), float(vy))
+
+
 @dataclass(frozen=True)
 class VehicleState:
     """Privileged vehicle state read from the Box2D world.
@@ -176,7 +195,8 @@ class CarRacingSim:
     """A seeded CarRacing track with state queries, lap counting and safe restarts.
 
     ``step`` ignores CarRacing's own termination (lap finished, out of playfield): the
-    testbed's oracles decide when something went wrong and :meth:`restart` puts the car back.
+    testbed's requirement checks decide when something went wrong and :meth:`restart` puts the
+    car back.
 
     >>> sim = CarRacingSim(seed=0)
     >>> _ = sim.reset()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from deepguard.enforcer import Enforcer, Guard, compile_spec
 from deepguard.specs import Verdict, load_spec, shipped_spec_path
 
@@ -47,3 +49,23 @@ def test_importing_the_adapters_loads_neither_numpy_nor_gymnasium() -> None:
         "assert 'gymnasium' not in sys.modules and 'numpy' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_gymnasium_wrapper_loads_gymnasium_on_first_access() -> None:
+    pytest.importorskip("gymnasium")
+    code = (
+        "import sys, deepguard.enforcer as e; "
+        "assert 'gymnasium' not in sys.modules; "
+        "from deepguard.enforcer import GuardedEnv; "
+        "from deepguard.enforcer.gym import GuardedEnv as G; "
+        "assert GuardedEnv is G and 'gymnasium' in sys.modules; "
+        "assert GuardedEnv.__module__ == 'deepguard.enforcer.gym'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_an_unknown_enforcer_attribute_is_an_attribute_error() -> None:
+    import deepguard.enforcer
+
+    with pytest.raises(AttributeError):
+        deepguard.enforcer.GuardedEnvironment  # noqa: B018

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from deepguard.cli import EXIT_INVALID, EXIT_OK, EXIT_VIOLATED, main
+from deepguard.proofs import CATALOGUE
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = str(ROOT / "specs" / "deepguard.yaml")
@@ -21,7 +22,8 @@ def test_check_proves_the_paper_spec(capsys: pytest.CaptureFixture[str], tmp_pat
     cert = tmp_path / "cert.json"
     assert main(["check", PAPER, "--certificate", str(cert)]) == EXIT_OK
     out = capsys.readouterr().out
-    assert out.count("\nproved ") == 11 and "all 11 properties proved" in out
+    n = len(CATALOGUE)  # every property of the catalogue, each on its own line
+    assert out.count("\nproved ") == n and f"all {n} properties proved" in out
     assert json.loads(cert.read_text())["result"] == "proved"
 
 
@@ -93,3 +95,124 @@ def test_examples_run(script: str) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip()
+
+
+# --------------------------------------------------------------------------- a core install
+
+#: What a core install (``pip install deepguard-rt``, no extra) lacks.
+NOT_INSTALLED = ("numpy", "torch", "gymnasium", "tqdm")
+
+_CORE_PROCESS = """
+import sys
+
+class NotInstalled:  # an import hook: these packages are missing, as on a core install
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in {blocked!r}:
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
+        return None
+
+sys.meta_path.insert(0, NotInstalled())
+from deepguard.cli import main
+code = main(sys.argv[1:])
+assert not {{m for m in {blocked!r} if m in sys.modules}}, "a missing package was imported"
+sys.exit(code)
+"""
+
+
+def _on_core_install(*argv: str) -> subprocess.CompletedProcess[str]:
+    code = _CORE_PROCESS.format(blocked=NOT_INSTALLED)
+    return subprocess.run(
+        [sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_core_install_lists_the_extras_commands_with_the_extra_they_need() -> None:
+    done = _on_core_install("--help")
+    assert done.returncode == EXIT_OK, done.stderr
+    listing = " ".join(done.stdout.split())  # argparse wraps long help lines
+    for command in ("check", "compile", "schema", "mutate"):
+        assert f" {command} " in listing
+    assert "drive one closed-loop run; writes a CSV log (needs the testbed extra)" in listing
+    assert "(needs the monitors extra)" in listing
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["check", PAPER], ["mutate", "--help"], ["mutate", PAPER, "--sample", "20", "--quiet"]],
+)
+def test_core_install_runs_the_formal_core(argv: list[str]) -> None:
+    done = _on_core_install(*argv)
+    assert done.returncode == EXIT_OK, done.stderr
+    assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize(
+    ("argv", "extra"),
+    [
+        (["drive"], "testbed"),
+        (["drive", "--help"], "testbed"),
+        (["demo", "--quick"], "testbed"),
+        (["evaluate", "--campaign", "full.yaml"], "testbed"),
+        (["train-ads", "--model", "dave2"], "testbed"),
+        (["monitor", "train", "frames.npz", "--out", "m"], "monitors"),
+    ],
+)
+def test_core_install_names_the_extra_in_one_line(argv: list[str], extra: str) -> None:
+    done = _on_core_install(*argv)
+    assert done.returncode == EXIT_INVALID
+    assert done.stdout == "" and len(done.stderr.splitlines()) == 1, done.stderr
+    assert f"pip install 'deepguard-rt[{extra}]'" in done.stderr
+
+
+# --------------------------------------------------------------------------- errors: one line, 2
+
+
+def test_a_file_that_cannot_be_written_is_one_line_and_exit_2(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out = tmp_path / "no-such-dir" / "automaton.dot"
+    assert main(["compile", PAPER, "-o", str(out)]) == EXIT_INVALID
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "No such file or directory" in err
+
+
+def test_usage_errors_are_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    for argv in ([], ["check"], ["check", PAPER, "--bogus"], ["no-such-command"]):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == EXIT_INVALID
+        assert len(capsys.readouterr().err.splitlines()) == 1, argv
+
+
+def test_an_unexpected_exception_is_one_line_and_exit_2(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import deepguard.cli
+
+    def boom(args: object) -> int:
+        raise RuntimeError("boom\nsecond line")
+
+    monkeypatch.setattr(deepguard.cli, "cmd_schema", boom)
+    assert main(["schema"]) == EXIT_INVALID  # not 1: that would read as "property violated"
+    assert capsys.readouterr().err == "error: unexpected RuntimeError: boom\n"
+
+
+def test_a_missing_module_in_a_command_names_its_extra(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import deepguard.cli
+
+    def needs_torch(args: object) -> int:
+        raise ModuleNotFoundError("No module named 'torch'", name="torch")
+
+    monkeypatch.setattr(deepguard.cli, "cmd_schema", needs_torch)
+    assert main(["schema"]) == EXIT_INVALID
+    err = capsys.readouterr().err
+    assert err == "error: torch is not installed: pip install 'deepguard-rt[monitors]'\n"
+
+
+def test_a_plugin_that_does_not_exist_is_skipped(monkeypatch: pytest.MonkeyPatch) -> None:
+    import deepguard.cli
+
+    monkeypatch.setattr(deepguard.cli, "PLUGINS", ("deepguard.no_such_plugin_cli",))
+    assert main(["check", PAPER]) == EXIT_OK

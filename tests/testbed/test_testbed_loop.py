@@ -1,4 +1,4 @@
-"""The closed loop: oracles, restarts, logging, guard escalation and hand-over."""
+"""The closed loop: requirement checks, restarts, logging, guard escalation and hand-over."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from deepguard.specs import Verdict
 from deepguard.testbed.anomalies import AnomalyConfig, Ramp
 from deepguard.testbed.errors import TestbedError
 from deepguard.testbed.loop import DriveConfig, drive
-from deepguard.testbed.recording import read_log
+from deepguard.testbed.recording import FIELDS, read_log, read_run
 
 
 class Constant:
@@ -93,3 +93,28 @@ def test_unguarded_run_is_not_edited(tmp_path) -> None:
         r["steering"] == r["edited_steering"] and r["throttle"] == r["edited_throttle"]
         for r in rows
     )
+
+
+def test_a_raising_monitor_is_a_fault_the_guard_handles(spec, tmp_path) -> None:
+    class Exploding:
+        def reset(self) -> None:
+            pass
+
+        def step(self, frame: np.ndarray) -> Verdict:
+            raise RuntimeError("CUDA out of memory")
+
+    enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+    cfg = DriveConfig(steps=30, track=1004, guarded=True)
+    res = drive(cfg, Constant(0.0, 0.5), Exploding(), enforcer, log=tmp_path / "f.csv")
+    run = read_run(tmp_path / "f.csv")
+    assert len(run["frameId"]) == 30 and res.max_level == 3  # the fail-safe band: L3
+    ads = (run["driver"] == "const") & (run["mode"] != "manual")  # the guard in charge
+    assert (run["edited_throttle"][ads] == 0).all() and (run["throttle"][ads] == 0.5).all()
+    # the car (at rest after the zoom-in) is stopped, disengaged and handed over
+    assert res.handovers == 1 and run["driver"][-1] == "human"
+    assert enforcer.audit.records[0].fault
+
+
+def test_log_has_the_recorder_columns(tmp_path) -> None:
+    drive(DriveConfig(steps=3, track=1005), Constant(0.0), log=tmp_path / "c.csv")
+    assert tuple((tmp_path / "c.csv").read_text().splitlines()[0].split(",")) == FIELDS

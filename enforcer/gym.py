@@ -1,0 +1,118 @@
+"""The gymnasium wrapper of the guard: ``GuardedEnv(env, monitor, enforcer, speed_fn)``.
+
+This module imports gymnasium and numpy; :mod:`deepguard.enforcer` does not, it loads this
+module on the first access to ``deepguard.enforcer.GuardedEnv``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+
+from .adapters import INFO_KEY, Guard
+
+
+class GuardedEnv(gym.Wrapper):
+    """Gymnasium wrapper that guards the actions (steer, throttle, brake) of any agent.
+
+    The observation the agent acted on is scored by the monitor; the enforcer edits the action
+    O into O′ before the inner env sees it; ``info["deepguard"]`` holds the verdict, the
+    decision and both actions. Call :meth:`human_event` (``"takeover"``, ``"reengage"``) to
+    pass a driver event with the next step. ``skip_frames`` idle steps run unguarded after each
+    reset (e.g. 50 for CarRacing, whose first second zooms in and is not a nominal picture).
+
+    ``speed_fn(env)`` gives the vehicle speed in m/s: the wrapper cannot know where an env
+    keeps it, so it is required (``deepguard.testbed.guarded.GuardedCarRacing`` passes
+    CarRacing's). A speed that is unknown (NaN) never counts as stopped: a guard that must stop
+    the vehicle keeps braking and does not disengage. Subclasses may override
+    :meth:`vehicle_speed` instead.
+
+    >>> import gymnasium as gym, numpy as np
+    >>> from deepguard.enforcer import Enforcer, compile_spec
+    >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
+    >>> class Quiet:
+    ...     def reset(self): pass
+    ...     def step(self, frame): return Verdict(zone=0, score=0.0, error=0.0)
+    >>> def speed(env): return env.unwrapped.car.hull.linearVelocity.length
+    >>> spec = load_spec(shipped_spec_path())
+    >>> env = GuardedEnv(gym.make("CarRacing-v3"), Quiet(), Enforcer(compile_spec(spec)), speed)
+    >>> _ = env.reset(seed=1)
+    >>> _, _, _, _, info = env.step(np.array([0.0, 0.5, 0.0]))
+    >>> info["deepguard"]["state"], info["deepguard"]["intervened"]
+    ('NOMINAL', False)
+    >>> env.close()
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        monitor: Any,
+        enforcer: Any,
+        speed_fn: Callable[[gym.Env], float],
+        skip_frames: int = 0,
+    ) -> None:
+        super().__init__(env)
+        self.guard = Guard(monitor, enforcer)
+        self.speed_fn = speed_fn
+        self.skip_frames = int(skip_frames)
+        self._obs: Any = None
+        self._event = "none"
+
+    @property
+    def monitor(self) -> Any:
+        """The monitor."""
+        return self.guard.monitor
+
+    @property
+    def enforcer(self) -> Any:
+        """The enforcer."""
+        return self.guard.enforcer
+
+    def human_event(self, event: str) -> None:
+        """Pass a driver event (``takeover``/``reengage``) with the next step."""
+        self._event = event
+
+    def vehicle_speed(self) -> float:
+        """The speed the enforcer is given this step: ``speed_fn(env)``."""
+        return float(self.speed_fn(self.env))
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Reset the env, run ``skip_frames`` idle steps, and start a new guarded run."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        idle = np.zeros(self.env.action_space.shape, dtype=self.env.action_space.dtype)
+        for _ in range(self.skip_frames):
+            obs, *_ = self.env.step(idle)
+        self.guard.reset()
+        self._obs, self._event = obs, "none"
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Guard ``action``, step the env with O′, report under ``info["deepguard"]``."""
+        g = self.guard.step(self._obs, action, self.vehicle_speed(), human=self._event)
+        self._event = "none"
+        original = np.asarray(action)
+        dtype = original.dtype if original.dtype.kind == "f" else np.float64
+        edited = np.asarray(g.command, dtype=dtype)
+        obs, reward, terminated, truncated, info = self.env.step(edited)
+        self._obs = obs
+        d = g.decision
+        info = dict(info)
+        info[INFO_KEY] = {
+            "verdict": g.verdict,
+            "band": d.band,
+            "state": d.state,
+            "level": d.level,
+            "mode": d.mode,
+            "warning": d.warning,
+            "handover": d.handover,
+            "intervened": d.intervened,
+            "reason": d.reason,
+            "action": original,
+            "edited_action": edited,
+        }
+        return obs, reward, terminated, truncated, info
