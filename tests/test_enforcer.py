@@ -169,7 +169,7 @@ def test_reset_returns_to_nominal_and_keeps_the_audit() -> None:
     assert enforcer.state == "NOMINAL" and len(enforcer.audit) == 1
 
 
-def test_audit_sink_writes_json_lines(tmp_path) -> None:
+def test_audit_sink_writes_json_lines_after_an_open_header(tmp_path) -> None:
     import json
 
     from deepguard.enforcer import AuditLog
@@ -178,7 +178,9 @@ def test_audit_sink_writes_json_lines(tmp_path) -> None:
     with path.open("w") as sink:
         enforcer = Enforcer(AUTOMATON, bands=BANDS, audit=AuditLog(sink))
         enforcer.step(0.07, (0.0, 0.9, 0.0), 5.0)
-    record = json.loads(path.read_text().splitlines()[0])
+    header, record = (json.loads(line) for line in path.read_text().splitlines())
+    assert header["kind"] == "open" and header["seq"] == 0
+    assert record["seq"] == 1 and record["escalated"]
     assert record["state"] == "L3" and record["command"] == [0.0, 0.0, 0.8]
 
 
