@@ -109,6 +109,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         )
         for result in report.results:
             print(result.render())
+        for warning in report.warnings:
+            print(warning.render())
         n = len(report.results)
         if report.holds:
             print(f"all {n} properties proved")

@@ -195,11 +195,34 @@ class Automaton:
         }
 
     def sha256(self) -> str:
-        """Content hash of the machine (states, alphabet, transitions, edits), for certificates."""
-        body = self.to_dict()
-        body.pop("spec_sha256")
-        for transition in body["transitions"]:
-            transition.pop("reason")
+        """Content hash of the machine (states, alphabet, transitions, edits), for certificates.
+
+        The hash of :meth:`to_dict` without ``spec_sha256`` and the transitions' ``reason``
+        texts; computed once per automaton (its edges are immutable).
+        """
+        return self._sha256
+
+    @cached_property
+    def _sha256(self) -> str:
+        edit_bodies: dict[Edit, dict[str, Any]] = {}
+        body = {
+            "spec": self.spec.name,
+            "initial": self.initial,
+            "zones": list(self.zones),
+            "zone_level": list(self.zone_level),
+            "fault_zone": self.zones[self.fault_zone],
+            "states": [s._asdict() for s in self.states],
+            "alphabet": [s._asdict() for s in self.alphabet],
+            "transitions": [
+                {
+                    "from": src,
+                    "symbol": sym,
+                    "to": dst,
+                    "edit": edit_bodies.get(edit) or edit_bodies.setdefault(edit, edit._asdict()),
+                }
+                for src, sym, dst, edit, _ in self.edges
+            ],
+        }
         return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
     def replace_edges(self, edges: tuple[tuple[str, int, str, Edit, str], ...]) -> Automaton:

@@ -1,5 +1,5 @@
-"""Compile a spec, prove the property catalogue, write a certificate, and see a broken spec
-rejected with a counterexample trace.
+"""Compile a spec, prove the property catalogue, write a certificate, and see the hand-broken
+specs rejected, each with the property it violates and a shortest counterexample trace.
 
 Run: ``python examples/check_a_spec.py``
 """
@@ -17,7 +17,9 @@ for result in report.results:
 certificate = make_certificate(report)
 print(f"certificate: {certificate.result} for automaton {certificate.automaton_sha256[:16]}")
 
-broken = load_spec(Path(__file__).parent / "specs" / "broken-keeps-throttle.yaml")
-report = check(compile_spec(broken))
-print("\nbroken spec violates:", ", ".join(report.violated))
-print(report.result("same_step_reaction").render())
+for path in sorted((Path(__file__).parent / "specs").glob("broken-*.yaml")):
+    report = check(compile_spec(load_spec(path)))
+    print(f"\n{path.name} violates: {', '.join(report.violated)}")
+    print(report.result(report.violated[0]).render())
+    for warning in report.warnings:
+        print(warning.render())

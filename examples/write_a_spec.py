@@ -34,3 +34,9 @@ try:
     parse_spec(SPEC.replace("B2: 0.01", "B2: 0.2"), source="highway-guard.yaml")
 except SpecError as error:
     print("rejected as expected:", error)
+
+# A key given twice is an error naming both lines (plain YAML would silently keep the last).
+try:
+    parse_spec(SPEC + "timing: {fault_band: N}\n", source="highway-guard.yaml")
+except SpecError as error:
+    print("rejected as expected:", error)

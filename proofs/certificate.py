@@ -60,6 +60,7 @@ class Certificate(BaseModel):
     method: str = METHOD
     result: Literal["proved", "violated"]
     properties: tuple[CertifiedProperty, ...]
+    warnings: tuple[str, ...] = ()
     created: str
 
     def write(self, path: str | Path) -> None:
@@ -97,6 +98,7 @@ def make_certificate(report: CheckReport) -> Certificate:
             )
             for r in report.results
         ),
+        warnings=tuple(w.render() for w in report.warnings),
         created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     )
 

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import random
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
 from deepguard.enforcer import Automaton, Edit
+from deepguard.specs import ProofError
 
 from . import oracle
 from .checker import _CHECKS, CATALOGUE, _Machine
@@ -96,8 +97,14 @@ def run_mutation_campaign(
 ) -> MutationReport:
     """Mutate ``automaton`` one point at a time and score the checker against the oracle.
 
-    ``sample`` draws that many mutants at random (seeded) instead of all of them.
+    ``sample`` draws that many mutants at random (seeded) instead of all of them; it must be
+    a positive integer (:class:`~deepguard.specs.ProofError` otherwise). ``progress`` shows a
+    tqdm bar when tqdm is installed (it is an optional dependency: no bar without it).
     """
+    if sample is not None and (
+        isinstance(sample, bool) or not isinstance(sample, int) or sample < 1
+    ):
+        raise ProofError(f"the mutant sample must be a positive integer, got {sample!r}")
     mutants = list(enumerate_mutants(automaton))
     if sample is not None and sample < len(mutants):
         mutants = random.Random(seed).sample(mutants, sample)
@@ -108,11 +115,7 @@ def run_mutation_campaign(
     base_edits = [[table.edits[o] for o in row] for row in table.output]
     judge = oracle.Oracle(automaton)
     report = MutationReport()
-    iterator = mutants
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(mutants, desc="mutants", unit="mutant")
+    iterator = _with_progress(mutants) if progress else mutants
     for mutant in iterator:
         s, sym = index[mutant.state], mutant.symbol
         saved_succ = machine.succ[mutant.state][sym]
@@ -141,3 +144,12 @@ def run_mutation_campaign(
             report.missed.append(mutant)
     machine.refresh()
     return report
+
+
+def _with_progress(mutants: list[Mutant]) -> Iterable[Mutant]:
+    """``mutants`` behind a tqdm bar, or as they are when tqdm is not installed."""
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return mutants
+    return tqdm(mutants, desc="mutants", unit="mutant")

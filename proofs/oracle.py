@@ -16,7 +16,7 @@ set()
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from deepguard.enforcer import Automaton, Command, Edit
 
@@ -58,7 +58,9 @@ class Oracle:
 
     def __init__(self, automaton: Automaton) -> None:
         self.automaton = automaton
+        spec = automaton.spec
         alphabet = automaton.alphabet
+        self.alphabet = alphabet
         self.eff = [automaton.effective_zone(sym) for sym in alphabet]
         # (lower, higher) symbol pairs that differ in the band only
         self.pairs = [
@@ -67,6 +69,19 @@ class Oracle:
             for b, sb in enumerate(alphabet)
             if sa.zone < sb.zone and sa[1:] == sb[1:]
         ]
+        self.level = [s.level for s in automaton.states]
+        self.mode = [s.mode for s in automaton.states]
+        self.names = [s.name for s in automaton.states]
+        self.init = self.names.index(automaton.initial)
+        self.top = len(automaton.zones) - 1
+        self.floor = spec.actions.emergency_brake.min_brake
+        self.symbols = range(len(alphabet))
+        self.nominal = [
+            a
+            for a, sym in enumerate(alphabet)
+            if self.eff[a] == 0 and sym.human == "none" and not sym.fault
+        ]
+        self.no_takeover = [a for a, sym in enumerate(alphabet) if sym.human != "takeover"]
 
     def violations(
         self,
@@ -76,134 +91,329 @@ class Oracle:
         first_only: bool = False,
     ) -> set[str]:
         """See :func:`violations`."""
-        return _violations(self, next_state, edits, first_only)
-
-
-def _violations(
-    oracle: Oracle,
-    next_state: Sequence[Sequence[int]],
-    edits: Sequence[Sequence[Edit]],
-    first_only: bool,
-) -> set[str]:
-    automaton = oracle.automaton
-    found: set[str] = set()
-    spec = automaton.spec
-    states = automaton.states
-    alphabet = automaton.alphabet
-    level = [s.level for s in states]
-    mode = [s.mode for s in states]
-    names = [s.name for s in states]
-    init = names.index(automaton.initial)
-    n_sym = len(alphabet)
-    eff = oracle.eff
-    top = len(automaton.zones) - 1
-    nominal = [a for a, sym in enumerate(alphabet) if eff[a] == 0 and sym.human == "none"]
-    nominal = [a for a in nominal if not alphabet[a].fault]
-
-    def flag(prop: str) -> bool:
-        found.add(prop)
-        return first_only
-
-    # forward simulation: every state the machine can be driven into
-    seen = [False] * len(states)
-    seen[init] = True
-    stack = [init]
-    while stack:
-        s = stack.pop()
-        for t in next_state[s]:
-            if not seen[t]:
-                seen[t] = True
-                stack.append(t)
-    reach = [s for s in range(len(states)) if seen[s]]
-
-    identity_probe = all(edits[init][a].apply(p) == p for a in nominal for p in PROBES)
-    if (
-        any(next_state[init][a] != init for a in nominal)
-        or not identity_probe
-        or any(edits[init][a].warning or edits[init][a].handover for a in nominal)
-    ):
-        if flag("transparency"):
-            return found
-
-    for s in reach:
-        row = next_state[s]
-        if any(level[row[b]] < level[row[a]] for a, b in oracle.pairs):
-            if flag("escalation_order"):
-                return found
-        if mode[s] != "manual":
-            for a in range(n_sym):
-                if eff[a] > 0 and alphabet[a].human != "takeover" and level[row[a]] < level[s]:
-                    if flag("no_deescalation_under_anomaly"):
-                        return found
+        run = _Run(self, next_state, edits)
+        found: set[str] = set()
+        for prop, violated in run.judges():
+            if violated():
+                found.add(prop)
+                if first_only:
                     break
-            floor = spec.actions.emergency_brake.min_brake
-            for a in range(n_sym):
-                if eff[a] == top and alphabet[a].human != "takeover":
-                    out = edits[s][a].apply(Command(0.0, 1.0, 0.0))
-                    if out.throttle != 0.0 or out.brake < floor:
-                        if flag("same_step_reaction"):
-                            return found
-                        break
+        return found
 
-    lv = spec.levels
-    if not (set(lv.L1.actions) <= set(lv.L2.actions) <= set(lv.L3.actions)):
-        if flag("nested_actions"):
-            return found
 
-    by_level: dict[int, set[Edit]] = {}
-    for s in reach:
-        for a in range(n_sym):
-            t = next_state[s][a]
-            if mode[t] != "manual":
-                by_level.setdefault(level[t], set()).add(edits[s][a])
-    order = sorted(by_level)
-    if any(
-        not _safer_or_equal(strong, weak)
-        for i, low in enumerate(order)
-        for high in order[i + 1 :]
-        for strong in by_level[high]
-        for weak in by_level[low]
-    ):
-        if flag("restrictiveness"):
-            return found
+class _Run:
+    """One table under judgement: each ``_x`` method answers "is property x violated?"."""
 
-    # bounded recovery: simulate every nominal sequence of length recover_after at once
-    bound = spec.timing.recover_after
-    for s in reach:
-        if mode[s] != "auto" or level[s] not in (1, 2):
-            continue
-        frontier = {s}
-        for _ in range(bound):
-            frontier = {next_state[x][a] for x in frontier for a in nominal} - {init}
-            if not frontier:
-                break
-        if frontier:
-            if flag("bounded_recovery"):
-                return found
-            break
+    def __init__(
+        self,
+        oracle: Oracle,
+        next_state: Sequence[Sequence[int]],
+        edits: Sequence[Sequence[Edit]],
+    ) -> None:
+        self.o = oracle
+        self.next = next_state
+        self.edits = edits
+        self.reach = self.simulate(oracle.symbols)
 
-    allowed = {"DISENGAGED": {"DISENGAGED"}, "L3": {"L3", "DISENGAGED"}}
-    for s in reach:
-        if names[s] in allowed:
-            for a in range(n_sym):
-                if alphabet[a].human == "none" and names[next_state[s][a]] not in allowed[names[s]]:
-                    if flag("handover_exit"):
-                        return found
+    def judges(self) -> list[tuple[str, Callable[[], bool]]]:
+        """(property id, judge) in catalogue order."""
+        return [
+            ("transparency", self._transparency),
+            ("escalation_order", self._escalation_order),
+            ("no_deescalation_under_anomaly", self._no_deescalation),
+            ("nested_actions", self._nested_actions),
+            ("restrictiveness", self._restrictiveness),
+            ("actions_applied", self._actions_applied),
+            ("level_response", self._level_response),
+            ("bounded_healing", self._bounded_healing),
+            ("same_step_reaction", self._same_step_reaction),
+            ("fail_safe_fault", self._fail_safe_fault),
+            ("bounded_recovery", self._bounded_recovery),
+            ("recovery_dwell", self._recovery_dwell),
+            ("handover_exit", self._handover_exit),
+            ("manual_only_by_takeover", self._manual_only_by_takeover),
+            ("takeover_honoured", self._takeover_honoured),
+            ("safe_disengagement", self._safe_disengagement),
+            ("reachability", self._reachability),
+            ("no_deadlock", self._no_deadlock),
+            ("outcome_safety", self._outcome_safety),
+        ]
+
+    def simulate(self, symbols: Sequence[int]) -> list[int]:
+        """Every state the machine can be driven into from NOMINAL with these symbols."""
+        seen = [False] * len(self.next)
+        seen[self.o.init] = True
+        stack = [self.o.init]
+        while stack:
+            s = stack.pop()
+            for a in symbols:
+                t = self.next[s][a]
+                if not seen[t]:
+                    seen[t] = True
+                    stack.append(t)
+        return [s for s in range(len(self.next)) if seen[s]]
+
+    def brakes(self, edit: Edit) -> bool:
+        """Every probe command comes out with throttle 0 and at least the emergency brake."""
+        return all(
+            out.throttle == 0.0 and out.brake >= self.o.floor
+            for out in (edit.apply(p) for p in PROBES)
+        )
+
+    def _transparency(self) -> bool:
+        o, init = self.o, self.o.init
+        return (
+            any(self.next[init][a] != init for a in o.nominal)
+            or not all(self.edits[init][a].apply(p) == p for a in o.nominal for p in PROBES)
+            or any(self.edits[init][a].warning or self.edits[init][a].handover for a in o.nominal)
+        )
+
+    def _escalation_order(self) -> bool:
+        level = self.o.level
+        for s in self.reach:
+            row = self.next[s]
+            if any(level[row[b]] < level[row[a]] for a, b in self.o.pairs):
+                return True
+        return False
+
+    def _no_deescalation(self) -> bool:
+        o = self.o
+        for s in self.reach:
+            if o.mode[s] == "manual":
+                continue
+            for a in o.symbols:
+                anomalous = o.eff[a] > 0 and o.alphabet[a].human != "takeover"
+                if anomalous and o.level[self.next[s][a]] < o.level[s]:
+                    return True
+        return False
+
+    def _nested_actions(self) -> bool:
+        lv = self.o.automaton.spec.levels
+        return not (set(lv.L1.actions) <= set(lv.L2.actions) <= set(lv.L3.actions))
+
+    def _restrictiveness(self) -> bool:
+        o = self.o
+        by_level: dict[int, set[Edit]] = {}
+        for s in self.reach:
+            for a in o.symbols:
+                t = self.next[s][a]
+                if o.mode[t] != "manual":
+                    by_level.setdefault(o.level[t], set()).add(self.edits[s][a])
+        order = sorted(by_level)
+        return any(
+            not _safer_or_equal(strong, weak)
+            for i, low in enumerate(order)
+            for high in order[i + 1 :]
+            for strong in by_level[high]
+            for weak in by_level[low]
+        )
+
+    def _actions_applied(self) -> bool:
+        # what each level's actions do to a probe, read from the spec's action list
+        spec = self.o.automaton.spec
+        params = spec.actions
+
+        def asked(number: int, probe: Command) -> tuple[float, float, bool]:
+            actions = spec.levels.by_number(number).actions
+            throttle, brake = probe.throttle, probe.brake
+            for action in ("speed_reduction", "emergency_brake"):
+                if action in actions:
+                    p = getattr(params, action)
+                    throttle, brake = min(throttle, p.max_throttle), max(brake, p.min_brake)
+            return throttle, brake, "lane_departure_warning" in actions
+
+        o = self.o
+        for s in self.reach:
+            for a in o.symbols:
+                t = self.next[s][a]
+                n, edit = o.level[t], self.edits[s][a]
+                if n == 0 or o.mode[t] == "manual" or o.names[t].startswith("L1.heal"):
+                    continue
+                for probe in PROBES:
+                    throttle, brake, warning = asked(n, probe)
+                    out = edit.apply(probe)
+                    if out.throttle > throttle or out.brake < brake or warning > edit.warning:
+                        return True
+        return False
+
+    def _level_response(self) -> bool:
+        # the level a band asks for: the highest level whose trigger is not above the band
+        o = self.o
+        spec = o.automaton.spec
+        order = ("N", "B1", "B2", "B3")
+
+        def rank(zone: str) -> int:
+            return order.index(zone.rstrip("+"))
+
+        triggers = [(n, rank(spec.levels.by_number(n).trigger)) for n in (1, 2, 3)]
+        wanted = [
+            max([n for n, r in triggers if r <= rank(zone)] or [0]) for zone in o.automaton.zones
+        ]
+        return any(
+            o.level[self.next[s][a]] < wanted[o.eff[a]]
+            for s in self.reach
+            if o.mode[s] != "manual"
+            for a in o.no_takeover
+        )
+
+    def _bounded_healing(self) -> bool:
+        # drive every run of anomalous steps into self-healing for warning_after + 1 steps
+        o = self.o
+        bound = o.automaton.spec.timing.warning_after
+        healing = {s for s, name in enumerate(o.names) if name.startswith("L1.heal")}
+        anomalous = [a for a in o.no_takeover if o.eff[a] > 0]
+        entered: set[int] = set()
+        for s in self.reach:
+            if o.mode[s] == "manual":
+                continue
+            for a in anomalous:
+                t = self.next[s][a]
+                if t in healing:
+                    if o.automaton.zones[o.eff[a]] == "B1+":
+                        return True
+                    entered.add(t)
+        for t in entered:
+            run = {t}
+            for _ in range(bound):
+                run = {self.next[x][a] for x in run for a in anomalous} & healing
+            if run:
+                return True
+        return False
+
+    def _same_step_reaction(self) -> bool:
+        o = self.o
+        for s in self.reach:
+            if o.mode[s] == "manual":
+                continue
+            for a in o.symbols:
+                if o.eff[a] == o.top and o.alphabet[a].human != "takeover":
+                    out = self.edits[s][a].apply(Command(0.0, 1.0, 0.0))
+                    if out.throttle != 0.0 or out.brake < o.floor:
+                        return True
+        return False
+
+    def _fail_safe_fault(self) -> bool:
+        o = self.o
+        faulted = [a for a in o.symbols if o.alphabet[a].fault]
+        return any(
+            o.mode[self.next[s][a]] != "manual" and not self.brakes(self.edits[s][a])
+            for s in self.reach
+            for a in faulted
+        )
+
+    def _bounded_recovery(self) -> bool:
+        # simulate every nominal sequence of length recover_after at once
+        o = self.o
+        bound = o.automaton.spec.timing.recover_after
+        for s in self.reach:
+            if o.mode[s] != "auto" or o.level[s] not in (1, 2):
+                continue
+            frontier = {s}
+            for _ in range(bound):
+                frontier = {self.next[x][a] for x in frontier for a in o.nominal} - {o.init}
+                if not frontier:
                     break
+            if frontier:
+                return True
+        return False
 
-    levels_reached = {level[s] for s in reach if mode[s] == "auto"}
-    if not {1, 2, 3} <= levels_reached or len(reach) != len(states):
-        if flag("reachability"):
-            return found
+    def _recovery_dwell(self) -> bool:
+        # from every state where L1/L2 starts to act, drive every calm sequence of
+        # recover_after - 1 steps: the level must hold all along
+        o = self.o
+        bound = o.automaton.spec.timing.recover_after
+        calm = [
+            a
+            for a in o.symbols
+            if o.eff[a] == 0 and not o.alphabet[a].fault and o.alphabet[a].human != "takeover"
+        ]
+        starts: set[tuple[int, int]] = set()
+        for s in self.reach:
+            if o.mode[s] == "manual":
+                continue
+            for a in o.symbols:
+                if o.eff[a] == 0 or o.alphabet[a].human == "takeover":
+                    continue
+                t = self.next[s][a]
+                if o.mode[t] != "auto" or o.level[t] not in (1, 2):
+                    continue
+                tolerated = o.names[t].startswith("L1.heal") and (
+                    o.level[s] == 0 or o.names[s].startswith("L1.heal")
+                )
+                if not tolerated:
+                    starts.add((t, o.level[t]))
+        for t, level in starts:
+            frontier = {t}
+            for _ in range(bound - 1):
+                frontier = {self.next[x][a] for x in frontier for a in calm}
+                if any(o.level[x] < level for x in frontier):
+                    return True
+        return False
 
-    back = {init}
-    changed = True
-    while changed:
-        changed = False
-        for s in reach:
-            if s not in back and any(t in back for t in next_state[s]):
+    def _handover_exit(self) -> bool:
+        o = self.o
+        allowed = {"DISENGAGED": {"DISENGAGED"}, "L3": {"L3", "DISENGAGED"}}
+        for s in self.reach:
+            if o.names[s] in allowed:
+                for a in o.symbols:
+                    target = o.names[self.next[s][a]]
+                    if o.alphabet[a].human == "none" and target not in allowed[o.names[s]]:
+                        return True
+        return False
+
+    def _manual_only_by_takeover(self) -> bool:
+        o = self.o
+        return any(
+            o.mode[s] != "manual" and o.mode[self.next[s][a]] == "manual"
+            for s in self.reach
+            for a in o.no_takeover
+        )
+
+    def _takeover_honoured(self) -> bool:
+        o = self.o
+        takeovers = [a for a in o.symbols if o.alphabet[a].human == "takeover"]
+        return any(o.mode[self.next[s][a]] != "manual" for s in self.reach for a in takeovers)
+
+    def _safe_disengagement(self) -> bool:
+        o = self.o
+        if "safe_disengagement" not in o.automaton.spec.levels.L3.actions:
+            return False
+        held = [a for a in o.symbols if o.alphabet[a].stopped and o.alphabet[a].human == "none"]
+        for s in self.reach:
+            if o.level[s] == 3 and o.mode[s] != "manual":
+                for a in held:
+                    edit = self.edits[s][a]
+                    if not edit.handover or not self.brakes(edit):
+                        return True
+        return False
+
+    def _reachability(self) -> bool:
+        o = self.o
+        levels_reached = {o.level[s] for s in self.reach if o.mode[s] == "auto"}
+        return not {1, 2, 3} <= levels_reached or len(self.reach) != len(self.next)
+
+    def _no_deadlock(self) -> bool:
+        # walk the table backwards from NOMINAL
+        before: list[set[int]] = [set() for _ in self.next]
+        for s, row in enumerate(self.next):
+            for t in row:
+                before[t].add(s)
+        back = {self.o.init}
+        stack = [self.o.init]
+        while stack:
+            for s in before[stack.pop()] - back:
                 back.add(s)
-                changed = True
-    if any(s not in back for s in reach):
-        flag("no_deadlock")
-    return found
+                stack.append(s)
+        return any(s not in back for s in self.reach)
+
+    def _outcome_safety(self) -> bool:
+        # drive the table with every input sequence that has no takeover event
+        o = self.o
+        danger = [
+            a
+            for a in o.no_takeover
+            if not o.alphabet[a].stopped and (o.alphabet[a].zone == o.top or o.alphabet[a].fault)
+        ]
+        return any(
+            not self.brakes(self.edits[s][a]) for s in self.simulate(o.no_takeover) for a in danger
+        )

@@ -2,8 +2,9 @@
 
 ``guard_specs()`` draws arbitrary *well-designed* specs: any bands in order (absolute or FAR,
 with or without the warning cut), any timing, any action parameters that keep an emergency
-brake a brake, nested actions L1 ⊆ L2 ⊆ L3 with L3 braking and disengaging. The catalogue must
-hold on every one of them.
+brake a brake, nested actions L1 ⊆ L2 ⊆ L3 with L3 braking and disengaging, a monitor fault
+treated as B3. The catalogue must hold on every one of them. ``any_spec_documents()`` draws
+schema-valid specs that may break anything (random actions, triggers, fault band, overrides).
 
 >>> from hypothesis import given, settings
 >>> @settings(max_examples=5)
@@ -93,7 +94,8 @@ def spec_documents(draw: st.DrawFn) -> dict[str, Any]:
             "warning_after": draw(st.integers(0, 8)),
             "recover_after": draw(st.integers(1, 12)),
             "stop_speed": draw(st.floats(0.01, 3.0)),
-            "fault_band": draw(st.sampled_from(["N", "B1", "B2", "B3"])),
+            # fail-safe: a fault is the top band (below it, fail_safe_fault is violated)
+            "fault_band": "B3",
         },
     }
 
@@ -120,6 +122,7 @@ def any_spec_documents(draw: st.DrawFn) -> dict[str, Any]:
         level["trigger"] = draw(st.sampled_from(["B1", "B2", "B3"]))
     document["actions"]["emergency_brake"]["max_throttle"] = draw(st.sampled_from([0.0, 0.0, 0.2]))
     timing = document["timing"]
+    timing["fault_band"] = draw(st.sampled_from(["N", "B1", "B2", "B3", "B3"]))
     zones = ["N", "B1"] + (["B1+"] if "warn" in document["bands"] else []) + ["B2", "B3"]
     states = ["NOMINAL", "L1", "L2", "L3", "DISENGAGED", "MANUAL", "L1.r0", "L2.r0"]
     states += [f"L1.heal{k}" for k in range(1, timing["warning_after"] + 1)]
@@ -132,9 +135,10 @@ def any_spec_documents(draw: st.DrawFn) -> dict[str, Any]:
                     "band": st.sampled_from(zones),
                     "to": st.sampled_from(states),
                     "human": st.sampled_from(["none", "takeover", "reengage"]),
-                }
+                },
+                optional={"stopped": st.booleans(), "fault": st.booleans()},
             ),
-            max_size=2,
+            max_size=3,
         )
     )
     return document

@@ -11,6 +11,7 @@ from .errors import (
     DeepGuardError,
     EnforcerError,
     MonitorFault,
+    ProofError,
     SpecError,
 )
 from .loader import SHIPPED_SPECS, load_spec, parse_spec, parse_yaml_model, shipped_spec_path
@@ -63,6 +64,7 @@ __all__ = [
     "MonitorFault",
     "NoCollision",
     "Override",
+    "ProofError",
     "ResolvedBands",
     "Spec",
     "SpecError",

@@ -73,5 +73,10 @@ class EnforcerError(DeepGuardError):
     """The enforcer was used wrongly (e.g. a score given without resolved band thresholds)."""
 
 
+class ProofError(DeepGuardError, ValueError):
+    """The prover or the mutation campaign was asked for something it cannot do (an unknown
+    property, a sample of no mutants)."""
+
+
 class CertificateError(DeepGuardError):
     """A proof certificate does not match the spec or automaton it claims to cover."""

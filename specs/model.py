@@ -15,9 +15,17 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Callable
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from .errors import CalibrationError
 from .verdict import ResolvedBands
@@ -48,6 +56,17 @@ WARN_ZONE = "B1+"
 
 _STATE_NAME = r"^(NOMINAL|DISENGAGED|MANUAL|L1|L2|L3|L1\.heal[0-9]+|L[12]\.r[0-9]+)$"
 
+#: Largest ``timing.warning_after`` / ``timing.recover_after``: the compiled machine has
+#: 1 + warning_after + 2 * recover_after + 3 states, and the schema's largest timings must
+#: still compile and prove in seconds (issue 10: 4,504 states, measured in docs/properties.md).
+MAX_WARNING_AFTER = 500
+MAX_RECOVER_AFTER = 2000
+
+
+def _finite(**constraints: float) -> Any:
+    """A strict, finite float field: no ``true`` for 1.0, no ``.inf``/``.nan``."""
+    return Field(strict=True, allow_inf_nan=False, **constraints)
+
 
 class LocatedValueError(ValueError):
     """A validation problem found by a whole-spec check, with the field it belongs to."""
@@ -66,7 +85,7 @@ class LaneKeeping(_Frozen):
 
     kind: Literal["lane_keeping"]
     description: str = "The vehicle follows the centre of the lane"
-    max_cross_track_error: Annotated[float, Field(gt=0, description="bound in metres")]
+    max_cross_track_error: Annotated[float, _finite(gt=0), Field(description="bound in metres")]
 
 
 class NoCollision(_Frozen):
@@ -76,7 +95,12 @@ class NoCollision(_Frozen):
     description: str = "No collision"
     max_wheels_off_road: Annotated[
         int,
-        Field(ge=0, le=3, description="a violation is more than this many wheels off the road"),
+        Field(
+            ge=0,
+            le=3,
+            strict=True,
+            description="a violation is more than this many wheels off the road",
+        ),
     ] = 3
 
 
@@ -93,10 +117,10 @@ class Bands(_Frozen):
     """
 
     scale: Literal["error", "far"] = "error"
-    B1: Annotated[float, Field(gt=0)]
-    warn: Annotated[float | None, Field(gt=0)] = None
-    B2: Annotated[float, Field(gt=0)]
-    B3: Annotated[float, Field(gt=0)]
+    B1: Annotated[float, _finite(gt=0)]
+    warn: Annotated[float | None, _finite(gt=0)] = None
+    B2: Annotated[float, _finite(gt=0)]
+    B3: Annotated[float, _finite(gt=0)]
 
     @field_validator("B1", "warn", "B2", "B3")
     @classmethod
@@ -187,15 +211,15 @@ class Levels(_Frozen):
 class SpeedReduction(_Frozen):
     """Edit of ``speed_reduction``: cap throttle, optionally a light brake."""
 
-    max_throttle: Annotated[float, Field(ge=0, le=1)] = 0.1
-    min_brake: Annotated[float, Field(ge=0, le=1)] = 0.0
+    max_throttle: Annotated[float, _finite(ge=0, le=1)] = 0.1
+    min_brake: Annotated[float, _finite(ge=0, le=1)] = 0.0
 
 
 class EmergencyBrake(_Frozen):
     """Edit of ``emergency_brake``: throttle cut and a brake floor."""
 
-    max_throttle: Annotated[float, Field(ge=0, le=1)] = 0.0
-    min_brake: Annotated[float, Field(gt=0, le=1)] = 0.8
+    max_throttle: Annotated[float, _finite(ge=0, le=1)] = 0.0
+    min_brake: Annotated[float, _finite(gt=0, le=1)] = 0.8
 
 
 class ActionParams(_Frozen):
@@ -210,19 +234,33 @@ class Timing(_Frozen):
 
     warning_after: Annotated[
         int,
-        Field(ge=0, le=1000, description="self-healing steps tolerated in B1 before the warning"),
+        Field(
+            ge=0,
+            le=MAX_WARNING_AFTER,
+            strict=True,
+            description="self-healing steps tolerated in B1 before the warning",
+        ),
     ] = 5
     recover_after: Annotated[
-        int, Field(ge=1, le=10000, description="consecutive nominal steps to leave L1/L2")
+        int,
+        Field(
+            ge=1,
+            le=MAX_RECOVER_AFTER,
+            strict=True,
+            description="consecutive nominal steps to leave L1/L2",
+        ),
     ] = 25
     stop_speed: Annotated[
         float,
-        Field(gt=0, description="speed (m/s) at or below which the car counts as stopped"),
+        _finite(gt=0),
+        Field(description="speed (m/s) at or below which the car counts as stopped"),
     ] = 0.5
     fault_band: Annotated[
         FaultBand, Field(description="band a monitor fault is treated as (fail-safe)")
     ] = "B3"
-    fps: Annotated[float, Field(gt=0, description="control steps per second, for reports")] = 50.0
+    fps: Annotated[
+        float, _finite(gt=0), Field(description="control steps per second, for reports")
+    ] = 50.0
 
 
 class Override(_Frozen):
@@ -235,8 +273,8 @@ class Override(_Frozen):
     band: str
     to: Annotated[str, Field(pattern=_STATE_NAME)]
     human: HumanEvent = "none"
-    fault: bool | None = None
-    stopped: bool | None = None
+    fault: StrictBool | None = None
+    stopped: StrictBool | None = None
 
 
 class Spec(_Frozen):
@@ -251,6 +289,13 @@ class Spec(_Frozen):
     actions: ActionParams = ActionParams()
     timing: Timing = Timing()
     overrides: tuple[Override, ...] = ()
+
+    @field_validator("spec_version", mode="before")
+    @classmethod
+    def _version_is_an_integer(cls, value: object) -> object:
+        if isinstance(value, bool):  # YAML `true` is not version 1
+            raise ValueError("spec_version must be the integer 1, not a boolean")
+        return value
 
     @model_validator(mode="after")
     def _cross_references(self) -> Spec:

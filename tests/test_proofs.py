@@ -82,6 +82,36 @@ def _broken(document: dict[str, Any], defect: str) -> dict[str, Any]:
     elif defect == "slow_recovery_override":
         last = timing["recover_after"] - 1
         document["overrides"] = [{"from": f"L1.r{last}", "band": "N", "to": "L1.r0"}]
+    elif defect == "manual_without_takeover":
+        document["overrides"] = [
+            {"from": "L1", "band": "B1", "stopped": True, "fault": False, "to": "MANUAL"}
+        ]
+    elif defect == "fault_as_nominal":
+        timing["fault_band"] = "N"
+    elif defect == "fault_as_b1":
+        timing["fault_band"] = "B1"
+    elif defect == "never_hands_over":
+        document["overrides"] = [
+            {"from": "L3", "band": band, "stopped": True, "to": "L3"}
+            for band in ("N", "B1", "B1+", "B2", "B3")
+        ]
+    elif defect == "reengage_while_faulted":
+        document["overrides"] = [
+            {"from": "MANUAL", "band": "N", "human": "reengage", "fault": True, "to": "NOMINAL"}
+        ]
+    elif defect == "b2_stays_in_l1":
+        document["overrides"] = [{"from": "L1", "band": "B2", "fault": False, "to": "L1"}]
+    elif defect == "ignores_takeover":
+        document["overrides"] = [{"from": "L2", "band": "B1", "human": "takeover", "to": "L2"}]
+    elif defect == "early_recovery":
+        document["overrides"] = [{"from": "L1.r0", "band": "N", "fault": False, "to": "NOMINAL"}]
+    elif defect == "warned_transient_heals":
+        document["overrides"] = [{"from": "L1.r3", "band": "B1", "to": "L1.heal1"}]
+    elif defect == "heals_forever":
+        last = timing["warning_after"]
+        document["overrides"] = [{"from": f"L1.heal{last}", "band": "B1", "to": "L1.heal1"}]
+    elif defect == "heals_in_warn_zone":
+        document["overrides"] = [{"from": "NOMINAL", "band": "B1+", "to": "L1.heal1"}]
     else:  # pragma: no cover
         raise AssertionError(defect)
     return document
@@ -102,6 +132,18 @@ def _broken(document: dict[str, Any], defect: str) -> dict[str, Any]:
         ("manual_forever", "no_deadlock"),
         ("l2_weaker_than_l1", "restrictiveness"),
         ("slow_recovery_override", "bounded_recovery"),
+        ("manual_without_takeover", "manual_only_by_takeover"),
+        ("manual_without_takeover", "outcome_safety"),
+        ("fault_as_nominal", "fail_safe_fault"),
+        ("fault_as_b1", "fail_safe_fault"),
+        ("never_hands_over", "safe_disengagement"),
+        ("reengage_while_faulted", "fail_safe_fault"),
+        ("b2_stays_in_l1", "level_response"),
+        ("ignores_takeover", "takeover_honoured"),
+        ("early_recovery", "recovery_dwell"),
+        ("warned_transient_heals", "recovery_dwell"),
+        ("heals_forever", "bounded_healing"),
+        ("heals_in_warn_zone", "bounded_healing"),
     ],
 )
 def test_broken_spec_is_rejected_with_the_right_property_and_a_trace(
@@ -137,6 +179,22 @@ def test_counterexamples_are_shortest(paper_document: dict) -> None:
     # NOMINAL -B2-> L2.r0 -N-> L2.r1 -N-> L2.r2 -N-> L2.r3 -B3-> L3
     assert len(result.trace) == 5
     assert [s.target for s in result.trace] == ["L2.r0", "L2.r1", "L2.r2", "L2.r3", "L3"]
+
+
+def test_a_level_whose_actions_are_not_applied_is_caught(paper_automaton: Automaton) -> None:
+    # a machine (no spec can compile to it) entering L2 with only L1's warning
+    warning_only = Edit(warning=True)
+    edges = tuple(
+        (src, sym, dst, warning_only if (src, dst) == ("NOMINAL", "L2.r0") else edit, why)
+        for src, sym, dst, edit, why in paper_automaton.edges
+    )
+    broken = paper_automaton.replace_edges(edges)
+    report = check(broken)
+    assert report.violated == ("actions_applied",)
+    assert [s.target for s in report.result("actions_applied").trace] == ["L2.r0"]
+    table = broken.table
+    edits = [[table.edits[o] for o in row] for row in table.output]
+    assert violations(broken, table.next_state, edits) == {"actions_applied"}
 
 
 def test_missing_and_duplicate_transitions_break_determinism(paper_automaton: Automaton) -> None:

@@ -1,3 +1,4 @@
+# violates: same_step_reaction
 # A spec with a design error the prover finds: the "emergency brake" leaves throttle at 0.3,
 # so a B3 verdict does not cut throttle in the same step. `deepguard check` exits 1 and prints
 # the shortest trace that shows it.

@@ -1,0 +1,356 @@
+"""Decisions of catalogue sections 1-4: transparency, monotone escalation, same-step reaction
+(for bands and for monitor faults), determinism and totality.
+
+Each decision enumerates the reachable states (in breadth-first order, so the first violation
+found has a shortest trace) × the symbols the property speaks about.
+
+>>> from deepguard.enforcer import compile_spec
+>>> from deepguard.specs import load_spec, shipped_spec_path
+>>> from .catalogue import CATALOGUE
+>>> m = Machine(compile_spec(load_spec(shipped_spec_path())))
+>>> prop = next(p for p in CATALOGUE if p.id == "fail_safe_fault")
+>>> fail_safe_fault(m, prop).holds
+True
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from deepguard.enforcer import IDENTITY, Edit
+from deepguard.specs import WARN_ZONE
+
+from .catalogue import Property
+from .machine import Machine, PropertyResult
+
+
+def transparency(m: Machine, prop: Property) -> PropertyResult:
+    """From NOMINAL every nominal symbol keeps NOMINAL with the identity edit."""
+    cases = 0
+    for sym in m.nominal_symbols():
+        for dst, edit in m.succ[m.initial][sym]:
+            cases += 1
+            if dst != m.initial or edit != IDENTITY:
+                return PropertyResult(
+                    prop,
+                    False,
+                    cases,
+                    f"nominal symbol {m.symbol(sym)} moves NOMINAL to {dst} with edit "
+                    f"'{edit.describe()}'",
+                    m.trace(m.initial, (sym, dst, edit)),
+                )
+    return PropertyResult(prop, True, cases)
+
+
+def escalation_order(m: Machine, prop: Property) -> PropertyResult:
+    """In every state, a higher band (all else equal) never leads to a lower level."""
+    cases = 0
+    for state in m.order:
+        row = m.succ[state]
+        for low, high in m.band_pairs:
+            for dst_low, _ in row[low]:
+                for dst_high, edit_high in row[high]:
+                    cases += 1
+                    if m.level[dst_high] < m.level[dst_low]:
+                        return PropertyResult(
+                            prop,
+                            False,
+                            cases,
+                            f"in {state}, {m.symbol(high)} leads to {dst_high} (level "
+                            f"{m.level[dst_high]}) but the lower {m.symbol(low)} leads to "
+                            f"{dst_low} (level {m.level[dst_low]})",
+                            m.trace(state, (high, dst_high, edit_high)),
+                        )
+    return PropertyResult(prop, True, cases)
+
+
+def no_deescalation(m: Machine, prop: Property) -> PropertyResult:
+    """Under an anomalous band (no takeover) no automatic state lowers its level."""
+    cases = 0
+    anomalous = m.symbols(
+        lambda i: (
+            m.automaton.effective_zone(m.alphabet[i]) > 0 and m.alphabet[i].human != "takeover"
+        )
+    )
+    for state in m.order:
+        if m.mode[state] == "manual":
+            continue
+        for sym in anomalous:
+            for dst, edit in m.succ[state][sym]:
+                cases += 1
+                if m.level[dst] < m.level[state]:
+                    return PropertyResult(
+                        prop,
+                        False,
+                        cases,
+                        f"under anomalous {m.symbol(sym)}, {state} (level {m.level[state]}) "
+                        f"de-escalates to {dst} (level {m.level[dst]})",
+                        m.trace(state, (sym, dst, edit)),
+                    )
+    return PropertyResult(prop, True, cases)
+
+
+def nested_actions(m: Machine, prop: Property) -> PropertyResult:
+    """actions(L1) ⊆ actions(L2) ⊆ actions(L3) in the spec."""
+    levels = m.spec.levels
+    for lower, upper in (("L1", "L2"), ("L2", "L3")):
+        missing = [
+            a for a in getattr(levels, lower).actions if a not in getattr(levels, upper).actions
+        ]
+        if missing:
+            return PropertyResult(
+                prop, False, 2, f"{upper} lacks {lower}'s action(s) {', '.join(missing)}"
+            )
+    return PropertyResult(prop, True, 2)
+
+
+def restrictiveness(m: Machine, prop: Property) -> PropertyResult:
+    """Every edit output into a higher level covers every edit output into a lower one."""
+    # every reachable transition into an automatic/disengaged state, grouped by target level
+    by_level: dict[int, list[tuple[str, int, str, Edit]]] = {}
+    for state in m.order:
+        for sym, targets in enumerate(m.succ[state]):
+            for dst, edit in targets:
+                if m.mode[dst] != "manual":
+                    by_level.setdefault(m.level[dst], []).append((state, sym, dst, edit))
+    cases = 0
+    levels = sorted(by_level)
+    for i, low in enumerate(levels):
+        low_edits: dict[Edit, tuple[str, int, str, Edit]] = {}
+        for item in by_level[low]:
+            low_edits.setdefault(item[3], item)
+        for high in levels[i + 1 :]:
+            seen: set[Edit] = set()
+            for state, sym, dst, edit in by_level[high]:
+                if edit in seen:
+                    continue
+                seen.add(edit)
+                for weaker, example in low_edits.items():
+                    cases += 1
+                    if not edit.covers(weaker):
+                        return PropertyResult(
+                            prop,
+                            False,
+                            cases,
+                            f"level {high} outputs '{edit.describe()}' (into {dst}) which is "
+                            f"less restrictive than level {low}'s '{weaker.describe()}' "
+                            f"(into {example[2]})",
+                            m.trace(state, (sym, dst, edit)),
+                        )
+    return PropertyResult(prop, True, cases)
+
+
+def declared_edit(m: Machine, number: int) -> Edit:
+    """The least edit level ``number``'s actions ask for (warning, throttle cap, brake floor)."""
+    level = m.spec.levels.by_number(number)
+    params = m.spec.actions
+    edit = IDENTITY
+    if "lane_departure_warning" in level.actions:
+        edit = edit.join(Edit(warning=True))
+    for action in ("speed_reduction", "emergency_brake"):
+        if action in level.actions:
+            p = getattr(params, action)
+            edit = edit.join(Edit(max_throttle=p.max_throttle, min_brake=p.min_brake))
+    return edit
+
+
+def actions_applied(m: Machine, prop: Property) -> PropertyResult:
+    """Transitions into a level-n state output at least level n's declared edit."""
+    wanted = {n: declared_edit(m, n) for n in (1, 2, 3)}
+    cases = 0
+    for state in m.order:
+        row = m.succ[state]
+        for sym in m.plain_first:
+            for dst, edit in row[sym]:
+                n = m.level[dst]
+                if n == 0 or m.mode[dst] == "manual" or dst.startswith("L1.heal"):
+                    continue
+                cases += 1
+                if not edit.covers(wanted[n]):
+                    return PropertyResult(
+                        prop,
+                        False,
+                        cases,
+                        f"{m.symbol(sym)} in {state} enters {dst} (level {n}) with "
+                        f"'{edit.describe()}', short of L{n}'s actions "
+                        f"'{wanted[n].describe()}'",
+                        m.trace(state, (sym, dst, edit)),
+                    )
+    return PropertyResult(prop, True, cases)
+
+
+_RANK = {"N": 0, "B1": 1, WARN_ZONE: 1, "B2": 2, "B3": 3}
+
+
+def level_response(m: Machine, prop: Property) -> PropertyResult:
+    """No symbol (but a takeover) lands below the level the triggers assign to its band."""
+    levels = m.spec.levels
+    triggers = [(n, _RANK[levels.by_number(n).trigger]) for n in (1, 2, 3)]
+    required = [
+        max((n for n, rank in triggers if rank <= _RANK[zone]), default=0)
+        for zone in m.automaton.zones
+    ]
+    cases = 0
+    others = m.symbols(lambda i: m.alphabet[i].human != "takeover")
+    for state in m.order:
+        if m.mode[state] == "manual":
+            continue
+        for sym in others:
+            need = required[m.automaton.effective_zone(m.alphabet[sym])]
+            for dst, edit in m.succ[state][sym]:
+                cases += 1
+                if m.level[dst] < need:
+                    return PropertyResult(
+                        prop,
+                        False,
+                        cases,
+                        f"{m.symbol(sym)} in {state} leads to {dst} (level {m.level[dst]}) "
+                        f"although its band triggers L{need}",
+                        m.trace(state, (sym, dst, edit)),
+                    )
+    return PropertyResult(prop, True, cases)
+
+
+def _healing_steps(m: Machine, anomalous: list[int]) -> dict[str, float]:
+    """For every self-healing state: the most consecutive anomalous steps that can end in
+    self-healing states, this one included (``inf`` when they can cycle)."""
+    healing = [s for s in m.succ if s.startswith("L1.heal")]
+    pending: dict[str, int] = {}
+    before: dict[str, list[str]] = {h: [] for h in healing}
+    for state in healing:
+        targets = [
+            dst for sym in anomalous for dst, _ in m.succ[state][sym] if dst.startswith("L1.heal")
+        ]
+        pending[state] = len(targets)
+        for dst in targets:
+            before[dst].append(state)
+    best = dict.fromkeys(healing, 0.0)
+    steps: dict[str, float] = {}
+    ready = deque(h for h in healing if pending[h] == 0)
+    while ready:  # longest path, from the ends of the healing runs backwards
+        state = ready.popleft()
+        steps[state] = 1 + best[state]
+        for src in before[state]:
+            best[src] = max(best[src], steps[state])
+            pending[src] -= 1
+            if pending[src] == 0:
+                ready.append(src)
+    return {h: steps.get(h, math.inf) for h in healing}
+
+
+def bounded_healing(m: Machine, prop: Property) -> PropertyResult:
+    """At most ``warning_after`` consecutive anomalous steps self-heal; B1+ never does."""
+    bound = m.spec.timing.warning_after
+    alphabet = m.alphabet
+    zones = m.automaton.zones
+    anomalous = m.symbols(
+        lambda i: m.automaton.effective_zone(alphabet[i]) > 0 and alphabet[i].human != "takeover"
+    )
+    steps = _healing_steps(m, anomalous)
+    cases = 0
+    for state in m.order:
+        if m.mode[state] == "manual":
+            continue
+        for sym in anomalous:
+            for dst, edit in m.succ[state][sym]:
+                if not dst.startswith("L1.heal"):
+                    continue
+                cases += 1
+                warned = zones[m.automaton.effective_zone(alphabet[sym])] == WARN_ZONE
+                if steps[dst] <= bound and not warned:
+                    continue
+                why = (
+                    f"{m.symbol(sym)} is at or above the warn cut but {dst} self-heals"
+                    if warned
+                    else f"{m.symbol(sym)} in {state} starts self-healing that can last "
+                    f"{steps[dst]:g} anomalous steps (warning_after is {bound})"
+                )
+                more = [(sym, dst, edit)]
+                while not warned and len(more) <= bound:  # the longest healing run, step by step
+                    current = more[-1][1]
+                    options = [
+                        (steps[nxt], a, nxt, e)
+                        for a in anomalous
+                        for nxt, e in m.succ[current][a]
+                        if nxt.startswith("L1.heal")
+                    ]
+                    if not options:
+                        break
+                    _, a, nxt, e = max(options, key=lambda o: o[0])
+                    more.append((a, nxt, e))
+                return PropertyResult(prop, False, cases, why, m.trace(state, *more))
+    return PropertyResult(prop, True, cases)
+
+
+def same_step_reaction(m: Machine, prop: Property) -> PropertyResult:
+    """B3 (or a fault mapped to it) brakes in that step, in automatic/disengaged states."""
+    floor = m.spec.actions.emergency_brake.min_brake
+    cases = 0
+    reacting = m.symbols(
+        lambda i: (
+            m.automaton.effective_zone(m.alphabet[i]) == m.top_zone
+            and m.alphabet[i].human != "takeover"
+        )
+    )
+    for state in m.order:
+        if m.mode[state] == "manual":
+            continue
+        for sym in reacting:
+            for dst, edit in m.succ[state][sym]:
+                cases += 1
+                if edit.max_throttle > 0.0 or edit.min_brake < floor:
+                    return PropertyResult(
+                        prop,
+                        False,
+                        cases,
+                        f"{m.symbol(sym)} in {state} outputs '{edit.describe()}' instead of "
+                        f"throttle 0 and brake >= {floor:g}",
+                        m.trace(state, (sym, dst, edit)),
+                    )
+    return PropertyResult(prop, True, cases)
+
+
+def fail_safe_fault(m: Machine, prop: Property) -> PropertyResult:
+    """A faulted step brakes (throttle 0, brake >= the emergency floor) wherever it leads,
+    except into MANUAL; unlike ``same_step_reaction`` it ignores ``timing.fault_band``."""
+    floor = m.spec.actions.emergency_brake.min_brake
+    cases = 0
+    faulted = m.symbols(lambda i: m.alphabet[i].fault)
+    for state in m.order:
+        for sym in faulted:
+            for dst, edit in m.succ[state][sym]:
+                if m.mode[dst] == "manual":
+                    continue
+                cases += 1
+                if edit.max_throttle > 0.0 or edit.min_brake < floor:
+                    return PropertyResult(
+                        prop,
+                        False,
+                        cases,
+                        f"a monitor fault ({m.symbol(sym)}) in {state} outputs "
+                        f"'{edit.describe()}' instead of throttle 0 and brake >= {floor:g} "
+                        f"(fault_band: {m.spec.timing.fault_band})",
+                        m.trace(state, (sym, dst, edit)),
+                    )
+    return PropertyResult(prop, True, cases)
+
+
+def determinism(m: Machine, prop: Property) -> PropertyResult:
+    """Exactly one transition for every state and symbol, no stray edges."""
+    cases = 0
+    if m.stray:
+        src, key, dst = m.stray[0]
+        return PropertyResult(
+            prop, False, cases, f"edge {src} -> {dst} has no valid symbol or target ({key!r})"
+        )
+    for state in sorted(m.succ, key=lambda s: (s not in m.position, m.position.get(s, 0))):
+        for sym, targets in enumerate(m.succ[state]):
+            cases += 1
+            if len(targets) != 1:
+                what = "no transition" if not targets else f"{len(targets)} transitions"
+                trace = m.trace(state) if state in m.parent else ()
+                return PropertyResult(
+                    prop, False, cases, f"{state} has {what} on {m.symbol(sym)}", trace
+                )
+    return PropertyResult(prop, True, cases)
