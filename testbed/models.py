@@ -23,7 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from .control import speed_command, steer_speed_target
 from .data import cache_dir, load_dataset
-from .errors import ArtifactMissing
+from .errors import ArtifactMissing, TestbedError
 from .names import MODEL_NAMES, ModelName
 from .networks import build_model
 from .sim import INDICATOR_ROWS
@@ -209,15 +209,28 @@ def train_ads(
 
 
 def load_model(name: str, cache: str | os.PathLike[str] | None = None) -> Any:
-    """Load trained weights (``weights_only=True``); raises :class:`ArtifactMissing`."""
+    """Load trained weights (``weights_only=True``).
+
+    Raises :class:`ArtifactMissing` when there are none, and :class:`TestbedError` naming the
+    file when they cannot be loaded (truncated or corrupt file, a pickle payload refused by
+    ``weights_only``, weights of another architecture).
+    """
+    import pickle
+
     import torch
 
     path = model_path(name, cache)
     if not path.exists():
         raise ArtifactMissing(f"no weights at {path}: run `deepguard train-ads --model {name}`")
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
     model = build_model(name)
-    model.load_state_dict(ckpt["state_dict"])
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        model.load_state_dict(ckpt["state_dict"])
+    except (RuntimeError, OSError, EOFError, KeyError, TypeError, pickle.UnpicklingError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        raise TestbedError(
+            f"cannot load the {name} weights at {path}: {type(exc).__name__}: {first[:200]}"
+        ) from None
     model.eval()
     return model
 

@@ -82,3 +82,22 @@ def test_tiny_training_saves_and_loads(name: str, tmp_path) -> None:
 def test_missing_weights(tmp_path) -> None:
     with pytest.raises(ArtifactMissing):
         load_model("epoch", tmp_path)
+
+
+def test_corrupt_or_foreign_ads_weights_give_a_testbed_error(tmp_path) -> None:
+    """A truncated checkpoint or the weights of another architecture: one TestbedError naming
+    the file, never a raw torch error."""
+    import pytest
+    import torch
+
+    from deepguard.testbed.errors import TestbedError
+    from deepguard.testbed.models import build_model, load_model, model_path
+
+    path = model_path("dave2", tmp_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(TestbedError, match="cannot load the dave2 weights"):
+        load_model("dave2", tmp_path)
+    torch.save({"state_dict": build_model("epoch").state_dict()}, path)
+    with pytest.raises(TestbedError, match=str(path.name)):
+        load_model("dave2", tmp_path)
