@@ -23,7 +23,7 @@ same step it is read. ``overrides`` in the spec replace individual transitions a
 
 from __future__ import annotations
 
-from deepguard.specs import WARN_ZONE, Level, Spec, SpecError
+from deepguard.specs import WARN_ZONE, Level, Spec, SpecError, SpecV2
 
 from .automaton import Automaton, StateInfo, make_alphabet
 from .edits import IDENTITY, Edit
@@ -195,10 +195,16 @@ class _Builder:
         return f"{band}{extra}: {src} -> {dst}: {edit.describe()}"
 
 
-def compile_spec(spec: Spec) -> Automaton:
+def compile_spec(spec: Spec | SpecV2) -> Automaton:
     """Compile a validated spec into its enforcer :class:`Automaton`.
 
-    Raises :class:`~deepguard.specs.SpecError` when an override names a state the machine does
-    not have.
+    A v2 spec goes to :func:`~deepguard.enforcer.compiler_v2.compile_v2` (an
+    :class:`~deepguard.enforcer.compiler_v2.AutomatonV2`); a v1 spec is compiled here, exactly
+    as before v2 existed. Raises :class:`~deepguard.specs.SpecError` when an override names a
+    state the machine does not have.
     """
+    if isinstance(spec, SpecV2):
+        from .compiler_v2 import compile_v2
+
+        return compile_v2(spec)
     return _Builder(spec).build()

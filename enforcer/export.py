@@ -38,6 +38,8 @@ def describe_symbols(automaton: Automaton, symbols: list[int]) -> str:
     'takeover'
     """
     alphabet = automaton.alphabet
+    if getattr(automaton, "signals", ()):
+        return _describe_v2(automaton, symbols)
     by_rest: dict[tuple, set[int]] = defaultdict(set)
     for i in symbols:
         sym = alphabet[i]
@@ -78,6 +80,21 @@ def describe_symbols(automaton: Automaton, symbols: list[int]) -> str:
     return " / ".join(sorted(parts))
 
 
+def _describe_v2(automaton: Automaton, symbols: list[int]) -> str:
+    """A v2 edge label: the demanded levels and human events it covers, and how many symbols
+    (the JSON export lists every symbol; a product alphabet is too large to spell on an edge)."""
+    demand = automaton.demand  # type: ignore[attr-defined]
+    names = ("none", *automaton.level_names)  # type: ignore[attr-defined]
+    if len(symbols) == len(automaton.alphabet):
+        return "any"
+    asked = sorted({demand[i] for i in symbols})
+    human = sorted({automaton.alphabet[i].human for i in symbols})
+    text = "demand " + "|".join(names[d] for d in asked)
+    if human != ["none", "reengage", "takeover"]:
+        text += "; " + "|".join(human)
+    return f"{text} ({len(symbols)} symbols)"
+
+
 def _merged(automaton: Automaton) -> dict[tuple[str, str], list[int]]:
     merged: dict[tuple[str, str], list[int]] = defaultdict(list)
     for src, sym, dst, _edit, _reason in automaton.edges:
@@ -95,7 +112,7 @@ def to_dot(automaton: Automaton) -> str:
     lines = [f'digraph "{automaton.spec.name}" {{', "  rankdir=LR;", "  node [shape=box];"]
     colours = {0: "palegreen", 1: "khaki1", 2: "orange", 3: "tomato"}
     for info in automaton.states:
-        colour = "lightblue" if info.mode == "manual" else colours[info.level]
+        colour = "lightblue" if info.mode == "manual" else colours[min(info.level, 3)]
         label = f"{info.name}\\nlevel {info.level}, {info.mode}\\n{edits.get(info.name, '')}"
         lines.append(f'  "{info.name}" [label="{label}", style=filled, fillcolor={colour}];')
     for (src, dst), syms in _merged(automaton).items():

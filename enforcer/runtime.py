@@ -194,6 +194,14 @@ class Enforcer:
     :class:`AuditLog` never raises).
     """
 
+    def __new__(cls, automaton: Automaton, *args: Any, **kwargs: Any) -> Enforcer:
+        """A v2 automaton gets the multi-signal step (:mod:`deepguard.enforcer.runtime_v2`)."""
+        if cls is Enforcer and getattr(automaton, "signals", ()):
+            from .runtime_v2 import MultiSignalEnforcer
+
+            return super().__new__(MultiSignalEnforcer)
+        return super().__new__(cls)
+
     def __init__(
         self,
         automaton: Automaton,
@@ -237,7 +245,7 @@ class Enforcer:
             )
             for nxt_row, out_row, why_row in zip(table.next_state, table.output, table.reasons)
         )
-        self._stop_speed = automaton.spec.timing.stop_speed
+        self._stop_speed = getattr(automaton.spec.timing, "stop_speed", 0.0)  # v2: speed zones
         self._initial = automaton.state_index(automaton.initial)
         self._state = self._initial
         self._step = 0

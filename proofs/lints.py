@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from deepguard.specs import SpecV2
+
 from .machine import Machine, TraceStep, render_trace
 
 _RANK = {"N": 0, "B1": 1, "B2": 2, "B3": 3}
@@ -68,6 +70,16 @@ def _handover_while_moving(m: Machine) -> CheckWarning | None:
 
 def _fault_band_below_top_trigger(m: Machine) -> CheckWarning | None:
     spec = m.spec
+    if isinstance(spec, SpecV2):
+        if spec.fault_level_number >= len(spec.levels):
+            return None
+        return CheckWarning(
+            "fault_band_below_top_trigger",
+            f"fault_level {spec.fault_level} is below the top level {spec.levels[-1].name}: a "
+            "lasting fault never reaches the top level (nor its hand-over); fail_safe_fault "
+            "still requires every faulted step to brake",
+            field="fault_level",
+        )
     fault_band = spec.timing.fault_band
     top = max((spec.levels.L1, spec.levels.L2, spec.levels.L3), key=lambda lv: _RANK[lv.trigger])
     if _RANK[fault_band] >= _RANK[top.trigger]:
@@ -82,8 +94,16 @@ def _fault_band_below_top_trigger(m: Machine) -> CheckWarning | None:
 
 
 def _no_disengagement(m: Machine) -> CheckWarning | None:
-    if "safe_disengagement" in m.spec.levels.L3.actions:
+    if m.facts.disengages:
         return None
+    if isinstance(m.spec, SpecV2):
+        top = len(m.spec.levels) - 1
+        return CheckWarning(
+            "no_safe_disengagement",
+            f"the top level {m.spec.levels[top].name} lists no safe_disengagement: a stopped car "
+            "stays braked until a human takes over; the guard never requests the hand-over",
+            field=f"levels.{top}.actions",
+        )
     return CheckWarning(
         "no_safe_disengagement",
         "L3 lists no safe_disengagement: a stopped car stays braked in L3 until a human takes "

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, NamedTuple
 from deepguard.enforcer import Automaton, Edit
 
 from .catalogue import Property
+from .facts import guard_facts
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -99,27 +100,14 @@ class Machine:
                 self.succ[src][key].append((dst, data["edit"]))
             else:
                 self.stray.append((src, key, dst))
-        self.top_zone = len(automaton.zones) - 1
-        alphabet = automaton.alphabet
-        # symbol pairs that differ only in the band, lower band first (for escalation order)
-        self.band_pairs = [
-            (low, high)
-            for low in range(self.n_symbols)
-            for high in range(low + 1, self.n_symbols)
-            if alphabet[low].zone < alphabet[high].zone and alphabet[low][1:] == alphabet[high][1:]
-        ]
+        self.facts = guard_facts(automaton)
+        self.fx = self.facts.symbols
+        # symbol pairs that differ only in the band(s), lower first (for escalation order)
+        self.band_pairs = list(self.facts.band_pairs)
         # plain symbols first (no fault, no human event, moving; then by band): of several
         # shortest counterexamples, the one a reader expects is found first
-        self.plain_first = sorted(
-            range(self.n_symbols),
-            key=lambda i: (
-                alphabet[i].fault,
-                alphabet[i].human != "none",
-                alphabet[i].stopped,
-                alphabet[i].human,
-                alphabet[i].zone,
-            ),
-        )
+        keys = self.facts.plain_key
+        self.plain_first = sorted(range(self.n_symbols), key=keys.__getitem__)
         self.refresh()
 
     def refresh(self) -> None:
@@ -178,10 +166,9 @@ class Machine:
 
     def nominal_symbols(self) -> list[int]:
         """Band N, no fault, no human event (stopped or not)."""
-        return self.symbols(
-            lambda i: (
-                self.alphabet[i].zone == 0
-                and not self.alphabet[i].fault
-                and self.alphabet[i].human == "none"
-            )
-        )
+        return self.symbols(lambda i: self.fx[i].nominal and self.fx[i].human == "none")
+
+    @staticmethod
+    def healing(state: str) -> bool:
+        """A self-healing state (``L1.heal3``; v2: ``<first level>.heal3``)."""
+        return ".heal" in state

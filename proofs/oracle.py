@@ -19,6 +19,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from deepguard.enforcer import Automaton, Command, Edit
+from deepguard.specs import SpecV2
+
+from .facts import guard_facts
 
 #: Commands on which edits are compared (steer, throttle, brake).
 PROBES: tuple[Command, ...] = tuple(
@@ -61,27 +64,95 @@ class Oracle:
         spec = automaton.spec
         alphabet = automaton.alphabet
         self.alphabet = alphabet
-        self.eff = [automaton.effective_zone(sym) for sym in alphabet]
+        v1 = not isinstance(spec, SpecV2)
+        self.eff = [automaton.effective_zone(sym) for sym in alphabet] if v1 else []
         # (lower, higher) symbol pairs that differ in the band only
         self.pairs = [
             (a, b)
             for a, sa in enumerate(alphabet)
             for b, sb in enumerate(alphabet)
-            if sa.zone < sb.zone and sa[1:] == sb[1:]
+            if v1 and sa.zone < sb.zone and sa[1:] == sb[1:]
         ]
         self.level = [s.level for s in automaton.states]
         self.mode = [s.mode for s in automaton.states]
         self.names = [s.name for s in automaton.states]
         self.init = self.names.index(automaton.initial)
         self.top = len(automaton.zones) - 1
-        self.floor = spec.actions.emergency_brake.min_brake
+        self.floor = spec.actions.emergency_brake.min_brake if v1 else 0.0
         self.symbols = range(len(alphabet))
         self.nominal = [
             a
             for a, sym in enumerate(alphabet)
-            if self.eff[a] == 0 and sym.human == "none" and not sym.fault
+            if sym.human == "none"
+            and not sym.fault
+            and (self.eff[a] == 0 if v1 else not any(sym.bands))
         ]
         self.no_takeover = [a for a, sym in enumerate(alphabet) if sym.human != "takeover"]
+        if isinstance(spec, SpecV2):
+            self._read_v2(automaton)
+        else:
+            self._read_v1(automaton)
+
+    def _read_v1(self, automaton: Automaton) -> None:
+        """The v1 judgement inputs, read from the v1 spec by this module's own code."""
+        spec, alphabet = automaton.spec, automaton.alphabet
+        order = ("N", "B1", "B2", "B3")
+
+        def rank(zone: str) -> int:
+            return order.index(zone.rstrip("+"))
+
+        triggers = [(n, rank(spec.levels.by_number(n).trigger)) for n in (1, 2, 3)]
+        wanted = [
+            max([n for n, r in triggers if r <= rank(zone)] or [0]) for zone in automaton.zones
+        ]
+        self.need = [wanted[e] for e in self.eff]
+        self.anom = [e > 0 for e in self.eff]
+        self.topsym = [e == self.top for e in self.eff]
+        self.no_heal = [automaton.zones[e] == "B1+" for e in self.eff]
+        self.danger = [sym.zone == self.top or sym.fault for sym in alphabet]
+        self.context = [0] * len(alphabet)
+        self.level_actions = [spec.levels.by_number(n).actions for n in (1, 2, 3)]
+        self.heal_bound = spec.timing.warning_after
+        self.recover = {1: spec.timing.recover_after, 2: spec.timing.recover_after}
+        self.top_state, self.top_level = "L3", 3
+        self.disengages = "safe_disengagement" in spec.levels.L3.actions
+        params = spec.actions
+
+        def asked(number: int, probe: Command, _a: int) -> tuple[float, float, bool]:
+            actions = spec.levels.by_number(number).actions
+            throttle, brake = probe.throttle, probe.brake
+            for action in ("speed_reduction", "emergency_brake"):
+                if action in actions:
+                    p = getattr(params, action)
+                    throttle, brake = min(throttle, p.max_throttle), max(brake, p.min_brake)
+            return throttle, brake, "lane_departure_warning" in actions
+
+        self.asked = asked
+
+    def _read_v2(self, automaton: Automaton) -> None:
+        """The v2 judgement inputs: the spec's per-symbol semantics (demanded level etc.)."""
+        facts = guard_facts(automaton)
+        fx = facts.symbols
+        self.need = [f.demand for f in fx]
+        self.anom = [f.anomalous for f in fx]
+        self.topsym = [f.top for f in fx]
+        self.no_heal = [f.no_heal for f in fx]
+        self.danger = [f.danger for f in fx]
+        self.context = [f.context for f in fx]
+        self.pairs = list(facts.band_pairs)
+        self.level_actions = list(facts.level_actions)
+        self.heal_bound = facts.heal_bound
+        self.recover = dict(facts.recover)
+        self.top_state, self.top_level = facts.top_state, facts.top
+        self.disengages = facts.disengages
+        self.floor = facts.brake.min_brake
+
+        def asked(number: int, probe: Command, a: int) -> tuple[float, float, bool]:
+            edit = facts.declared(number, a)
+            out = edit.apply(probe)
+            return out.throttle, out.brake, edit.warning
+
+        self.asked = asked
 
     def violations(
         self,
@@ -182,55 +253,45 @@ class _Run:
             if o.mode[s] == "manual":
                 continue
             for a in o.symbols:
-                anomalous = o.eff[a] > 0 and o.alphabet[a].human != "takeover"
+                anomalous = o.anom[a] and o.alphabet[a].human != "takeover"
                 if anomalous and o.level[self.next[s][a]] < o.level[s]:
                     return True
         return False
 
     def _nested_actions(self) -> bool:
-        lv = self.o.automaton.spec.levels
-        return not (set(lv.L1.actions) <= set(lv.L2.actions) <= set(lv.L3.actions))
+        chain = [set(actions) for actions in self.o.level_actions]
+        return not all(low <= high for low, high in zip(chain, chain[1:]))
 
     def _restrictiveness(self) -> bool:
         o = self.o
-        by_level: dict[int, set[Edit]] = {}
+        contexts: dict[int, dict[int, set[Edit]]] = {}
         for s in self.reach:
             for a in o.symbols:
                 t = self.next[s][a]
                 if o.mode[t] != "manual":
+                    by_level = contexts.setdefault(o.context[a], {})
                     by_level.setdefault(o.level[t], set()).add(self.edits[s][a])
-        order = sorted(by_level)
         return any(
             not _safer_or_equal(strong, weak)
-            for i, low in enumerate(order)
-            for high in order[i + 1 :]
+            for by_level in contexts.values()
+            for i, low in enumerate(sorted(by_level))
+            for high in sorted(by_level)[i + 1 :]
             for strong in by_level[high]
             for weak in by_level[low]
         )
 
     def _actions_applied(self) -> bool:
         # what each level's actions do to a probe, read from the spec's action list
-        spec = self.o.automaton.spec
-        params = spec.actions
-
-        def asked(number: int, probe: Command) -> tuple[float, float, bool]:
-            actions = spec.levels.by_number(number).actions
-            throttle, brake = probe.throttle, probe.brake
-            for action in ("speed_reduction", "emergency_brake"):
-                if action in actions:
-                    p = getattr(params, action)
-                    throttle, brake = min(throttle, p.max_throttle), max(brake, p.min_brake)
-            return throttle, brake, "lane_departure_warning" in actions
-
         o = self.o
+        asked = o.asked
         for s in self.reach:
             for a in o.symbols:
                 t = self.next[s][a]
                 n, edit = o.level[t], self.edits[s][a]
-                if n == 0 or o.mode[t] == "manual" or o.names[t].startswith("L1.heal"):
+                if n == 0 or o.mode[t] == "manual" or ".heal" in o.names[t]:
                     continue
                 for probe in PROBES:
-                    throttle, brake, warning = asked(n, probe)
+                    throttle, brake, warning = asked(n, probe, a)
                     out = edit.apply(probe)
                     if out.throttle > throttle or out.brake < brake or warning > edit.warning:
                         return True
@@ -239,18 +300,8 @@ class _Run:
     def _level_response(self) -> bool:
         # the level a band asks for: the highest level whose trigger is not above the band
         o = self.o
-        spec = o.automaton.spec
-        order = ("N", "B1", "B2", "B3")
-
-        def rank(zone: str) -> int:
-            return order.index(zone.rstrip("+"))
-
-        triggers = [(n, rank(spec.levels.by_number(n).trigger)) for n in (1, 2, 3)]
-        wanted = [
-            max([n for n, r in triggers if r <= rank(zone)] or [0]) for zone in o.automaton.zones
-        ]
         return any(
-            o.level[self.next[s][a]] < wanted[o.eff[a]]
+            o.level[self.next[s][a]] < o.need[a]
             for s in self.reach
             if o.mode[s] != "manual"
             for a in o.no_takeover
@@ -259,9 +310,9 @@ class _Run:
     def _bounded_healing(self) -> bool:
         # drive every run of anomalous steps into self-healing for warning_after + 1 steps
         o = self.o
-        bound = o.automaton.spec.timing.warning_after
-        healing = {s for s, name in enumerate(o.names) if name.startswith("L1.heal")}
-        anomalous = [a for a in o.no_takeover if o.eff[a] > 0]
+        bound = o.heal_bound
+        healing = {s for s, name in enumerate(o.names) if ".heal" in name}
+        anomalous = [a for a in o.no_takeover if o.anom[a]]
         entered: set[int] = set()
         for s in self.reach:
             if o.mode[s] == "manual":
@@ -269,7 +320,7 @@ class _Run:
             for a in anomalous:
                 t = self.next[s][a]
                 if t in healing:
-                    if o.automaton.zones[o.eff[a]] == "B1+":
+                    if o.no_heal[a]:
                         return True
                     entered.add(t)
         for t in entered:
@@ -286,7 +337,7 @@ class _Run:
             if o.mode[s] == "manual":
                 continue
             for a in o.symbols:
-                if o.eff[a] == o.top and o.alphabet[a].human != "takeover":
+                if o.topsym[a] and o.alphabet[a].human != "takeover":
                     out = self.edits[s][a].apply(Command(0.0, 1.0, 0.0))
                     if out.throttle != 0.0 or out.brake < o.floor:
                         return True
@@ -304,12 +355,11 @@ class _Run:
     def _bounded_recovery(self) -> bool:
         # simulate every nominal sequence of length recover_after at once
         o = self.o
-        bound = o.automaton.spec.timing.recover_after
         for s in self.reach:
-            if o.mode[s] != "auto" or o.level[s] not in (1, 2):
+            if o.mode[s] != "auto" or o.level[s] not in o.recover:
                 continue
             frontier = {s}
-            for _ in range(bound):
+            for _ in range(o.recover[o.level[s]]):
                 frontier = {self.next[x][a] for x in frontier for a in o.nominal} - {o.init}
                 if not frontier:
                     break
@@ -321,30 +371,27 @@ class _Run:
         # from every state where L1/L2 starts to act, drive every calm sequence of
         # recover_after - 1 steps: the level must hold all along
         o = self.o
-        bound = o.automaton.spec.timing.recover_after
         calm = [
             a
             for a in o.symbols
-            if o.eff[a] == 0 and not o.alphabet[a].fault and o.alphabet[a].human != "takeover"
+            if not o.anom[a] and not o.alphabet[a].fault and o.alphabet[a].human != "takeover"
         ]
         starts: set[tuple[int, int]] = set()
         for s in self.reach:
             if o.mode[s] == "manual":
                 continue
             for a in o.symbols:
-                if o.eff[a] == 0 or o.alphabet[a].human == "takeover":
+                if not o.anom[a] or o.alphabet[a].human == "takeover":
                     continue
                 t = self.next[s][a]
-                if o.mode[t] != "auto" or o.level[t] not in (1, 2):
+                if o.mode[t] != "auto" or o.level[t] not in o.recover:
                     continue
-                tolerated = o.names[t].startswith("L1.heal") and (
-                    o.level[s] == 0 or o.names[s].startswith("L1.heal")
-                )
+                tolerated = ".heal" in o.names[t] and (o.level[s] == 0 or ".heal" in o.names[s])
                 if not tolerated:
                     starts.add((t, o.level[t]))
         for t, level in starts:
             frontier = {t}
-            for _ in range(bound - 1):
+            for _ in range(o.recover[level] - 1):
                 frontier = {self.next[x][a] for x in frontier for a in calm}
                 if any(o.level[x] < level for x in frontier):
                     return True
@@ -352,7 +399,7 @@ class _Run:
 
     def _handover_exit(self) -> bool:
         o = self.o
-        allowed = {"DISENGAGED": {"DISENGAGED"}, "L3": {"L3", "DISENGAGED"}}
+        allowed = {"DISENGAGED": {"DISENGAGED"}, o.top_state: {o.top_state, "DISENGAGED"}}
         for s in self.reach:
             if o.names[s] in allowed:
                 for a in o.symbols:
@@ -376,11 +423,11 @@ class _Run:
 
     def _safe_disengagement(self) -> bool:
         o = self.o
-        if "safe_disengagement" not in o.automaton.spec.levels.L3.actions:
+        if not o.disengages:
             return False
         held = [a for a in o.symbols if o.alphabet[a].stopped and o.alphabet[a].human == "none"]
         for s in self.reach:
-            if o.level[s] == 3 and o.mode[s] != "manual":
+            if o.level[s] == o.top_level and o.mode[s] != "manual":
                 for a in held:
                     edit = self.edits[s][a]
                     if not edit.handover or not self.brakes(edit):
@@ -390,7 +437,8 @@ class _Run:
     def _reachability(self) -> bool:
         o = self.o
         levels_reached = {o.level[s] for s in self.reach if o.mode[s] == "auto"}
-        return not {1, 2, 3} <= levels_reached or len(self.reach) != len(self.next)
+        wanted = set(range(1, o.top_level + 1))
+        return not wanted <= levels_reached or len(self.reach) != len(self.next)
 
     def _no_deadlock(self) -> bool:
         # walk the table backwards from NOMINAL
@@ -409,11 +457,7 @@ class _Run:
     def _outcome_safety(self) -> bool:
         # drive the table with every input sequence that has no takeover event
         o = self.o
-        danger = [
-            a
-            for a in o.no_takeover
-            if not o.alphabet[a].stopped and (o.alphabet[a].zone == o.top or o.alphabet[a].fault)
-        ]
+        danger = [a for a in o.no_takeover if not o.alphabet[a].stopped and o.danger[a]]
         return any(
             not self.brakes(self.edits[s][a]) for s in self.simulate(o.no_takeover) for a in danger
         )

@@ -68,11 +68,7 @@ def escalation_order(m: Machine, prop: Property) -> PropertyResult:
 def no_deescalation(m: Machine, prop: Property) -> PropertyResult:
     """Under an anomalous band (no takeover) no automatic state lowers its level."""
     cases = 0
-    anomalous = m.symbols(
-        lambda i: (
-            m.automaton.effective_zone(m.alphabet[i]) > 0 and m.alphabet[i].human != "takeover"
-        )
-    )
+    anomalous = m.symbols(lambda i: m.fx[i].anomalous and m.alphabet[i].human != "takeover")
     for state in m.order:
         if m.mode[state] == "manual":
             continue
@@ -92,28 +88,43 @@ def no_deescalation(m: Machine, prop: Property) -> PropertyResult:
 
 
 def nested_actions(m: Machine, prop: Property) -> PropertyResult:
-    """actions(L1) ⊆ actions(L2) ⊆ actions(L3) in the spec."""
-    levels = m.spec.levels
-    for lower, upper in (("L1", "L2"), ("L2", "L3")):
-        missing = [
-            a for a in getattr(levels, lower).actions if a not in getattr(levels, upper).actions
-        ]
+    """actions(L1) ⊆ actions(L2) ⊆ ... ⊆ actions(top) in the spec."""
+    names, actions = m.facts.level_names, m.facts.level_actions
+    for k in range(len(names) - 1):
+        missing = [a for a in actions[k] if a not in actions[k + 1]]
         if missing:
             return PropertyResult(
-                prop, False, 2, f"{upper} lacks {lower}'s action(s) {', '.join(missing)}"
+                prop,
+                False,
+                k + 1,
+                f"{names[k + 1]} lacks {names[k]}'s action(s) {', '.join(missing)}",
             )
-    return PropertyResult(prop, True, 2)
+    return PropertyResult(prop, True, max(len(names) - 1, 0))
 
 
 def restrictiveness(m: Machine, prop: Property) -> PropertyResult:
     """Every edit output into a higher level covers every edit output into a lower one."""
     # every reachable transition into an automatic/disengaged state, grouped by target level
-    by_level: dict[int, list[tuple[str, int, str, Edit]]] = {}
+    # (v2: per speed zone, since a speed limit's edit depends on it)
+    contexts: dict[int, dict[int, list[tuple[str, int, str, Edit]]]] = {}
     for state in m.order:
         for sym, targets in enumerate(m.succ[state]):
             for dst, edit in targets:
                 if m.mode[dst] != "manual":
+                    by_level = contexts.setdefault(m.fx[sym].context, {})
                     by_level.setdefault(m.level[dst], []).append((state, sym, dst, edit))
+    cases = 0
+    for by_level in contexts.values():
+        result = _restrictive_levels(m, prop, by_level)
+        cases += result.cases
+        if not result.holds:
+            return result
+    return PropertyResult(prop, True, cases)
+
+
+def _restrictive_levels(
+    m: Machine, prop: Property, by_level: dict[int, list[tuple[str, int, str, Edit]]]
+) -> PropertyResult:
     cases = 0
     levels = sorted(by_level)
     for i, low in enumerate(levels):
@@ -141,39 +152,31 @@ def restrictiveness(m: Machine, prop: Property) -> PropertyResult:
     return PropertyResult(prop, True, cases)
 
 
-def declared_edit(m: Machine, number: int) -> Edit:
-    """The least edit level ``number``'s actions ask for (warning, throttle cap, brake floor)."""
-    level = m.spec.levels.by_number(number)
-    params = m.spec.actions
-    edit = IDENTITY
-    if "lane_departure_warning" in level.actions:
-        edit = edit.join(Edit(warning=True))
-    for action in ("speed_reduction", "emergency_brake"):
-        if action in level.actions:
-            p = getattr(params, action)
-            edit = edit.join(Edit(max_throttle=p.max_throttle, min_brake=p.min_brake))
-    return edit
+def declared_edit(m: Machine, number: int, sym: int = 0) -> Edit:
+    """The least edit level ``number``'s actions ask for on symbol ``sym`` (warning, throttle
+    cap, brake floor; v2: a speed limit in the symbol's speed zone)."""
+    return m.facts.declared(number, sym)
 
 
 def actions_applied(m: Machine, prop: Property) -> PropertyResult:
     """Transitions into a level-n state output at least level n's declared edit."""
-    wanted = {n: declared_edit(m, n) for n in (1, 2, 3)}
     cases = 0
     for state in m.order:
         row = m.succ[state]
         for sym in m.plain_first:
             for dst, edit in row[sym]:
                 n = m.level[dst]
-                if n == 0 or m.mode[dst] == "manual" or dst.startswith("L1.heal"):
+                if n == 0 or m.mode[dst] == "manual" or m.healing(dst):
                     continue
                 cases += 1
+                wanted = {n: declared_edit(m, n, sym)}
                 if not edit.covers(wanted[n]):
                     return PropertyResult(
                         prop,
                         False,
                         cases,
                         f"{m.symbol(sym)} in {state} enters {dst} (level {n}) with "
-                        f"'{edit.describe()}', short of L{n}'s actions "
+                        f"'{edit.describe()}', short of {m.facts.level_names[n - 1]}'s actions "
                         f"'{wanted[n].describe()}'",
                         m.trace(state, (sym, dst, edit)),
                     )
@@ -185,19 +188,13 @@ _RANK = {"N": 0, "B1": 1, WARN_ZONE: 1, "B2": 2, "B3": 3}
 
 def level_response(m: Machine, prop: Property) -> PropertyResult:
     """No symbol (but a takeover) lands below the level the triggers assign to its band."""
-    levels = m.spec.levels
-    triggers = [(n, _RANK[levels.by_number(n).trigger]) for n in (1, 2, 3)]
-    required = [
-        max((n for n, rank in triggers if rank <= _RANK[zone]), default=0)
-        for zone in m.automaton.zones
-    ]
     cases = 0
     others = m.symbols(lambda i: m.alphabet[i].human != "takeover")
     for state in m.order:
         if m.mode[state] == "manual":
             continue
         for sym in others:
-            need = required[m.automaton.effective_zone(m.alphabet[sym])]
+            need = m.fx[sym].demand
             for dst, edit in m.succ[state][sym]:
                 cases += 1
                 if m.level[dst] < need:
@@ -206,7 +203,7 @@ def level_response(m: Machine, prop: Property) -> PropertyResult:
                         False,
                         cases,
                         f"{m.symbol(sym)} in {state} leads to {dst} (level {m.level[dst]}) "
-                        f"although its band triggers L{need}",
+                        f"although its input triggers {m.facts.level_names[need - 1]}",
                         m.trace(state, (sym, dst, edit)),
                     )
     return PropertyResult(prop, True, cases)
@@ -215,13 +212,11 @@ def level_response(m: Machine, prop: Property) -> PropertyResult:
 def _healing_steps(m: Machine, anomalous: list[int]) -> dict[str, float]:
     """For every self-healing state: the most consecutive anomalous steps that can end in
     self-healing states, this one included (``inf`` when they can cycle)."""
-    healing = [s for s in m.succ if s.startswith("L1.heal")]
+    healing = [s for s in m.succ if m.healing(s)]
     pending: dict[str, int] = {}
     before: dict[str, list[str]] = {h: [] for h in healing}
     for state in healing:
-        targets = [
-            dst for sym in anomalous for dst, _ in m.succ[state][sym] if dst.startswith("L1.heal")
-        ]
+        targets = [dst for sym in anomalous for dst, _ in m.succ[state][sym] if m.healing(dst)]
         pending[state] = len(targets)
         for dst in targets:
             before[dst].append(state)
@@ -241,12 +236,9 @@ def _healing_steps(m: Machine, anomalous: list[int]) -> dict[str, float]:
 
 def bounded_healing(m: Machine, prop: Property) -> PropertyResult:
     """At most ``warning_after`` consecutive anomalous steps self-heal; B1+ never does."""
-    bound = m.spec.timing.warning_after
+    bound = m.facts.heal_bound
     alphabet = m.alphabet
-    zones = m.automaton.zones
-    anomalous = m.symbols(
-        lambda i: m.automaton.effective_zone(alphabet[i]) > 0 and alphabet[i].human != "takeover"
-    )
+    anomalous = m.symbols(lambda i: m.fx[i].anomalous and alphabet[i].human != "takeover")
     steps = _healing_steps(m, anomalous)
     cases = 0
     for state in m.order:
@@ -254,10 +246,10 @@ def bounded_healing(m: Machine, prop: Property) -> PropertyResult:
             continue
         for sym in anomalous:
             for dst, edit in m.succ[state][sym]:
-                if not dst.startswith("L1.heal"):
+                if not m.healing(dst):
                     continue
                 cases += 1
-                warned = zones[m.automaton.effective_zone(alphabet[sym])] == WARN_ZONE
+                warned = m.fx[sym].no_heal
                 if steps[dst] <= bound and not warned:
                     continue
                 why = (
@@ -273,7 +265,7 @@ def bounded_healing(m: Machine, prop: Property) -> PropertyResult:
                         (steps[nxt], a, nxt, e)
                         for a in anomalous
                         for nxt, e in m.succ[current][a]
-                        if nxt.startswith("L1.heal")
+                        if m.healing(nxt)
                     ]
                     if not options:
                         break
@@ -285,21 +277,17 @@ def bounded_healing(m: Machine, prop: Property) -> PropertyResult:
 
 def same_step_reaction(m: Machine, prop: Property) -> PropertyResult:
     """B3 (or a fault mapped to it) brakes in that step, in automatic/disengaged states."""
-    floor = m.spec.actions.emergency_brake.min_brake
+    brake = m.facts.brake
+    floor = brake.min_brake
     cases = 0
-    reacting = m.symbols(
-        lambda i: (
-            m.automaton.effective_zone(m.alphabet[i]) == m.top_zone
-            and m.alphabet[i].human != "takeover"
-        )
-    )
+    reacting = m.symbols(lambda i: m.fx[i].top and m.alphabet[i].human != "takeover")
     for state in m.order:
         if m.mode[state] == "manual":
             continue
         for sym in reacting:
             for dst, edit in m.succ[state][sym]:
                 cases += 1
-                if edit.max_throttle > 0.0 or edit.min_brake < floor:
+                if not edit.covers(brake):
                     return PropertyResult(
                         prop,
                         False,
@@ -314,23 +302,24 @@ def same_step_reaction(m: Machine, prop: Property) -> PropertyResult:
 def fail_safe_fault(m: Machine, prop: Property) -> PropertyResult:
     """A faulted step brakes (throttle 0, brake >= the emergency floor) wherever it leads,
     except into MANUAL; unlike ``same_step_reaction`` it ignores ``timing.fault_band``."""
-    floor = m.spec.actions.emergency_brake.min_brake
+    brake = m.facts.brake
+    floor = brake.min_brake
     cases = 0
-    faulted = m.symbols(lambda i: m.alphabet[i].fault)
+    faulted = m.symbols(lambda i: m.fx[i].fault)
     for state in m.order:
         for sym in faulted:
             for dst, edit in m.succ[state][sym]:
                 if m.mode[dst] == "manual":
                     continue
                 cases += 1
-                if edit.max_throttle > 0.0 or edit.min_brake < floor:
+                if not edit.covers(brake):
                     return PropertyResult(
                         prop,
                         False,
                         cases,
                         f"a monitor fault ({m.symbol(sym)}) in {state} outputs "
                         f"'{edit.describe()}' instead of throttle 0 and brake >= {floor:g} "
-                        f"(fault_band: {m.spec.timing.fault_band})",
+                        f"({m.facts.fault_rule})",
                         m.trace(state, (sym, dst, edit)),
                     )
     return PropertyResult(prop, True, cases)

@@ -55,14 +55,15 @@ def recovery_depth(m: Machine, symbols: list[int]) -> dict[str, float]:
 
 def bounded_recovery(m: Machine, prop: Property) -> PropertyResult:
     """From every L1/L2 state, every run of ``recover_after`` nominal symbols enters NOMINAL."""
-    bound = m.spec.timing.recover_after
+    bounds = m.facts.recover
     nominal = m.nominal_symbols()
     depth = recovery_depth(m, nominal)
     cases = 0
     for state in m.order:
-        if m.mode[state] != "auto" or m.level[state] not in (1, 2):
+        if m.mode[state] != "auto" or m.level[state] not in bounds:
             continue
         cases += 1
+        bound = bounds[m.level[state]]
         if depth[state] <= bound:
             continue
         # witness: keep choosing a successor that cannot be relied on to recover in time
@@ -112,30 +113,25 @@ def _calm_distance(m: Machine, calm: list[int], level: int) -> dict[str, float]:
 
 def recovery_dwell(m: Machine, prop: Property) -> PropertyResult:
     """After L1/L2 acts, fewer than ``recover_after`` calm steps never lower the level."""
-    bound = m.spec.timing.recover_after
+    bounds = m.facts.recover
     alphabet = m.alphabet
     calm = m.symbols(
-        lambda i: (
-            m.automaton.effective_zone(alphabet[i]) == 0
-            and not alphabet[i].fault
-            and alphabet[i].human != "takeover"
-        )
+        lambda i: not m.fx[i].anomalous and not m.fx[i].fault and alphabet[i].human != "takeover"
     )
-    anomalous = m.symbols(
-        lambda i: m.automaton.effective_zone(alphabet[i]) > 0 and alphabet[i].human != "takeover"
-    )
-    distance = {n: _calm_distance(m, calm, n) for n in (1, 2)}
+    anomalous = m.symbols(lambda i: m.fx[i].anomalous and alphabet[i].human != "takeover")
+    distance = {n: _calm_distance(m, calm, n) for n in bounds}
     cases = 0
     for state in m.order:
         if m.mode[state] == "manual":
             continue
-        healing_source = m.level[state] == 0 or state.startswith("L1.heal")
+        healing_source = m.level[state] == 0 or m.healing(state)
         for sym in anomalous:
             for dst, edit in m.succ[state][sym]:
                 n = m.level[dst]
-                if m.mode[dst] != "auto" or n not in (1, 2):
+                if m.mode[dst] != "auto" or n not in bounds:
                     continue
-                if dst.startswith("L1.heal") and healing_source:
+                bound = bounds[n]
+                if m.healing(dst) and healing_source:
                     continue  # a transient tolerated from NOMINAL: no guard action yet
                 cases += 1
                 if distance[n][dst] >= bound:
@@ -165,9 +161,11 @@ def recovery_dwell(m: Machine, prop: Property) -> PropertyResult:
 
 
 def handover_exit(m: Machine, prop: Property) -> PropertyResult:
-    """DISENGAGED and L3 are left only by a human event (L3 also towards DISENGAGED)."""
+    """DISENGAGED and the top level are left only by a human event (the top level also towards
+    DISENGAGED)."""
     cases = 0
-    allowed = {"DISENGAGED": {"DISENGAGED"}, "L3": {"L3", "DISENGAGED"}}
+    top = m.facts.top_state
+    allowed = {"DISENGAGED": {"DISENGAGED"}, top: {top, "DISENGAGED"}}
     for state in m.order:
         if state not in allowed:
             continue
@@ -229,19 +227,22 @@ def takeover_honoured(m: Machine, prop: Property) -> PropertyResult:
 
 
 def safe_disengagement(m: Machine, prop: Property) -> PropertyResult:
-    """When L3 lists ``safe_disengagement``, a stopped level-3 state hands over, braked."""
-    if "safe_disengagement" not in m.spec.levels.L3.actions:
+    """When the top level lists ``safe_disengagement``, a stopped top-level state hands over,
+    braked."""
+    if not m.facts.disengages:
         return PropertyResult(prop, True, 0)
-    floor = m.spec.actions.emergency_brake.min_brake
+    brake = m.facts.brake
+    floor = brake.min_brake
+    top = m.facts.top
     stopped = m.symbols(lambda i: m.alphabet[i].stopped and m.alphabet[i].human == "none")
     cases = 0
     for state in m.order:
-        if m.level[state] != 3 or m.mode[state] == "manual":
+        if m.level[state] != top or m.mode[state] == "manual":
             continue
         for sym in stopped:
             for dst, edit in m.succ[state][sym]:
                 cases += 1
-                if not edit.handover or edit.max_throttle > 0.0 or edit.min_brake < floor:
+                if not edit.handover or not edit.covers(brake):
                     return PropertyResult(
                         prop,
                         False,
@@ -257,9 +258,10 @@ def safe_disengagement(m: Machine, prop: Property) -> PropertyResult:
 def reachability(m: Machine, prop: Property) -> PropertyResult:
     """Every declared level and every state is reachable from NOMINAL."""
     reached_levels = {m.level[s] for s in m.order if m.mode[s] == "auto"}
-    missing = [f"L{n}" for n in (1, 2, 3) if n not in reached_levels]
+    names = m.facts.level_names
+    missing = [names[n - 1] for n in range(1, len(names) + 1) if n not in reached_levels]
     if missing:
-        return PropertyResult(prop, False, 3, f"level(s) {', '.join(missing)} unreachable")
+        return PropertyResult(prop, False, len(names), f"level(s) {', '.join(missing)} unreachable")
     dead = [s for s in m.succ if s not in m.position]
     if dead:
         more = f" and {len(dead) - 10} more" if len(dead) > 10 else ""
@@ -269,7 +271,7 @@ def reachability(m: Machine, prop: Property) -> PropertyResult:
             len(m.succ),
             f"state(s) {', '.join(dead[:10])}{more} unreachable from NOMINAL",
         )
-    return PropertyResult(prop, True, 3 + len(m.succ))
+    return PropertyResult(prop, True, len(names) + len(m.succ))
 
 
 def no_deadlock(m: Machine, prop: Property) -> PropertyResult:
@@ -301,21 +303,18 @@ def no_deadlock(m: Machine, prop: Property) -> PropertyResult:
 def outcome_safety(m: Machine, prop: Property) -> PropertyResult:
     """Without a takeover, no B3 or faulted step while moving lets throttle through or
     withholds the emergency brake, in any state (no mode or level is excluded)."""
-    floor = m.spec.actions.emergency_brake.min_brake
+    brake = m.facts.brake
+    floor = brake.min_brake
     alphabet = m.alphabet
     no_takeover = m.symbols(lambda i: alphabet[i].human != "takeover")
-    danger = [
-        i
-        for i in no_takeover
-        if not alphabet[i].stopped and (alphabet[i].zone == m.top_zone or alphabet[i].fault)
-    ]
+    danger = [i for i in no_takeover if not alphabet[i].stopped and m.fx[i].danger]
     parent, order = m.tree(no_takeover)
     cases = 0
     for state in order:
         for sym in danger:
             for dst, edit in m.succ[state][sym]:
                 cases += 1
-                if edit.max_throttle > 0.0 or edit.min_brake < floor:
+                if not edit.covers(brake):
                     return PropertyResult(
                         prop,
                         False,

@@ -151,3 +151,89 @@ _ALL_ACTIONS = (
     "emergency_brake",
     "safe_disengagement",
 )
+
+
+# -- spec language v2 --------------------------------------------------------------------------
+_V2_EXTRA = ("lane_departure_warning", "speed_reduction", "firm", "slow_to")
+
+
+@st.composite
+def v2_spec_documents(draw: st.DrawFn) -> dict[str, Any]:
+    """A well-designed v2 spec document: 1-3 signals, 2-4 levels with monotone triggers over
+    them (``any``/``all``, optionally anchored to a speed cut), nested actions, a braking and
+    disengaging top level. The catalogue must hold on every one of them.
+
+    >>> from hypothesis import given, settings
+    >>> from deepguard.specs import SpecV2
+    >>> @settings(max_examples=5, deadline=None)
+    ... @given(v2_spec_documents())
+    ... def test(doc):
+    ...     assert SpecV2.model_validate(doc).levels[-1].actions[-1] == "safe_disengagement"
+    >>> test()
+    """
+    n_signals = draw(st.integers(1, 3))
+    signals = {}
+    for k in range(n_signals):
+        n_cuts = draw(st.integers(1, 3))
+        cuts = sorted(
+            draw(st.lists(st.floats(0.01, 5.0), min_size=n_cuts, max_size=n_cuts, unique=True))
+        )
+        signals[f"s{k}"] = {"cuts": {f"B{i + 1}": c for i, c in enumerate(cuts)}}
+    speed = draw(st.sampled_from([[], [15.0]]))
+
+    def atom() -> str:
+        name = draw(st.sampled_from(sorted(signals)))
+        band = draw(st.sampled_from(sorted(signals[name]["cuts"])))
+        return f"{name} >= {band}"
+
+    def trigger() -> Any:
+        shape = draw(
+            st.sampled_from(["atom", "any", "all", "speed"] if speed else ["atom", "any", "all"])
+        )
+        if shape == "atom":
+            return atom()
+        if shape == "speed":
+            return {"all": [atom(), "speed > 15"]}
+        return {shape: [atom() for _ in range(draw(st.integers(1, 3)))]}
+
+    n_levels = draw(st.integers(2, 4))
+    actions: list[str] = ["self_healing"] if draw(st.booleans()) else []
+    levels = []
+    for k in range(n_levels - 1):
+        extra = draw(st.sampled_from(_V2_EXTRA))
+        actions = actions + ([extra] if extra not in actions else [])
+        level: dict[str, Any] = {
+            "name": f"l{k + 1}",
+            "trigger": trigger(),
+            "protects": ["R"],
+            "actions": list(actions),
+        }
+        if draw(st.booleans()):
+            level["recover_after"] = draw(st.integers(1, 8))
+        if draw(st.integers(0, 5)) == 0:
+            level["latched"] = True
+        levels.append(level)
+    levels.append(
+        {
+            "name": "top",
+            "trigger": trigger(),
+            "protects": ["R"],
+            "actions": actions + ["emergency_brake", "safe_disengagement"],
+        }
+    )
+    return {
+        "spec_version": 2,
+        "name": "drawn",
+        "requirements": {"R": {"kind": "no_collision"}},
+        "signals": signals,
+        "vehicle": {"speed_cuts": speed},
+        "actions": {
+            "firm": {"max_throttle": draw(st.sampled_from([0.0, 0.05])), "min_brake": 0.2},
+            "slow_to": {"speed_limit": {"target": draw(st.sampled_from([5.0, 10.0]))}},
+        },
+        "levels": levels,
+        "timing": {
+            "warning_after": draw(st.integers(0, 4)),
+            "recover_after": draw(st.integers(1, 8)),
+        },
+    }

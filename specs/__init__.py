@@ -32,20 +32,38 @@ from .model import (
     SpeedReduction,
     Timing,
 )
+from .v2 import ActionDef, LevelV2, Signal, SpecV2, SpeedLimit, TimingV2, Vehicle
 from .verdict import NOMINAL_ZONE, ResolvedBands, Verdict
+
+#: Any guard spec: version 1 (one score, three levels) or version 2 (signals, any levels).
+AnySpec = Spec | SpecV2
 
 
 def json_schema() -> dict:
-    """JSON Schema of a spec document (for editor autocompletion).
+    """JSON Schema of a spec document, v1 or v2 (for editor autocompletion).
 
-    >>> json_schema()["title"]
-    'Spec'
+    >>> schema = json_schema()
+    >>> schema["title"], [ref["$ref"].rsplit("/", 1)[-1] for ref in schema["anyOf"]]
+    ('Spec', ['Spec', 'SpecV2'])
     """
-    return Spec.model_json_schema(by_alias=True)
+    from pydantic import TypeAdapter
+
+    schema = TypeAdapter(AnySpec).json_schema(by_alias=True)
+    schema["title"] = "Spec"
+    schema["description"] = "A DeepGuard guard spec: spec_version 1 (default) or 2"
+    return schema
 
 
 __all__ = [
     "ACTIONS",
+    "ActionDef",
+    "AnySpec",
+    "LevelV2",
+    "Signal",
+    "SpecV2",
+    "SpeedLimit",
+    "TimingV2",
+    "Vehicle",
     "HUMAN_EVENTS",
     "LEVEL_NAMES",
     "NOMINAL_ZONE",

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import os
 import stat
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
@@ -46,6 +47,7 @@ from pydantic import BaseModel, ValidationError
 
 from .errors import SpecError
 from .model import Spec
+from .v2 import SpecV2
 
 SHIPPED_SPECS = ("deepguard", "deepguard-calibrated")
 #: Largest spec file (and YAML text) accepted, in bytes (characters for text).
@@ -184,16 +186,30 @@ def decode_spec_bytes(data: bytes, source: str = "<spec>") -> str:
         ) from None
 
 
-def parse_spec(text: str | bytes, *, source: str = "<spec>") -> Spec:
-    """Validate YAML text as a :class:`Spec` (see :func:`load_spec`)."""
-    return parse_yaml_model(text, Spec, source=source)
+def parse_spec(text: str | bytes, *, source: str = "<spec>") -> Spec | SpecV2:
+    """Validate YAML text as a :class:`Spec` (v1) or, with ``spec_version: 2``, a
+    :class:`~deepguard.specs.v2.SpecV2` (see :func:`load_spec`)."""
+    return parse_yaml_model(text, Spec, source=source, select=_spec_model)  # type: ignore[return-value]
 
 
-def parse_yaml_model(text: str | bytes, model: type[M], *, source: str = "<yaml>") -> M:
+def _spec_model(data: dict[str, Any]) -> type[BaseModel]:
+    """The spec model a document asks for: v2 when ``spec_version`` is the integer 2."""
+    version = data.get("spec_version")
+    return SpecV2 if type(version) is int and version == 2 else Spec
+
+
+def parse_yaml_model(
+    text: str | bytes,
+    model: type[M],
+    *,
+    source: str = "<yaml>",
+    select: Callable[[dict[str, Any]], type[BaseModel]] | None = None,
+) -> M:
     """Validate YAML text as any pydantic ``model``, with :class:`SpecError` locations.
 
     Used for guard specs and for every other YAML document of the toolkit (campaigns); the
-    limits of this module apply to all of them.
+    limits of this module apply to all of them. ``select`` may pick another model from the
+    document's data (the spec version).
 
     >>> from pydantic import BaseModel, ConfigDict
     >>> class Box(BaseModel):
@@ -215,6 +231,8 @@ def parse_yaml_model(text: str | bytes, model: type[M], *, source: str = "<yaml>
             column=1,
             source=source,
         )
+    if select is not None:
+        model = select(data)  # type: ignore[assignment]
     try:
         return model.model_validate(data)
     except ValidationError as exc:
@@ -412,7 +430,14 @@ def _short_repr(value: object, limit: int = 80) -> str:
 
 def _is_union_tag(part: str | int) -> bool:
     # pydantic adds the discriminator tag ("lane_keeping") to the loc of tagged unions.
-    return isinstance(part, str) and part in ("lane_keeping", "no_collision")
+    return isinstance(part, str) and part in (
+        "lane_keeping",
+        "no_collision",
+        "str",
+        "All",
+        "Any_",
+        "constrained-str",
+    )
 
 
 def _node_at(

@@ -116,11 +116,13 @@ def test_specs_are_frozen(paper_spec: Spec) -> None:
 
 
 def test_json_schema_forbids_unknown_keys_and_covers_every_section() -> None:
-    schema = json_schema()
-    assert schema["additionalProperties"] is False
+    schema = json_schema()  # issue 11: anyOf the v1 and v2 documents
+    v1, v2 = schema["$defs"]["Spec"], schema["$defs"]["SpecV2"]
+    assert v1["additionalProperties"] is False and v2["additionalProperties"] is False
     assert {"requirements", "bands", "levels", "timing", "actions", "overrides"} <= set(
-        schema["properties"]
+        v1["properties"]
     )
+    assert {"signals", "vehicle", "levels", "actions", "fault_level"} <= set(v2["properties"])
     json.dumps(schema)  # serialisable for editors
 
 
