@@ -27,17 +27,27 @@ if TYPE_CHECKING:
 
 #: Modules that contribute subcommands through ``register(subparsers)``; one that does not
 #: exist (not installed, or not written yet) is skipped.
-PLUGINS = ("deepguard.monitors.cli", "deepguard.testbed.cli", "deepguard.enforcer.cli")
+PLUGINS = (
+    "deepguard.monitors.cli",
+    "deepguard.testbed.cli",
+    "deepguard.testbed.udacity.cli",
+    "deepguard.enforcer.cli",
+)
 
 #: The extra (``pip install 'deepguard-rt[EXTRA]'``) a plugin's commands need; a plugin not
 #: named here runs on the core install.
-PLUGIN_EXTRAS = {"deepguard.monitors.cli": "monitors", "deepguard.testbed.cli": "testbed"}
+PLUGIN_EXTRAS = {
+    "deepguard.monitors.cli": "monitors",
+    "deepguard.testbed.cli": "testbed",
+    "deepguard.testbed.udacity.cli": "udacity",
+}
 
 _MONITORS = ("numpy", "PIL", "scipy", "statsmodels", "torch", "tqdm")
 #: The modules each extra installs (the import names of pyproject's optional dependencies).
 EXTRA_MODULES: dict[str, tuple[str, ...]] = {
     "monitors": _MONITORS,
     "testbed": (*_MONITORS, "gymnasium", "Box2D", "matplotlib", "pandas", "sklearn"),
+    "udacity": (*_MONITORS, "socketio", "engineio", "eventlet", "websocket"),
 }
 
 EXIT_OK, EXIT_VIOLATED, EXIT_INVALID = 0, 1, 2
