@@ -108,7 +108,12 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     spec = _load(args.spec)
     automaton = compile_spec(spec)
-    report = check(automaton)
+    if args.engine == "spin":
+        from deepguard.proofs.spin import check_with_spin
+
+        report = check_with_spin(automaton)
+    else:
+        report = check(automaton)
     if args.json:
         print(make_certificate(report).model_dump_json(indent=2))
     else:
@@ -135,12 +140,35 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
-    """Write the compiled automaton as DOT, JSON or Mermaid."""
+    """Write the compiled automaton as DOT, JSON, Mermaid, Promela or C99 (``--out DIR``)."""
     from deepguard.enforcer import compile_spec
     from deepguard.enforcer.export import export
 
-    text = export(compile_spec(_load(args.spec)), args.format)
-    if args.output:
+    spec = _load(args.spec)
+    automaton = compile_spec(spec)
+    if args.format == "c":
+        from deepguard.enforcer.codegen_c import write_c
+
+        if not args.out:
+            raise DeepGuardError("--format c writes a header and a source: give --out DIR")
+        header, source = write_c(automaton, args.out)  # absolute bands are compiled in
+        print(f"wrote {header} and {source}")
+        return EXIT_OK
+    if args.format == "promela":
+        from deepguard.proofs.promela import promela_model
+
+        text = promela_model(automaton).text
+    else:
+        text = export(automaton, args.format)
+    if args.out:
+        from pathlib import Path
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        suffix = {"dot": "dot", "json": "json", "mermaid": "mmd", "promela": "pml"}[args.format]
+        (out / f"model.{suffix}").write_text(text, encoding="utf-8")
+        print(f"wrote {out / f'model.{suffix}'}")
+    elif args.output:
         with open(args.output, "w", encoding="utf-8") as handle:
             handle.write(text)
     else:
@@ -256,12 +284,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="path of a guard spec (YAML)")
     p.add_argument("--certificate", metavar="FILE", help="write a JSON certificate")
     p.add_argument("--json", action="store_true", help="print the certificate instead of text")
+    p.add_argument(
+        "--engine",
+        choices=("builtin", "spin"),
+        default="builtin",
+        help="decision procedure: the built-in checker, or SPIN (Debian's spin package)",
+    )
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("compile", help="compile a spec and write its automaton")
     p.add_argument("spec")
-    p.add_argument("--format", choices=("dot", "json", "mermaid"), default="dot")
+    p.add_argument(
+        "--format", choices=("dot", "json", "mermaid", "promela", "c"), default="dot"
+    )
     p.add_argument("-o", "--output", metavar="FILE")
+    p.add_argument("--out", metavar="DIR", help="folder to write into (required for --format c)")
     p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser("schema", help="print the JSON Schema of guard specs")

@@ -1,0 +1,280 @@
+"""Optional ctypes binding of the generated C enforcer (:mod:`~deepguard.enforcer.codegen_c`).
+
+:class:`CEnforcer` compiles the generated C99 source with the system C compiler into a shared
+library (once per automaton, cached under the temporary folder by the automaton's sha256) and
+steps it with the same signature as :meth:`deepguard.enforcer.Enforcer.step` on bands: the
+verdict as a zone index, a band name or a raw score; the command; the speed; the human event.
+:meth:`CEnforcer.run` steps a whole batch inside C (the differential test's driver).
+:func:`c_compiler` says whether a compiler is present; without one the class cannot be built.
+
+>>> from deepguard.enforcer import compile_spec
+>>> from deepguard.specs import load_spec, shipped_spec_path
+>>> if c_compiler():
+...     guard = CEnforcer(compile_spec(load_spec(shipped_spec_path())))
+...     assert guard.step("B3", (0.1, 0.7, 0.0), speed=8.0).command.throttle == 0.0
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from array import array
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from deepguard.specs import EnforcerError, ResolvedBands
+
+from .automaton import Automaton
+from .codegen_c import BASENAME, generate_c
+from .edits import Command
+from .runtime import Decision
+
+_HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
+
+#: the batch driver compiled beside the generated enforcer (not part of the deployable code)
+_BATCH = """
+#include "deepguard_guard.h"
+/* zone[i] == DG_SCORE: the band of score[i] (a non-finite score is a monitor fault) */
+#define DG_SCORE (-1000)
+void dg_run(dg_guard *g, long n, const int *zone, const double *score, const int *fault,
+            const double *speed, const int *human, const double *cmd, unsigned short *state,
+            unsigned short *edit, unsigned char *faulted, double *out)
+{
+    dg_decision d;
+    long i;
+    for (i = 0; i < n; ++i) {
+        int z = zone[i];
+        int f = fault[i];
+        if (z == DG_SCORE) {
+            z = dg_zone_of_score(score[i]);
+            f = f || z < 0;
+        }
+        dg_step(g, z, f, speed[i], human[i], cmd[3 * i], cmd[3 * i + 1], cmd[3 * i + 2], &d);
+        state[i] = d.state;
+        edit[i] = d.edit;
+        faulted[i] = d.fault;
+        out[3 * i] = d.steer;
+        out[3 * i + 1] = d.throttle;
+        out[3 * i + 2] = d.brake;
+    }
+}
+"""
+
+#: a zone code for :meth:`CEnforcer.run`: read the band of the step's score
+SCORE = -1000
+
+#: the warning flags the generated code must compile cleanly with
+STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+
+def c_compiler() -> str | None:
+    """Path of the system C compiler (``cc``, else ``gcc``), or None.
+
+    >>> c_compiler() is None or os.path.exists(c_compiler())
+    True
+    """
+    return shutil.which("cc") or shutil.which("gcc")
+
+
+class _Guard(ctypes.Structure):
+    _fields_ = [("state", ctypes.c_uint16), ("step", ctypes.c_uint32)]
+
+
+class _Decision(ctypes.Structure):
+    _fields_ = [
+        ("step", ctypes.c_uint32),
+        ("state", ctypes.c_uint16),
+        ("edit", ctypes.c_uint16),
+        ("level", ctypes.c_uint8),
+        ("mode", ctypes.c_uint8),
+        ("zone", ctypes.c_uint8),
+        ("fault", ctypes.c_uint8),
+        ("intervened", ctypes.c_uint8),
+        ("warning", ctypes.c_uint8),
+        ("handover", ctypes.c_uint8),
+        ("steer", ctypes.c_double),
+        ("throttle", ctypes.c_double),
+        ("brake", ctypes.c_double),
+    ]
+
+
+def build_library(
+    automaton: Automaton,
+    folder: str | os.PathLike[str] | None = None,
+    bands: ResolvedBands | None = None,
+) -> Path:
+    """Generate, compile (strict flags, ``-O2``) and return the shared library's path."""
+    cc = c_compiler()
+    if cc is None:
+        raise EnforcerError("no C compiler (cc/gcc) found for the C backend")
+    header, source = generate_c(automaton, bands)
+    digest = hashlib.sha256((header + source + _BATCH).encode()).hexdigest()[:16]
+    where = Path(folder) if folder else Path(tempfile.gettempdir()) / "deepguard-c" / digest
+    library = where / f"lib{BASENAME}.so"
+    if library.exists():
+        return library
+    where.mkdir(parents=True, exist_ok=True)
+    (where / f"{BASENAME}.h").write_text(header)
+    (where / f"{BASENAME}.c").write_text(source)
+    (where / "dg_batch.c").write_text(_BATCH)
+    args = [cc, *STRICT_FLAGS, "-O2", "-fPIC", "-shared", "-o", str(library) + ".tmp"]
+    done = subprocess.run(
+        [*args, str(where / f"{BASENAME}.c"), str(where / "dg_batch.c"), "-lm"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if done.returncode != 0:
+        raise EnforcerError(f"compiling the C enforcer failed: {done.stderr[-2000:]}")
+    os.replace(str(library) + ".tmp", library)
+    return library
+
+
+class CEnforcer:
+    """The generated C enforcer behind the :class:`~deepguard.enforcer.Enforcer` step API.
+
+    Decisions carry the transition's reason from the table, without the Python runtime's
+    fault notes; no audit log is kept (the deployable C code has none).
+    """
+
+    def __init__(
+        self,
+        automaton: Automaton,
+        bands: ResolvedBands | None = None,
+        folder: str | os.PathLike[str] | None = None,
+    ) -> None:
+        self.automaton = automaton
+        self._lib = ctypes.CDLL(str(build_library(automaton, folder, bands)))
+        self._lib.dg_step.argtypes = [
+            ctypes.POINTER(_Guard),
+            ctypes.c_int,
+            ctypes.c_int,
+            ctypes.c_double,
+            ctypes.c_int,
+            ctypes.c_double,
+            ctypes.c_double,
+            ctypes.c_double,
+            ctypes.POINTER(_Decision),
+        ]
+        self._lib.dg_zone_of_score.argtypes = [ctypes.c_double]
+        self._lib.dg_zone_of_score.restype = ctypes.c_int
+        self._guard = _Guard()
+        self._decision = _Decision()
+        self._lib.dg_init(ctypes.byref(self._guard))
+        table = automaton.table
+        self._edits = table.edits
+        self._reasons = table.reasons
+        self._states = automaton.states
+        self._zones = automaton.zones
+
+    @property
+    def state(self) -> str:
+        """Name of the current state."""
+        return self._states[self._guard.state].name
+
+    def reset(self) -> None:
+        """Back to the initial state, step counter 0."""
+        self._lib.dg_init(ctypes.byref(self._guard))
+
+    def _zone(self, verdict: Any) -> tuple[int, int]:
+        if isinstance(verdict, str):
+            return (self._zones.index(verdict), 0) if verdict in self._zones else (0, 1)
+        if isinstance(verdict, bool) or verdict is None:
+            return 0, 1
+        if isinstance(verdict, int):  # out of range: the C step reads it as a fault
+            return max(min(verdict, len(self._zones)), -1), 0
+        if isinstance(verdict, float):
+            zone = self._lib.dg_zone_of_score(verdict)
+            return (zone, 0) if zone >= 0 else (0, 1)
+        return 0, 1
+
+    def step(
+        self,
+        verdict: int | str | float,
+        command: Sequence[float],
+        speed: float,
+        human: str = "none",
+    ) -> Decision:
+        """One control step in C; returns a :class:`~deepguard.enforcer.Decision`."""
+        zone, fault = self._zone(verdict)
+        try:
+            steer, throttle, brake = (float(x) for x in command)
+        except (TypeError, ValueError):
+            steer, throttle, brake = float("nan"), 0.0, 0.0  # C reads it as the fail-safe
+        try:
+            speed_value = float(speed)
+        except (TypeError, ValueError):
+            speed_value = float("nan")
+        d = self._decision
+        previous = self._guard.state
+        symbol_human = _HUMAN.get(human, 3) if isinstance(human, str) else 3
+        self._lib.dg_step(
+            ctypes.byref(self._guard), zone, fault, speed_value, symbol_human,
+            steer, throttle, brake, ctypes.byref(d),
+        )  # fmt: skip
+        fault_flag = bool(d.fault)
+        info = self._states[d.state]
+        edit = self._edits[d.edit]
+        return Decision(
+            d.step,
+            info.name,
+            info.level,
+            info.mode,
+            self._zones[d.zone],
+            fault_flag,
+            Command(d.steer, d.throttle, d.brake),
+            edit,
+            bool(d.intervened),
+            self._reason(previous, d),
+        )
+
+    def _reason(self, previous: int, d: _Decision) -> str:
+        for sym, nxt in enumerate(self.automaton.table.next_state[previous]):
+            symbol = self.automaton.alphabet[sym]
+            if nxt == d.state and symbol.zone == d.zone and symbol.fault == bool(d.fault):
+                if self.automaton.table.output[previous][sym] == d.edit:
+                    return self._reasons[previous][sym]
+        return ""
+
+    def run(
+        self,
+        zones: Sequence[int],
+        scores: Sequence[float],
+        faults: Sequence[int],
+        speeds: Sequence[float],
+        humans: Sequence[int],
+        commands: Sequence[float],
+    ) -> tuple[array, array, array, array]:
+        """Step a batch in C: per step the state, edit index, fault flag and O′ (flat, 3 per
+        step). A zone of :data:`SCORE` reads the band of the step's score instead; ``humans``
+        are codes (0 none, 1 takeover, 2 reengage; another = fault)."""
+        n = len(zones)
+        zone_a, fault_a, human_a = array("i", zones), array("i", faults), array("i", humans)
+        score_a = array("d", scores)
+        speed_a, cmd_a = array("d", speeds), array("d", commands)
+        state, edit = array("H", bytes(2 * n)), array("H", bytes(2 * n))
+        faulted, out = array("B", bytes(n)), array("d", bytes(8 * 3 * n))
+
+        def ptr(buf: array, kind: Any) -> Any:
+            return (kind * len(buf)).from_buffer(buf) if len(buf) else None
+
+        self._lib.dg_run(
+            ctypes.byref(self._guard),
+            ctypes.c_long(n),
+            ptr(zone_a, ctypes.c_int),
+            ptr(score_a, ctypes.c_double),
+            ptr(fault_a, ctypes.c_int),
+            ptr(speed_a, ctypes.c_double),
+            ptr(human_a, ctypes.c_int),
+            ptr(cmd_a, ctypes.c_double),
+            ptr(state, ctypes.c_uint16),
+            ptr(edit, ctypes.c_uint16),
+            ptr(faulted, ctypes.c_uint8),
+            ptr(out, ctypes.c_double),
+        )
+        return state, edit, faulted, out

@@ -1,0 +1,117 @@
+"""SPIN agrees with the built-in checker (issue 14).
+
+On the shipped spec, every hand-broken spec, hypothesis-generated specs and single-point
+mutants of the shipped automaton, :func:`~deepguard.proofs.spin.check_with_spin` and
+:func:`~deepguard.proofs.checker.check` must give the same verdict for every property; a
+disagreement fails with both traces. The long version (a few hundred automata) is ``slow``.
+"""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+from deepguard.enforcer import Automaton, compile_spec
+from deepguard.proofs.checker import check
+from deepguard.proofs.machine import render_trace
+from deepguard.proofs.mutation import enumerate_mutants
+from deepguard.proofs.spin import check_with_spin, spin_available
+from deepguard.proofs.strategies import any_spec_documents, guard_specs
+from deepguard.specs import DeepGuardError, Spec, load_spec, shipped_spec_path
+
+pytestmark = pytest.mark.skipif(not spin_available(), reason="SPIN (Debian: spin) not installed")
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "specs"
+BROKEN = sorted(p for p in EXAMPLES.glob("broken-*.yaml") if "v2" not in p.name)
+
+
+def assert_agree(automaton: Automaton) -> None:
+    """Same verdict for every property, or fail with both traces."""
+    ours, spins = check(automaton), check_with_spin(automaton)
+    lines = []
+    for mine, theirs in zip(ours.results, spins.results):
+        assert mine.id == theirs.id
+        if mine.holds != theirs.holds:
+            lines.append(
+                f"{mine.id}: built-in {'proved' if mine.holds else 'VIOLATED'} "
+                f"[{render_trace(mine.trace)}] / SPIN {'proved' if theirs.holds else 'VIOLATED'}"
+                f" [{render_trace(theirs.trace)}]"
+            )
+    assert not lines, "\n".join(lines)
+
+
+def mutants(automaton: Automaton, count: int, seed: int) -> list[Automaton]:
+    """``count`` single-point mutants (one transition's target or edit changed)."""
+    chosen = random.Random(seed).sample(list(enumerate_mutants(automaton)), count)
+    out = []
+    for m in chosen:
+        edges = tuple(
+            (src, sym, m.target, m.edit, why) if (src, sym) == (m.state, m.symbol) else edge
+            for edge in automaton.edges
+            for src, sym, _, _, why in [edge]
+        )
+        out.append(automaton.replace_edges(edges))
+    return out
+
+
+def test_spin_proves_the_shipped_spec() -> None:
+    report = check_with_spin(compile_spec(load_spec(shipped_spec_path())))
+    assert report.holds and len(report.results) == 20
+
+
+@pytest.mark.parametrize("path", BROKEN, ids=lambda p: p.stem)
+def test_spin_refutes_every_broken_spec_with_a_trace(path: Path) -> None:
+    automaton = compile_spec(load_spec(path))
+    report = check_with_spin(automaton)
+    assert not report.holds
+    assert report.violated == check(automaton).violated
+    assert all(report.result(p).trace for p in report.violated if p != "reachability")
+
+
+def test_spin_trace_is_a_real_run_of_the_machine() -> None:
+    automaton = compile_spec(load_spec(EXAMPLES / "broken-keeps-throttle.yaml"))
+    trace = check_with_spin(automaton).result("same_step_reaction").trace
+    assert trace[0].source == automaton.initial
+    assert all(a.target == b.source for a, b in zip(trace, trace[1:]))
+
+
+def test_spin_agrees_on_mutants_of_the_shipped_automaton() -> None:
+    for automaton in mutants(compile_spec(load_spec(shipped_spec_path())), 12, seed=14):
+        assert_agree(automaton)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(guard_specs())
+def test_spin_agrees_on_generated_specs(spec: Spec) -> None:
+    assert_agree(compile_spec(spec))
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(any_spec_documents())
+def test_spin_agrees_on_arbitrary_specs(document: dict) -> None:
+    try:
+        automaton = compile_spec(Spec.model_validate(document))
+    except DeepGuardError:
+        return
+    assert_agree(automaton)
+
+
+@pytest.mark.slow
+def test_spin_agrees_on_a_few_hundred_automata() -> None:
+    shipped = compile_spec(load_spec(shipped_spec_path()))
+    for automaton in mutants(shipped, 200, seed=1):
+        assert_agree(automaton)
+
+    @settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(any_spec_documents())
+    def arbitrary(document: dict) -> None:
+        try:
+            automaton = compile_spec(Spec.model_validate(document))
+        except DeepGuardError:
+            return
+        assert_agree(automaton)
+
+    arbitrary()
