@@ -115,7 +115,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     else:
         report = check(automaton)
     if args.json:
-        print(make_certificate(report).model_dump_json(indent=2))
+        print(make_certificate(report, automaton).model_dump_json(indent=2))
     else:
         print(
             f"spec {report.spec_name} (sha256 {report.spec_sha256[:12]}): {report.states} states "
@@ -134,7 +134,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                 f"{len(report.violated)} of {n} properties violated: {', '.join(report.violated)}"
             )
     if args.certificate:
-        make_certificate(report).write(args.certificate)
+        make_certificate(report, automaton).write(args.certificate)
         print(f"certificate written to {args.certificate}", file=sys.stderr)
     return EXIT_OK if report.holds else EXIT_VIOLATED
 

@@ -4,9 +4,13 @@
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> spec = load_spec(shipped_spec_path())
 >>> automaton = compile_spec(spec)
->>> cert = make_certificate(check(automaton))
+>>> cert = make_certificate(check(automaton), automaton)
 >>> cert.result, verify_certificate(cert, automaton)
 ('proved', True)
+>>> print(cert.method.split("; ")[0])  # doctest: +NORMALIZE_WHITESPACE
+exhaustive enumeration of the reachable states x the complete input alphabet
+(band zone N, B1, B1+, B2, B3 x vehicle stopped no, yes x human event none, takeover, reengage
+x monitor fault no, yes: 60 symbols) of the compiled networkx graph
 """
 
 from __future__ import annotations
@@ -14,20 +18,68 @@ from __future__ import annotations
 import datetime as _dt
 import json
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict
 
 from deepguard.enforcer import Automaton
-from deepguard.specs import CertificateError
+from deepguard.specs import HUMAN_EVENTS, CertificateError
 
 from .checker import CheckReport, check
 
+#: The method of a certificate made without its automaton (the alphabet is then not spelled out).
 METHOD = (
     "exhaustive enumeration of the reachable states x the complete input alphabet "
-    "(band zone, vehicle stopped, human event, monitor fault) of the compiled networkx graph; "
-    "breadth-first search for shortest counterexamples"
+    "of the compiled networkx graph; breadth-first search for shortest counterexamples"
 )
+
+
+def _speed_zones(cuts: tuple[float, ...]) -> list[str]:
+    """The speed zones of a v2 alphabet, named as ``describe_symbol`` names them."""
+    if not cuts:
+        return ["any speed"]
+    inner = [f"speed={lo:g}..{hi:g}" for lo, hi in zip(cuts, cuts[1:])]
+    return [f"speed<={cuts[0]:g}", *inner, f"speed>{cuts[-1]:g}"]
+
+
+def describe_alphabet(automaton: Automaton) -> str:
+    """The input alphabet the checker enumerates, factor by factor, and its size.
+
+    A v1 automaton reads one band zone, whether the vehicle is stopped, the human event and
+    whether the monitor faulted; a v2 automaton (:class:`~deepguard.enforcer.compiler_v2.
+    AutomatonV2`) every signal's band or fault, the speed zone and the human event.
+
+    >>> from pathlib import Path
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec
+    >>> spec = load_spec(Path("examples/specs/v2-speed-dependent.yaml"))
+    >>> print(describe_alphabet(compile_spec(spec)))  # doctest: +NORMALIZE_WHITESPACE
+    signal novelty N, B1, B2, B3 or fault x speed zone speed<=0.5, speed=0.5..10, speed=10..15,
+    speed>15 x human event none, takeover, reengage: 60 symbols
+    """
+    auto: Any = automaton
+    humans = ", ".join(HUMAN_EVENTS)
+    signals = tuple(getattr(auto, "signals", ()) or ())
+    if signals:
+        factors = [
+            f"signal {name} {', '.join(zones)} or fault"
+            for name, zones in zip(signals, auto.signal_zones)
+        ]
+        factors.append(f"speed zone {', '.join(_speed_zones(tuple(auto.speed_cuts)))}")
+        factors.append(f"human event {humans}")
+    else:
+        factors = [
+            f"band zone {', '.join(auto.zones)}",
+            "vehicle stopped no, yes",
+            f"human event {humans}",
+            "monitor fault no, yes",
+        ]
+    return f"{' x '.join(factors)}: {len(automaton.alphabet)} symbols"
+
+
+def method_for(automaton: Automaton) -> str:
+    """The method text of a certificate for ``automaton``: :data:`METHOD` with its alphabet."""
+    return METHOD.replace("input alphabet ", f"input alphabet ({describe_alphabet(automaton)}) ")
 
 
 class CertifiedProperty(BaseModel):
@@ -73,11 +125,19 @@ class Certificate(BaseModel):
         return cls.model_validate(json.loads(Path(path).read_text(encoding="utf-8")))
 
 
-def make_certificate(report: CheckReport) -> Certificate:
-    """Turn a :class:`CheckReport` into a certificate."""
+def make_certificate(report: CheckReport, automaton: Automaton | None = None) -> Certificate:
+    """Turn a :class:`CheckReport` into a certificate.
+
+    With the ``automaton`` the report is about, the method names its input alphabet
+    (:func:`describe_alphabet`); an automaton the report is not about raises
+    :class:`~deepguard.specs.CertificateError`.
+    """
     from deepguard import __version__
 
+    if automaton is not None and automaton.sha256() != report.automaton_sha256:
+        raise CertificateError("the report is about another automaton (sha256 differs)")
     return Certificate(
+        method=METHOD if automaton is None else method_for(automaton),
         tool_version=__version__,
         spec_name=report.spec_name,
         spec_sha256=report.spec_sha256,

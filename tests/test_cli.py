@@ -85,7 +85,9 @@ def test_enforcer_and_facade_import_without_torch_or_gymnasium() -> None:
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-@pytest.mark.parametrize("script", ["write_a_spec.py", "check_a_spec.py", "plain_loop.py"])
+@pytest.mark.parametrize(
+    "script", ["write_a_spec.py", "check_a_spec.py", "plain_loop.py", "multi_signal_loop.py"]
+)
 def test_examples_run(script: str) -> None:
     done = subprocess.run(
         [sys.executable, str(ROOT / "examples" / script)],

@@ -1,9 +1,15 @@
 """Spec language v2 (issue 11): loading and errors, the compiled automaton, the proofs
-(checker, independent oracle, mutation testing) and the multi-signal runtime."""
+(checker, independent oracle, mutation testing) and the multi-signal runtime.
+
+The default run exercises every property on small samples (seconds); ``pytest -m slow`` runs
+the long versions: more generated specs, a bigger mutation sample and the worst-case sizes the
+schema admits (docs/spec-language.md, "Bounds")."""
 
 from __future__ import annotations
 
 import math
+import time
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -27,6 +33,23 @@ requirements: {R: {kind: no_collision}}
 signals:
   novelty: {cuts: {B1: 0.05, B2: 0.06}}
 """
+
+
+#: the widest spec the schema admits: 4 signals x 6 cuts (24,576 symbols) x 10 states
+WIDEST = (
+    "spec_version: 2\nname: widest\nrequirements: {R: {kind: no_collision}}\nsignals:\n"
+    + "".join(f"  s{k}: {{cuts: {{A: 1, B: 2, C: 3, D: 4, E: 5, F: 6}}}}\n" for k in range(4))
+    + "levels:\n"
+    + '  - {name: a, trigger: {any: ["s0 >= A", "s1 >= A", "s2 >= A", "s3 >= A"]},\n'
+    + "     protects: [R], actions: [lane_departure_warning, speed_reduction], recover_after: 7}\n"
+    + '  - {name: b, trigger: {any: ["s0 >= D", "s1 >= D", {all: ["s2 >= C", "s3 >= C"]}]},\n'
+    + "     protects: [R], actions: [lane_departure_warning, speed_reduction, emergency_brake]}\n"
+)
+
+
+@cache
+def _automaton(name: str) -> AutomatonV2:
+    return compile_spec(load_spec(EXAMPLES / f"{name}.yaml"))  # type: ignore[return-value]
 
 
 def _table_violations(automaton: AutomatonV2) -> set[str]:
@@ -124,13 +147,19 @@ def test_the_json_schema_covers_v1_and_v2() -> None:
 
 # -- compiler and proofs -----------------------------------------------------------------------
 @pytest.mark.parametrize("name", GOOD)
-def test_the_v2_examples_are_proved_by_deepguard_check(name: str, capsys) -> None:
-    path = EXAMPLES / f"{name}.yaml"
-    assert main(["check", str(path)]) == EXIT_OK
-    automaton = compile_spec(load_spec(path))
+def test_the_v2_examples_are_proved_without_warnings_and_the_oracle_agrees(name: str) -> None:
+    automaton = _automaton(name)
     report = check(automaton)
     assert report.holds and report.warnings == ()
     assert _table_violations(automaton) == set()
+
+
+@pytest.mark.parametrize(
+    "name", ["v2-speed-dependent", pytest.param("v2-three-signals", marks=pytest.mark.slow)]
+)
+def test_deepguard_check_proves_the_v2_examples(name: str, capsys) -> None:
+    assert main(["check", str(EXAMPLES / f"{name}.yaml")]) == EXIT_OK
+    assert "VIOLATED" not in capsys.readouterr().out
 
 
 def test_the_broken_v2_example_is_rejected_with_a_signal_valued_trace(capsys) -> None:
@@ -142,7 +171,7 @@ def test_the_broken_v2_example_is_rejected_with_a_signal_valued_trace(capsys) ->
 
 
 def test_the_automaton_exports_the_public_api_for_other_exporters() -> None:
-    automaton = compile_spec(load_spec(TWO))
+    automaton = _automaton("v2-two-signals")
     assert (len(automaton.states), len(automaton.alphabet)) == (109, 150)
     assert automaton.initial == "NOMINAL" and len(automaton.sha256()) == 64
     assert len(automaton.edges) == 109 * 150
@@ -155,16 +184,14 @@ def test_the_automaton_exports_the_public_api_for_other_exporters() -> None:
 
 
 def test_a_fault_in_any_signal_is_fail_safe() -> None:
-    automaton = compile_spec(load_spec(TWO))
+    automaton = _automaton("v2-two-signals")
     top = len(automaton.spec.levels)
     for sym, demand in zip(automaton.alphabet, automaton.demand):
         if sym.fault:
             assert demand == top
 
 
-@settings(max_examples=40, deadline=None)
-@given(v2_spec_documents())
-def test_checker_and_oracle_agree_and_well_designed_v2_specs_are_proved(document: dict) -> None:
+def _checker_and_oracle_agree(document: dict) -> None:
     automaton = compile_spec(SpecV2.model_validate(document))
     report = check(automaton)
     assert set(report.violated) == _table_violations(automaton)
@@ -172,19 +199,60 @@ def test_checker_and_oracle_agree_and_well_designed_v2_specs_are_proved(document
     assert report.holds, [r.render() for r in report.results if not r.holds]
 
 
-def test_mutation_testing_of_the_two_signal_spec_is_perfect() -> None:
-    report = run_mutation_campaign(compile_spec(load_spec(TWO)), sample=150, seed=1)
-    assert report.breaking > 100
+@settings(max_examples=5, deadline=None)
+@given(v2_spec_documents())
+def test_checker_and_oracle_agree_and_well_designed_v2_specs_are_proved(document: dict) -> None:
+    _checker_and_oracle_agree(document)
+
+
+@pytest.mark.slow
+@settings(max_examples=100, deadline=None)
+@given(v2_spec_documents())
+def test_checker_and_oracle_agree_on_many_generated_v2_specs(document: dict) -> None:
+    _checker_and_oracle_agree(document)
+
+
+@pytest.mark.parametrize(
+    ("name", "sample", "breaking"),
+    [
+        ("v2-speed-dependent", 40, 30),  # speed_limit: outputs differ per speed zone
+        pytest.param("v2-two-signals", 150, 100, marks=pytest.mark.slow),
+    ],
+)
+def test_mutation_testing_of_v2_automata_is_perfect(name: str, sample: int, breaking: int) -> None:
+    report = run_mutation_campaign(_automaton(name), sample=sample, seed=1)
+    assert report.breaking > breaking
     assert (report.score, report.false_alarms) == (1.0, 0)
+
+
+def test_the_widest_spec_the_schema_admits_loads() -> None:
+    spec = load_spec(WIDEST)
+    assert isinstance(spec, SpecV2) and len(spec.signals) == 4
+
+
+@pytest.mark.slow
+def test_the_widest_spec_compiles_and_proves_within_the_documented_time() -> None:
+    start = time.perf_counter()
+    automaton = compile_spec(load_spec(WIDEST))
+    compiled = time.perf_counter() - start
+    report = check(automaton)
+    proved = time.perf_counter() - start - compiled
+    assert len(automaton.states) * len(automaton.alphabet) == 245_760
+    assert report.holds
+    # docs/spec-language.md: 1.9 s and 12.0 s on 2 cores; 5x headroom for a loaded machine
+    assert compiled < 10.0 and proved < 60.0, (compiled, proved)
 
 
 # -- runtime -----------------------------------------------------------------------------------
 def _enforcer() -> Enforcer:
-    return Enforcer(compile_spec(load_spec(TWO)))
+    return Enforcer(_automaton("v2-two-signals"))
+
+
+SHARED = _enforcer()  # reset by each hypothesis example (building one takes ~50 ms)
 
 
 def test_a_single_verdict_still_works_for_a_one_signal_spec() -> None:
-    enforcer = Enforcer(compile_spec(load_spec(EXAMPLES / "v2-speed-dependent.yaml")))
+    enforcer = Enforcer(_automaton("v2-speed-dependent"))
     assert enforcer.step(0.01, (0.0, 0.6, 0.0), 20.0).command.throttle == 0.6
     decision = enforcer.step(Verdict(zone=1, score=0.051, error=0.051), (0.0, 0.6, 0.0), 20.0)
     assert decision.state == "limit.r0" and decision.command.throttle == 0.0  # above 10 m/s
@@ -223,5 +291,6 @@ def test_bad_signal_input_is_a_recorded_fail_safe_fault(verdicts: object) -> Non
 def test_the_v2_step_never_raises_and_never_adds_throttle(
     verdicts: dict, speed: object, human: str
 ) -> None:
-    decision = _enforcer().step(verdicts, (0.0, 0.5, 0.2), speed, human)  # type: ignore[arg-type]
+    SHARED.reset()
+    decision = SHARED.step(verdicts, (0.0, 0.5, 0.2), speed, human)  # type: ignore[arg-type]
     assert decision.command.throttle <= 0.5 and decision.command.brake >= 0.2
