@@ -59,6 +59,23 @@ _EXPORTS: dict[str, str] = {
     "calibrate_scores": "policy",
     "fit_score_filter": "policy",
     "Preprocessing": "preprocess",
+    "SignalCalibration": "signal_calibration",
+    "calibrate_signal": "signal_calibration",
+    "SignalError": "signals",
+    "SignalInputError": "signals",
+    "SignalMeta": "signals",
+    "SignalMonitor": "signals",
+    "SignalScores": "signals",
+    "SignalStage": "signals",
+    "DeepEnsemble": "uncertainty",
+    "MCDropout": "uncertainty",
+    "CrossTrackError": "vehicle",
+    "DriftRate": "vehicle",
+    "HeadingError": "vehicle",
+    "SteeringOscillation": "vehicle",
+    "TimeToLineCrossing": "vehicle",
+    "VehicleReading": "vehicle",
+    "reading_from_state": "vehicle",
 }
 
 __all__ = [
@@ -104,6 +121,23 @@ __all__ = [
     "make_detector",
     "make_filter",
     "resolve_bands",
+    "SignalCalibration",
+    "calibrate_signal",
+    "SignalError",
+    "SignalInputError",
+    "SignalMeta",
+    "SignalMonitor",
+    "SignalScores",
+    "SignalStage",
+    "DeepEnsemble",
+    "MCDropout",
+    "CrossTrackError",
+    "DriftRate",
+    "HeadingError",
+    "SteeringOscillation",
+    "TimeToLineCrossing",
+    "VehicleReading",
+    "reading_from_state",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -150,6 +184,25 @@ if TYPE_CHECKING:  # pragma: no cover
     from .monitor import BatchScores, Monitor
     from .policy import MonitorCalibration, calibrate_monitor, calibrate_scores, fit_score_filter
     from .preprocess import Preprocessing
+    from .signal_calibration import SignalCalibration, calibrate_signal
+    from .signals import (
+        SignalError,
+        SignalInputError,
+        SignalMeta,
+        SignalMonitor,
+        SignalScores,
+        SignalStage,
+    )
+    from .uncertainty import DeepEnsemble, MCDropout
+    from .vehicle import (
+        CrossTrackError,
+        DriftRate,
+        HeadingError,
+        SteeringOscillation,
+        TimeToLineCrossing,
+        VehicleReading,
+        reading_from_state,
+    )
 
 
 def __getattr__(name: str) -> Any:
