@@ -19,7 +19,8 @@ Importing this package is light (no torch, no gymnasium); the submodules load th
   unguarded on one seed
 * the evaluation pipeline (``deepguard demo`` / ``evaluate``, paper Tables 4-5):
   :mod:`.config` (campaigns) → :mod:`.artifacts` (dataset, ADS, monitors, cached) →
-  :mod:`.runs` (driving the run sets into the resumable :mod:`.cells`) → :mod:`.tables`
+  :mod:`.runs` (driving the run sets into the resumable :mod:`.cells`), handed out by
+  :mod:`.executors` (this process, a local process pool or Ray) → :mod:`.tables`
   (Table 4/5 rows) → :mod:`.results` (``results.json``, typed) → :mod:`.report`;
   :func:`.evaluation.run_campaign` runs them in order
 * :mod:`.cli` — ``collect``, ``train-ads``, ``drive``, ``demo``, ``evaluate`` sub-commands

@@ -2,7 +2,9 @@
 expert dataset, the behavioural-cloning ADS and DeepGuard's monitors.
 
 Their cache folders are named after what they were made from (training tracks, steps, epochs,
-filter and FAR), so that campaigns with other budgets do not share them.
+filter and FAR), so that campaigns with other budgets do not share them. The ``ensure_*``
+functions build what is missing (in the campaign's driver process); the ``load_*`` ones only
+read the cache (in the workers of a parallel campaign, which never train).
 
 >>> from deepguard.testbed.config import quick_demo_config
 >>> artifact_tag(quick_demo_config())
@@ -44,6 +46,45 @@ def ensure_dataset(cfg: CampaignConfig, cache: Path, progress: bool) -> dict[str
     )
 
 
+def ads_folder(cfg: CampaignConfig, cache: Path) -> Path:
+    """Where the ADS models of ``cfg`` are cached.
+
+    >>> from deepguard.testbed.config import quick_demo_config
+    >>> ads_folder(quick_demo_config(), Path("c")).as_posix()
+    'c/ads/t1-2-3-s300-e1'
+    """
+    return cache / "ads" / f"{artifact_tag(cfg)}-e{cfg.ads_epochs}"
+
+
+def monitor_folder(name: str, cfg: CampaignConfig, cache: Path) -> Path:
+    """Where DeepGuard's monitor for detector ``name`` of ``cfg`` is cached.
+
+    >>> from deepguard.testbed.config import quick_demo_config
+    >>> monitor_folder("vae", quick_demo_config(), Path("c")).as_posix()
+    'c/monitors/t1-2-3-s300-e2/vae-h10-max-far0.05'
+    """
+    return (
+        cache
+        / "monitors"
+        / f"{artifact_tag(cfg)}-e{cfg.detector_epochs}"
+        / (f"{name}-h{cfg.ar_horizon}-{cfg.ar_mode}-far{cfg.threshold_far:g}")
+    )
+
+
+def load_ads(name: str, cfg: CampaignConfig, cache: Path) -> ADSDriver:
+    """The cached ADS ``name`` as a driver; :class:`~.errors.ArtifactMissing` if not built."""
+    from .models import ADSDriver, load_model
+
+    return ADSDriver(load_model(name, ads_folder(cfg, cache)), name)
+
+
+def load_monitor(name: str, cfg: CampaignConfig, cache: Path) -> Monitor:
+    """The cached monitor of detector ``name``; ``ArtifactError`` if missing or stale."""
+    from deepguard.monitors import Monitor
+
+    return Monitor.load(monitor_folder(name, cfg, cache))
+
+
 def ensure_ads(
     name: str, data: dict[str, np.ndarray], cfg: CampaignConfig, cache: Path, progress: bool
 ) -> ADSDriver:
@@ -51,7 +92,7 @@ def ensure_ads(
     from .errors import ArtifactMissing
     from .models import ADSDriver, TrainConfig, load_model, train_ads
 
-    folder = cache / "ads" / f"{artifact_tag(cfg)}-e{cfg.ads_epochs}"
+    folder = ads_folder(cfg, cache)
     folder.mkdir(parents=True, exist_ok=True)
     try:
         model = load_model(name, folder)
@@ -75,12 +116,7 @@ def ensure_monitor(
     from deepguard.monitors import ArtifactError, Monitor, make_detector
     from deepguard.specs import load_spec, shipped_spec_path
 
-    folder = (
-        cache
-        / "monitors"
-        / f"{artifact_tag(cfg)}-e{cfg.detector_epochs}"
-        / (f"{name}-h{cfg.ar_horizon}-{cfg.ar_mode}-far{cfg.threshold_far:g}")
-    )
+    folder = monitor_folder(name, cfg, cache)
     try:
         return Monitor.load(folder)
     except ArtifactError:  # missing or stale: train anew

@@ -1,6 +1,8 @@
 """A campaign's resumable store: every finished run ("cell") is kept under the output folder as
 it completes, so a killed campaign restarted with the same command redoes none of them, and
-``artifacts.json`` records which trained artifacts the cells were computed with.
+``artifacts.json`` records which trained artifacts the cells were computed with. A cell being
+driven holds ``started.json`` (the pid of the process driving it): a cell started but not done
+was interrupted, or is running in a worker now.
 
 >>> import tempfile
 >>> store = CellStore(tempfile.mkdtemp())
@@ -20,6 +22,9 @@ from .errors import TestbedError
 
 #: The file of an output folder that records the artifacts' fingerprints.
 ARTIFACTS_FILE = "artifacts.json"
+
+#: The file of a cell that names the process driving it.
+STARTED_FILE = "started.json"
 
 
 class CellStore:
@@ -54,6 +59,35 @@ class CellStore:
         """What :meth:`mark` stored for ``key``."""
         return json.loads(self._marker(key).read_text())
 
+    def start(self, key: str) -> None:
+        """Record that this process starts driving cell ``key`` (its pid, in ``started.json``;
+        written atomically like the marker)."""
+        started = self.path(key) / STARTED_FILE
+        tmp = started.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"pid": os.getpid()}))
+        tmp.replace(started)
+
+    def running(self) -> dict[str, int]:
+        """Cells started but not done, with the pid of the process that started them last.
+
+        >>> import tempfile
+        >>> store = CellStore(tempfile.mkdtemp())
+        >>> store.start("a/b"), store.running() == {"a/b": os.getpid()}
+        (None, True)
+        >>> store.mark("a/b", {}), store.running()
+        (None, {})
+        """
+        found = {}
+        for started in self.root.rglob(STARTED_FILE):
+            key = started.parent.relative_to(self.root).as_posix()
+            if self.done(key):
+                continue
+            try:
+                found[key] = int(json.loads(started.read_text())["pid"])
+            except (OSError, ValueError, KeyError):  # replaced while read: skip it this time
+                continue
+        return found
+
 
 def artifact_fingerprint(module: Any, *extra: Any) -> str:
     """sha256 (16 hex digits) of a torch module's state and of ``extra`` values (cut points,
@@ -71,6 +105,18 @@ def artifact_fingerprint(module: Any, *extra: Any) -> str:
         h.update(tensor.detach().cpu().contiguous().numpy().tobytes())
     h.update(repr(extra).encode())
     return h.hexdigest()[:16]
+
+
+def artifact_fingerprints(ads: str, driver: Any, monitors: dict[str, Any]) -> dict[str, str]:
+    """What the cells of ``ads`` are computed with: the ADS (an
+    :class:`~deepguard.testbed.models.ADSDriver`) and every monitor, by name."""
+    prints = {f"ads {ads}": artifact_fingerprint(driver.model)}
+    for name, mon in monitors.items():
+        coefs = getattr(mon.filter, "coefs", None)
+        prints[f"monitor {ads}/{name}"] = artifact_fingerprint(
+            mon.detector.network, mon.bands.cuts, coefs
+        )
+    return prints
 
 
 def check_artifacts(out: str | os.PathLike[str], fingerprints: dict[str, str]) -> None:

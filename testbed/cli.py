@@ -218,13 +218,17 @@ def _print_tables(results: Any) -> None:
         print(markdown_table(results.table5, T5_COLUMNS))
 
 
-def _evaluate(cfg: Any, out: str | None, cache: str | None, progress: bool) -> int:
+def _evaluate(cfg: Any, args: argparse.Namespace) -> int:
     from .evaluation import run_campaign
+    from .executors import make_executor
 
-    folder = writable_folder(out or Path("runs") / cfg.name, "--out")
-    cache_path = _cache(cache)
+    executor = make_executor(args.executor, workers=args.workers, address=args.address)
+    folder = writable_folder(args.out or Path("runs") / cfg.name, "--out")
+    cache_path = _cache(args.cache)
     t0 = time.perf_counter()
-    results = run_campaign(cfg, folder, cache=cache_path, progress=progress)
+    results = run_campaign(
+        cfg, folder, cache=cache_path, progress=not args.no_progress, executor=executor
+    )
     _print_tables(results)
     print(
         f"\nwrote {folder / 'report.md'}, {folder / 'results.json'} and plots "
@@ -237,19 +241,36 @@ def _demo(args: argparse.Namespace) -> int:
     from .config import demo_config, quick_demo_config
 
     cfg = quick_demo_config() if args.quick else demo_config()
-    return _evaluate(cfg, args.out, args.cache, not args.no_progress)
+    return _evaluate(cfg, args)
 
 
 def _evaluate_campaign(args: argparse.Namespace) -> int:
     from .config import load_campaign
 
     cfg = load_campaign(args.campaign)
-    return _evaluate(cfg, args.out, args.cache, not args.no_progress)
+    return _evaluate(cfg, args)
 
 
 # --------------------------------------------------------------------------- the parsers
 def _cache_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cache", default=None, help="artifact cache (default runs/cache)")
+
+
+def _executor_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="who drives the cells: local processes (default) or a Ray cluster (ray extra)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="cells driven at once (local: default 1, in this process; ray: default all CPUs)",
+    )
+    p.add_argument("--address", default=None, help="Ray cluster to join (default: start one)")
+    p.add_argument("--no-progress", action="store_true")
 
 
 def _register_data(sub: Any) -> None:
@@ -316,7 +337,7 @@ def _register_evaluation(sub: Any) -> None:
     p.add_argument("--out", default=None, help="output folder (default runs/demo[-quick])")
     _cache_option(p)
     p.add_argument("--quick", action="store_true", help="reduced version (what CI runs)")
-    p.add_argument("--no-progress", action="store_true")
+    _executor_options(p)
     p.set_defaults(func=_demo)
 
     p = sub.add_parser(
@@ -326,7 +347,7 @@ def _register_evaluation(sub: Any) -> None:
     p.add_argument("--campaign", required=True, help="campaign YAML")
     p.add_argument("--out", default=None, help="output folder (default runs/<campaign name>)")
     _cache_option(p)
-    p.add_argument("--no-progress", action="store_true")
+    _executor_options(p)
     p.set_defaults(func=_evaluate_campaign)
 
 

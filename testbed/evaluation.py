@@ -8,7 +8,9 @@ code does), DeepRoad-style input validation — for the window-protocol metrics 
 time-to-misbehaviour curve, then drive the same seeds and ramps guarded by each DeepGuard monitor
 (Table 5, :mod:`.tables`), and write ``results.json`` (:class:`~.results.CampaignResults`),
 ``report.md`` and plots (:mod:`.report`). Every finished run ("cell") is stored as it completes
-(:mod:`.cells`): a killed campaign restarted with the same command redoes none of them.
+(:mod:`.cells`): a killed campaign restarted with the same command redoes none of them. The
+driving cells are independent: once the artifacts are built, an executor (:mod:`.executors`:
+this process, a local process pool, or a Ray cluster) drives them, with the same results.
 
 The campaign's definitions are importable from here too (``CampaignConfig``, ``load_campaign``,
 ``demo_config``, ``quick_demo_config``; they live in :mod:`.config`).
@@ -28,8 +30,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .artifacts import ensure_ads, ensure_dataset, ensure_monitor
-from .cells import CellStore, artifact_fingerprint, check_artifacts
+from .cells import CellStore, artifact_fingerprints, check_artifacts
 from .config import AnomalySetting, CampaignConfig, demo_config, load_campaign, quick_demo_config
+from .executors import Executor, SerialExecutor, WorkerContext, drive_cells
 from .report import GuardedTrace, write_report
 from .results import (
     Approach,
@@ -40,7 +43,7 @@ from .results import (
     TTMRow,
     campaign_meta,
 )
-from .runs import RecordedRun, drive_runs, errors_cell, read_logs
+from .runs import CellRunner, RecordedRun, campaign_cells, errors_cell, read_logs, run_set
 from .tables import prediction_rows, prevention_row, score_by_outcome
 
 if TYPE_CHECKING:
@@ -97,21 +100,41 @@ class _Unguarded:
     flags: dict[str, np.ndarray]
 
 
+@dataclass(frozen=True)
+class _Artifacts:
+    """What the cells of a campaign are driven and scored with, built (or loaded) once in the
+    driver process: the dataset, the DeepRoad validator, the ADS drivers and the monitors."""
+
+    data: dict[str, np.ndarray]
+    validator: DeepRoadValidator | None
+    drivers: dict[str, ADSDriver]
+    monitors: dict[str, Monitor]
+
+    def fingerprints(self) -> dict[str, str]:
+        """What the cells are computed with (``artifacts.json``)."""
+        prints: dict[str, str] = {}
+        for ads, driver in self.drivers.items():
+            prints.update(artifact_fingerprints(ads, driver, self.monitors))
+        return prints
+
+
 def run_campaign(
     cfg: CampaignConfig,
     out: str | os.PathLike[str],
     cache: str | os.PathLike[str] | None = None,
     progress: bool = True,
+    executor: Executor | None = None,
 ) -> CampaignResults:
     """Run (or resume) a campaign; writes ``results.json``, ``report.md`` and plots to ``out``
-    and returns the results (:class:`CampaignResults`, which is ``results.json``)."""
+    and returns the results (:class:`CampaignResults`, which is ``results.json``). The
+    artifacts are built here first; then ``executor`` (:mod:`.executors`; default: this
+    process, serially) drives the cells not done yet; the scoring and the tables follow here."""
     import torch
 
     from deepguard.enforcer import compile_spec
     from deepguard.specs import load_spec, shipped_spec_path
 
     from .data import cache_dir
-    from .deeproad import DeepRoadValidator
 
     torch.set_num_threads(2)
     t0 = time.perf_counter()
@@ -122,40 +145,41 @@ def run_campaign(
     (out / "campaign.json").write_text(cfg.model_dump_json(indent=1))
     spec = load_spec(shipped_spec_path(cfg.spec))
     campaign = _Campaign(cfg, store, compile_spec(spec), spec.timing.recover_after, progress)
-    data = ensure_dataset(cfg, cache_path, progress)
-    validator = (
-        DeepRoadValidator(far=cfg.threshold_far).fit(data["frames"], groups=data["track"])
-        if cfg.deeproad
-        else None
-    )
+    arts = _artifacts(cfg, cache_path, progress)
+    torch.set_num_threads(1)  # the cells and their scoring are single-threaded, as ADSDriver sets
+    prints = arts.fingerprints()
+    check_artifacts(out, prints)
+    guarding = {name: arts.monitors[name] for name in cfg.guarded_by}
+    runner = CellRunner(cfg, store, arts.drivers, guarding, campaign.automaton)
+    context = WorkerContext(cfg, store.root, cache_path, prints)
+    drive_cells(executor or SerialExecutor(), campaign_cells(cfg), runner, context, progress)
     for ads in cfg.ads:
-        driver = ensure_ads(ads, data, cfg, cache_path, progress)
-        monitors = {d: ensure_monitor(d, data, cfg, cache_path, progress) for d in cfg.detectors}
-        check_artifacts(out, _fingerprints(ads, driver, monitors))
-        runs = drive_runs(
-            store, f"unguarded/{ads}", cfg, progress, ads=ads, driver=driver, save_frames=True
-        )
+        runs = run_set(cfg, f"unguarded/{ads}")
         logs = read_logs(store, runs)
         flags = {k: np.asarray(log["misbehaviour"], int).astype(bool) for k, log in logs.items()}
         unguarded = _Unguarded(ads, runs, logs, flags)
-        dg_scores = _score_unguarded(campaign, unguarded, monitors, validator)
+        dg_scores = _score_unguarded(campaign, unguarded, arts.monitors, arts.validator)
         for name in cfg.guarded_by:
-            _guarded(campaign, unguarded, driver, name, monitors[name], dg_scores[name])
+            _guarded(campaign, unguarded, name, arts.monitors[name], dg_scores[name])
     results = campaign.results(time.perf_counter() - t0)
     results.write(out / "results.json")
     write_report(results, campaign.traces, out)
     return results
 
 
-def _fingerprints(ads: str, driver: ADSDriver, monitors: dict[str, Monitor]) -> dict[str, str]:
-    """What the cells of ``ads`` are computed with: the ADS and every monitor."""
-    prints = {f"ads {ads}": artifact_fingerprint(driver.model)}
-    for name, mon in monitors.items():
-        coefs = getattr(mon.filter, "coefs", None)
-        prints[f"monitor {ads}/{name}"] = artifact_fingerprint(
-            mon.detector.network, mon.bands.cuts, coefs
-        )
-    return prints
+def _artifacts(cfg: CampaignConfig, cache: Path, progress: bool) -> _Artifacts:
+    """Build (or load from ``cache``) every artifact of the campaign, in the driver process."""
+    from .deeproad import DeepRoadValidator
+
+    data = ensure_dataset(cfg, cache, progress)
+    validator = (
+        DeepRoadValidator(far=cfg.threshold_far).fit(data["frames"], groups=data["track"])
+        if cfg.deeproad
+        else None
+    )
+    drivers = {ads: ensure_ads(ads, data, cfg, cache, progress) for ads in cfg.ads}
+    monitors = {d: ensure_monitor(d, data, cfg, cache, progress) for d in cfg.detectors}
+    return _Artifacts(data, validator, drivers, monitors)
 
 
 def _scorers(
@@ -220,29 +244,16 @@ def _score_unguarded(
 def _guarded(
     campaign: _Campaign,
     unguarded: _Unguarded,
-    driver: ADSDriver,
     name: str,
     monitor: Monitor,
     dg_scores: dict[str, np.ndarray],
 ) -> None:
-    """Drive the runs of one ADS guarded by detector ``name``'s monitor: its Table 5 row and
-    the guarded trace of the first anomalous run (for the score-and-level plot)."""
-    from deepguard.enforcer import Enforcer
-
+    """The runs of one ADS guarded by detector ``name``'s monitor (driven by then): its
+    Table 5 row and the guarded trace of the first anomalous run (for the score-and-level
+    plot)."""
     ads, runs = unguarded.ads, unguarded.runs
     theta = monitor.bands.cuts[0]  # DeepGuard's Table 4 threshold for this detector
-    g_runs = drive_runs(
-        campaign.store,
-        f"guarded/{ads}/{name}",
-        campaign.cfg,
-        campaign.progress,
-        ads=ads,
-        driver=driver,
-        monitor=monitor,
-        enforcer=Enforcer(campaign.automaton, bands=monitor.bands),
-        detector=name,
-        threshold=theta,
-    )
+    g_runs = run_set(campaign.cfg, f"guarded/{ads}/{name}")
     g_logs = read_logs(campaign.store, g_runs)
     paired = {(g.setting, g.track): g_logs[g.key] for g in g_runs}
     anomalous = [r for r in runs if r.setting]

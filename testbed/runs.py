@@ -1,7 +1,10 @@
-"""Driving a campaign's run sets into its :class:`~.cells.CellStore`: every run of
-:attr:`CampaignConfig.runs <.config.CampaignConfig.runs>` of one ADS (unguarded, or guarded by
-one monitor), each recorded to ``<cell>/run.csv`` (and its frames), and the raw per-frame errors
-of a detector on a recorded run. A cell already done is read back, not redone.
+"""Driving a campaign's cells into its :class:`~.cells.CellStore`. A driving cell
+(:class:`DriveCell`: ADS, guarding detector or none, anomaly, track) is one run of
+:attr:`CampaignConfig.runs <.config.CampaignConfig.runs>`, recorded to ``<cell>/run.csv`` (and
+its frames); :func:`campaign_cells` lists them all, and a :class:`CellRunner` drives them with
+one process's artifacts (the executors of :mod:`.executors` hand them out). The raw per-frame
+errors of a detector on a recorded run are cells too (:func:`errors_cell`). A cell already done
+is read back, not redone.
 
 >>> from deepguard.testbed.config import AnomalySetting
 >>> run_key("unguarded/dave2", AnomalySetting(kind="fog"), 1000)
@@ -10,6 +13,7 @@ of a detector on a recorded run. A cell already done is read back, not redone.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -30,6 +34,100 @@ class RecordedRun(NamedTuple):
 def run_key(prefix: str, setting: AnomalySetting | None, track: int) -> str:
     """The cell of the run on ``track`` under ``setting`` in the run set ``prefix``."""
     return f"{prefix}/{setting.label if setting else 'nominal'}/track{track}"
+
+
+def run_set(cfg: CampaignConfig, prefix: str) -> list[RecordedRun]:
+    """The runs of ``cfg.runs`` under ``prefix`` (``unguarded/<ads>``,
+    ``guarded/<ads>/<detector>``), in order.
+
+    >>> from deepguard.testbed.config import quick_demo_config
+    >>> [r.key for r in run_set(quick_demo_config(), "guarded/dave2/vae")]
+    ['guarded/dave2/vae/nominal/track1000', 'guarded/dave2/vae/fog@1/track1000']
+    """
+    return [RecordedRun(s, track, run_key(prefix, s, track)) for s, track in cfg.runs]
+
+
+class DriveCell(NamedTuple):
+    """One driving cell of a campaign, the unit of work of its executors: the ADS, the
+    detector whose monitor guards the run (``""``: unguarded), the anomaly (None: nominal) and
+    the track.
+
+    >>> DriveCell("dave2", "vae", None, 1000).key
+    'guarded/dave2/vae/nominal/track1000'
+    """
+
+    ads: str
+    detector: str
+    setting: AnomalySetting | None
+    track: int
+
+    @property
+    def prefix(self) -> str:
+        """The run set of the cell."""
+        return f"guarded/{self.ads}/{self.detector}" if self.detector else f"unguarded/{self.ads}"
+
+    @property
+    def key(self) -> str:
+        """The cell's key in the store."""
+        return run_key(self.prefix, self.setting, self.track)
+
+    @property
+    def run(self) -> RecordedRun:
+        """The cell as a run of its run set."""
+        return RecordedRun(self.setting, self.track, self.key)
+
+
+def campaign_cells(cfg: CampaignConfig) -> list[DriveCell]:
+    """Every driving cell of a campaign: per ADS its unguarded runs, then its runs guarded by
+    each detector of :attr:`~.config.CampaignConfig.guarded_by`. The cells are independent:
+    a guarded run needs the monitor, not the unguarded run.
+
+    >>> from deepguard.testbed.config import quick_demo_config
+    >>> [c.key for c in campaign_cells(quick_demo_config())][1:3]
+    ['unguarded/dave2/fog@1/track1000', 'guarded/dave2/vae/nominal/track1000']
+    """
+    return [
+        DriveCell(ads, detector, setting, track)
+        for ads in cfg.ads
+        for detector in ("", *cfg.guarded_by)
+        for setting, track in cfg.runs
+    ]
+
+
+@dataclass
+class CellRunner:
+    """Drives cells with one process's artifacts: the ADS drivers by name, the guarding
+    monitors by detector and the compiled spec. Each guarded cell gets an enforcer of its own;
+    the drivers and monitors are reset at the start of every run (:func:`~.loop.drive`), so a
+    cell's result depends only on the cell, not on what the process drove before."""
+
+    cfg: CampaignConfig
+    store: CellStore
+    drivers: dict[str, Any]
+    monitors: dict[str, Any]
+    automaton: Any
+
+    def run(self, cell: DriveCell) -> dict[str, Any]:
+        """Drive ``cell`` into the store (unless done); its summary."""
+        from deepguard.enforcer import Enforcer
+
+        driver = self.drivers[cell.ads]
+        if not cell.detector:
+            return drive_cell(
+                self.store, cell.run, self.cfg, ads=cell.ads, driver=driver, save_frames=True
+            )
+        monitor = self.monitors[cell.detector]
+        return drive_cell(
+            self.store,
+            cell.run,
+            self.cfg,
+            ads=cell.ads,
+            driver=driver,
+            monitor=monitor,
+            enforcer=Enforcer(self.automaton, bands=monitor.bands),
+            detector=cell.detector,
+            threshold=monitor.bands.cuts[0],  # DeepGuard's Table 4 threshold for this detector
+        )
 
 
 def drive_cell(
@@ -70,6 +168,7 @@ def drive_cell(
         detector=detector,
         threshold=threshold,
     )
+    store.start(run.key)
     log = store.path(run.key) / "run.csv"
     result = drive(config, driver, monitor=monitor, enforcer=enforcer, log=log)
     summary = {
@@ -83,21 +182,6 @@ def drive_cell(
     }
     store.mark(run.key, summary)
     return summary
-
-
-def drive_runs(
-    store: CellStore, prefix: str, cfg: CampaignConfig, progress: bool, **drive: Any
-) -> list[RecordedRun]:
-    """Drive (or reuse) every run of ``cfg.runs`` under ``prefix`` (``drive``: the keywords of
-    :func:`drive_cell`)."""
-    from tqdm import tqdm
-
-    runs = []
-    for setting, track in tqdm(cfg.runs, desc=f"{prefix} runs", disable=not progress):
-        run = RecordedRun(setting, track, run_key(prefix, setting, track))
-        drive_cell(store, run, cfg, **drive)
-        runs.append(run)
-    return runs
 
 
 def read_logs(store: CellStore, runs: list[RecordedRun]) -> dict[str, dict[str, np.ndarray]]:
