@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import signal
 import sys
 import time
 from pathlib import Path
@@ -104,11 +105,22 @@ def cmd_serve(args: argparse.Namespace) -> int:
         print(json.dumps(where), flush=True)
 
     interrupted = False
+
+    def on_signal(signum: int, frame: object) -> None:
+        # Ctrl-C / SIGTERM end the serving loop between two frames. (A KeyboardInterrupt raised
+        # inside a green thread would be swallowed by eventlet and leave the server running.)
+        nonlocal interrupted
+        interrupted = True
+        server.request_stop()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         server.serve(duration=args.duration, ready=ready)
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         bridge.close()
         audit.close()
     stopped = "interrupted" if interrupted else "done"

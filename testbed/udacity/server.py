@@ -226,6 +226,10 @@ class UdacityServer:
             raise RuntimeError(f"the Udacity bridge did not start: {self._failure!r}")
         return self
 
+    def request_stop(self) -> None:
+        """Ask :meth:`serve` to end after the frame in progress (safe in a signal handler)."""
+        self._stop.set()
+
     def stop(self, timeout: float = 10.0) -> None:
         """End :meth:`serve` (from another thread) and wait for it."""
         self._stop.set()
