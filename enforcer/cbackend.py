@@ -23,7 +23,7 @@ import shutil
 import subprocess
 import tempfile
 from array import array
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -65,7 +65,98 @@ void dg_run(dg_guard *g, long n, const int *zone, const double *score, const int
 }
 """
 
-#: a zone code for :meth:`CEnforcer.run`: read the band of the step's score
+#: the in-C timing loop compiled beside the batch driver (benchmarks/bench_c.py): the steps
+#: over pre-filled arrays between two CLOCK_MONOTONIC reads, a volatile sink per step
+_BENCH = """
+#define _POSIX_C_SOURCE 199309L
+#include <time.h>
+#include "deepguard_guard.h"
+#define DG_SCORE (-1000)
+double dg_bench(dg_guard *g, long n, long reps, const int *zone, const double *score,
+                const int *fault, const double *speed, const int *human, const double *cmd)
+{
+    dg_decision d;
+    volatile double sink = 0.0;
+    struct timespec t0, t1;
+    long r, i;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (r = 0; r < reps; ++r) {
+        for (i = 0; i < n; ++i) {
+            int z = zone[i];
+            int f = fault[i];
+            if (z == DG_SCORE) {
+                z = dg_zone_of_score(score[i]);
+                f = f || z < 0;
+            }
+            dg_step(g, z, f, speed[i], human[i], cmd[3 * i], cmd[3 * i + 1], cmd[3 * i + 2], &d);
+            sink = d.throttle;
+        }
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    (void)sink;
+    return ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec))
+           / ((double)n * (double)reps);
+}
+"""
+
+#: the batch driver and timing loop of a v2 enforcer: ``band[i * K + k]`` is step i's band of
+#: signal k (DG_SCORE: the band of ``score[i * K + k]``)
+_BATCH_V2 = """
+#define _POSIX_C_SOURCE 199309L
+#include <time.h>
+#include "deepguard_guard.h"
+#define DG_SCORE (-1000)
+static void dg_bands(long i, const int *band, const double *score, int *b)
+{
+    int k;
+    for (k = 0; k < DG_N_SIGNALS; ++k) {
+        int z = band[i * DG_N_SIGNALS + k];
+        b[k] = z == DG_SCORE ? dg_band_of_score(k, score[i * DG_N_SIGNALS + k]) : z;
+    }
+}
+void dg_run(dg_guard *g, long n, const int *band, const double *score, const double *speed,
+            const int *human, const double *cmd, unsigned short *state, unsigned short *edit,
+            unsigned char *faulted, double *out)
+{
+    dg_decision d;
+    int b[DG_N_SIGNALS];
+    long i;
+    for (i = 0; i < n; ++i) {
+        dg_bands(i, band, score, b);
+        dg_step(g, b, speed[i], human[i], cmd[3 * i], cmd[3 * i + 1], cmd[3 * i + 2], &d);
+        state[i] = d.state;
+        edit[i] = d.edit;
+        faulted[i] = d.fault;
+        out[3 * i] = d.steer;
+        out[3 * i + 1] = d.throttle;
+        out[3 * i + 2] = d.brake;
+    }
+}
+double dg_bench(dg_guard *g, long n, long reps, const int *band, const double *score,
+                const double *speed, const int *human, const double *cmd)
+{
+    dg_decision d;
+    int b[DG_N_SIGNALS];
+    volatile double sink = 0.0;
+    struct timespec t0, t1;
+    long r, i;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (r = 0; r < reps; ++r) {
+        for (i = 0; i < n; ++i) {
+            dg_bands(i, band, score, b);
+            dg_step(g, b, speed[i], human[i], cmd[3 * i], cmd[3 * i + 1], cmd[3 * i + 2], &d);
+            sink = d.throttle;
+        }
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    (void)sink;
+    return ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec))
+           / ((double)n * (double)reps);
+}
+"""
+
+#: a zone code for :meth:`CEnforcer.run` / :meth:`CEnforcer.run_signals`: read the band of
+#: the step's score
 SCORE = -1000
 
 #: the warning flags the generated code must compile cleanly with
@@ -79,6 +170,10 @@ def c_compiler() -> str | None:
     True
     """
     return shutil.which("cc") or shutil.which("gcc")
+
+
+def _is_v2(automaton: Automaton) -> bool:
+    return bool(getattr(automaton, "signals", ()))
 
 
 class _Guard(ctypes.Structure):
@@ -103,17 +198,41 @@ class _Decision(ctypes.Structure):
     ]
 
 
+class _DecisionV2(ctypes.Structure):
+    _fields_ = [
+        ("step", ctypes.c_uint32),
+        ("symbol", ctypes.c_uint32),
+        ("values", ctypes.c_uint32),
+        ("state", ctypes.c_uint16),
+        ("edit", ctypes.c_uint16),
+        ("level", ctypes.c_uint8),
+        ("mode", ctypes.c_uint8),
+        ("speed_zone", ctypes.c_uint8),
+        ("fault", ctypes.c_uint8),
+        ("intervened", ctypes.c_uint8),
+        ("warning", ctypes.c_uint8),
+        ("handover", ctypes.c_uint8),
+        ("steer", ctypes.c_double),
+        ("throttle", ctypes.c_double),
+        ("brake", ctypes.c_double),
+    ]
+
+
 def build_library(
     automaton: Automaton,
     folder: str | os.PathLike[str] | None = None,
-    bands: ResolvedBands | None = None,
+    bands: ResolvedBands | Mapping[str, ResolvedBands] | None = None,
 ) -> Path:
     """Generate, compile (strict flags, ``-O2``) and return the shared library's path."""
     cc = c_compiler()
     if cc is None:
         raise EnforcerError("no C compiler (cc/gcc) found for the C backend")
     header, source = generate_c(automaton, bands)
-    digest = hashlib.sha256((header + source + _BATCH).encode()).hexdigest()[:16]
+    drivers = {"dg_batch.c": _BATCH_V2} if _is_v2(automaton) else {
+        "dg_batch.c": _BATCH, "dg_bench.c": _BENCH
+    }  # fmt: skip
+    digest = hashlib.sha256((header + source + "".join(drivers.values())).encode()).hexdigest()
+    digest = digest[:16]
     where = Path(folder) if folder else Path(tempfile.gettempdir()) / "deepguard-c" / digest
     library = where / f"lib{BASENAME}.so"
     if library.exists():
@@ -121,10 +240,11 @@ def build_library(
     where.mkdir(parents=True, exist_ok=True)
     (where / f"{BASENAME}.h").write_text(header)
     (where / f"{BASENAME}.c").write_text(source)
-    (where / "dg_batch.c").write_text(_BATCH)
+    for name, text in drivers.items():
+        (where / name).write_text(text)
     args = [cc, *STRICT_FLAGS, "-O2", "-fPIC", "-shared", "-o", str(library) + ".tmp"]
     done = subprocess.run(
-        [*args, str(where / f"{BASENAME}.c"), str(where / "dg_batch.c"), "-lm"],
+        [*args, str(where / f"{BASENAME}.c"), *(str(where / n) for n in drivers), "-lm"],
         capture_output=True,
         text=True,
         check=False,
@@ -145,11 +265,20 @@ class CEnforcer:
     def __init__(
         self,
         automaton: Automaton,
-        bands: ResolvedBands | None = None,
+        bands: ResolvedBands | Mapping[str, ResolvedBands] | None = None,
         folder: str | os.PathLike[str] | None = None,
     ) -> None:
         self.automaton = automaton
         self._lib = ctypes.CDLL(str(build_library(automaton, folder, bands)))
+        self._guard = _Guard()
+        table = automaton.table
+        self._edits = table.edits
+        self._reasons = table.reasons
+        self._states = automaton.states
+        self._lib.dg_bench.restype = ctypes.c_double
+        if _is_v2(automaton):
+            self._init_v2()
+            return
         self._lib.dg_step.argtypes = [
             ctypes.POINTER(_Guard),
             ctypes.c_int,
@@ -163,14 +292,34 @@ class CEnforcer:
         ]
         self._lib.dg_zone_of_score.argtypes = [ctypes.c_double]
         self._lib.dg_zone_of_score.restype = ctypes.c_int
-        self._guard = _Guard()
         self._decision = _Decision()
         self._lib.dg_init(ctypes.byref(self._guard))
-        table = automaton.table
-        self._edits = table.edits
-        self._reasons = table.reasons
-        self._states = automaton.states
         self._zones = automaton.zones
+
+    def _init_v2(self) -> None:
+        a: Any = self.automaton
+        self._signals = tuple(a.signals)
+        self._signal_zones = tuple(a.signal_zones)
+        self._lib.dg_step.argtypes = [
+            ctypes.POINTER(_Guard),
+            ctypes.POINTER(ctypes.c_int),
+            ctypes.c_double,
+            ctypes.c_int,
+            ctypes.c_double,
+            ctypes.c_double,
+            ctypes.c_double,
+            ctypes.POINTER(_DecisionV2),
+        ]
+        self._lib.dg_band_of_score.argtypes = [ctypes.c_int, ctypes.c_double]
+        self._lib.dg_band_of_score.restype = ctypes.c_int
+        self._decision_v2 = _DecisionV2()
+        self._band_buffer = (ctypes.c_int * len(self._signals))()
+        labels = [""]  # Decision.band per signal-values index, as MultiSignalEnforcer's
+        for name, zones in zip(self._signals, self._signal_zones):
+            values = [f"{name}={z}" for z in zones] + [f"{name}=fault"]
+            labels = [f"{x} {v}".strip() for x in labels for v in values]
+        self._labels = tuple(labels)
+        self._lib.dg_init(ctypes.byref(self._guard))
 
     @property
     def state(self) -> str:
@@ -193,14 +342,78 @@ class CEnforcer:
             return (zone, 0) if zone >= 0 else (0, 1)
         return 0, 1
 
+    def _band(self, k: int, verdict: Any) -> int:
+        """Signal ``k``'s band for the C step (-1: a fault of that signal)."""
+        zones = self._signal_zones[k]
+        if getattr(verdict, "zone", None) is not None and not isinstance(verdict, str | float):
+            if getattr(verdict, "fault", False):
+                return -1
+            verdict = verdict.zone
+        if isinstance(verdict, str):
+            return zones.index(verdict) if verdict in zones else -1
+        if isinstance(verdict, bool) or verdict is None:
+            return -1
+        if isinstance(verdict, int):  # out of range: the C step reads it as a fault
+            return verdict if 0 <= verdict < len(zones) else -1
+        if isinstance(verdict, float):
+            return int(self._lib.dg_band_of_score(k, verdict))
+        return -1
+
+    def _step_v2(
+        self, verdicts: Any, command: Sequence[float], speed: float, human: str
+    ) -> Decision:
+        if not isinstance(verdicts, Mapping) and len(self._signals) == 1:
+            verdicts = {self._signals[0]: verdicts}
+        bands = self._band_buffer
+        known = isinstance(verdicts, Mapping) and all(k in self._signals for k in verdicts)
+        for k, name in enumerate(self._signals):  # an unknown name faults every signal
+            bands[k] = self._band(k, verdicts.get(name)) if known else -1
+        steer, throttle, brake, speed_value = self._numbers(command, speed)
+        d = self._decision_v2
+        previous = self._guard.state
+        symbol_human = _HUMAN.get(human, 3) if isinstance(human, str) else 3
+        self._lib.dg_step(
+            ctypes.byref(self._guard), bands, speed_value, symbol_human,
+            steer, throttle, brake, ctypes.byref(d),
+        )  # fmt: skip
+        info = self._states[d.state]
+        return Decision(
+            d.step,
+            info.name,
+            info.level,
+            info.mode,
+            self._labels[d.values],
+            bool(d.fault),
+            Command(d.steer, d.throttle, d.brake),
+            self._edits[d.edit],
+            bool(d.intervened),
+            self._reasons[previous][d.symbol],
+        )
+
+    @staticmethod
+    def _numbers(command: Sequence[float], speed: float) -> tuple[float, float, float, float]:
+        try:
+            steer, throttle, brake = (float(x) for x in command)
+        except (TypeError, ValueError):
+            steer, throttle, brake = float("nan"), 0.0, 0.0  # C reads it as the fail-safe
+        try:
+            speed_value = float(speed)
+        except (TypeError, ValueError):
+            speed_value = float("nan")
+        return steer, throttle, brake, speed_value
+
     def step(
         self,
-        verdict: int | str | float,
+        verdict: Any,
         command: Sequence[float],
         speed: float,
         human: str = "none",
     ) -> Decision:
-        """One control step in C; returns a :class:`~deepguard.enforcer.Decision`."""
+        """One control step in C; returns a :class:`~deepguard.enforcer.Decision`. A v2
+        guard takes a mapping signal name -> verdict (band name, band index or raw score; a
+        missing signal is a fault of that signal, an unknown name a fault of every one)."""
+        if _is_v2(self.automaton):
+            return self._step_v2(verdict, command, speed, human)
         zone, fault = self._zone(verdict)
         try:
             steer, throttle, brake = (float(x) for x in command)
@@ -278,3 +491,73 @@ class CEnforcer:
             ptr(out, ctypes.c_double),
         )
         return state, edit, faulted, out
+
+    def run_signals(
+        self,
+        bands: Sequence[int],
+        scores: Sequence[float],
+        speeds: Sequence[float],
+        humans: Sequence[int],
+        commands: Sequence[float],
+    ) -> tuple[array, array, array, array]:
+        """:meth:`run` for a v2 guard: ``bands`` and ``scores`` hold one entry per signal and
+        step (step i, signal k at ``i * K + k``); a band of :data:`SCORE` reads the band of the
+        score, -1 (or another out-of-range band) is a fault of that signal."""
+        n = len(speeds)
+        state, edit = array("H", bytes(2 * n)), array("H", bytes(2 * n))
+        faulted, out = array("B", bytes(n)), array("d", bytes(8 * 3 * n))
+        self._lib.dg_run(
+            ctypes.byref(self._guard),
+            ctypes.c_long(n),
+            *self._inputs_v2(bands, scores, speeds, humans, commands),
+            _pointer(state, ctypes.c_uint16),
+            _pointer(edit, ctypes.c_uint16),
+            _pointer(faulted, ctypes.c_uint8),
+            _pointer(out, ctypes.c_double),
+        )
+        return state, edit, faulted, out
+
+    def _inputs_v2(self, bands: Any, scores: Any, speeds: Any, humans: Any, commands: Any) -> list:
+        self._keep = [
+            (array(code, values), kind)
+            for code, values, kind in (
+                ("i", bands, ctypes.c_int),
+                ("d", scores, ctypes.c_double),
+                ("d", speeds, ctypes.c_double),
+                ("i", humans, ctypes.c_int),
+                ("d", commands, ctypes.c_double),
+            )
+        ]
+        return [_pointer(buf, kind) for buf, kind in self._keep]
+
+    def bench(self, *batch: Sequence[Any], repeat: int = 1) -> float:
+        """ns per step of the generated step timed *inside C* (``clock_gettime`` around a loop
+        over pre-filled arrays, ``repeat`` passes, a volatile sink): ``batch`` as for
+        :meth:`run` (v1) or :meth:`run_signals` (v2). The guard's state moves on."""
+        n = len(batch[0]) if not _is_v2(self.automaton) else len(batch[2])
+        if _is_v2(self.automaton):
+            inputs = self._inputs_v2(*batch)
+        else:
+            zones, scores, faults, speeds, humans, commands = batch
+            self._keep = [
+                (array(code, values), kind)
+                for code, values, kind in (
+                    ("i", zones, ctypes.c_int),
+                    ("d", scores, ctypes.c_double),
+                    ("i", faults, ctypes.c_int),
+                    ("d", speeds, ctypes.c_double),
+                    ("i", humans, ctypes.c_int),
+                    ("d", commands, ctypes.c_double),
+                )
+            ]
+            inputs = [_pointer(buf, kind) for buf, kind in self._keep]
+        return float(
+            self._lib.dg_bench(
+                ctypes.byref(self._guard), ctypes.c_long(n), ctypes.c_long(repeat), *inputs
+            )
+        )
+
+
+def _pointer(buf: array, kind: Any) -> Any:
+    """A ctypes view of ``buf`` (None when empty)."""
+    return (kind * len(buf)).from_buffer(buf) if len(buf) else None

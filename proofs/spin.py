@@ -1,12 +1,13 @@
 """The SPIN engine: a second, independent verdict on the property catalogue (issue 14).
 
-:func:`check_with_spin` exports the automaton with :func:`~deepguard.proofs.promela.promela_model`,
-builds SPIN's verifier once (``spin -a``, then ``cc`` on ``pan.c``) and runs it once per never
-claim (``pan -N <property>``); a violation's trail is replayed (``spin -t``) and read back into
-the same input-symbol trace as the built-in checker's (:mod:`~deepguard.proofs.machine` steps).
-Reachability and deadlock freedom come from SPIN's *unreached code* report on the forward and
-backward walks; determinism/totality and the nesting of the declared actions are structural and
-decided here on the transition list and the spec (stated in each result's message).
+:func:`check_with_spin` exports the automaton with
+:func:`~deepguard.proofs.promela.promela_model`, builds SPIN's verifier once (``spin -a``, then
+``cc`` on ``pan.c``) and runs it once per never claim (``pan -N <property>``); a violation's
+trail is replayed (``pan -r``: the model embeds C) and read back into the same input-symbol
+trace as the built-in checker's (:mod:`~deepguard.proofs.machine` steps). Reachability and
+deadlock freedom come from SPIN's *unreached code* report on the forward and backward walks;
+determinism/totality and the nesting of the declared actions are structural and decided here on
+the transition list and the spec (stated in each result's message).
 
 SPIN is Debian's ``spin`` package; :func:`spin_available` says whether it (and a C compiler)
 can be found. The result is a :class:`~deepguard.proofs.checker.CheckReport`, as from
@@ -35,6 +36,7 @@ from deepguard.specs import ProofError
 
 from .catalogue import CATALOGUE, PROPERTY_IDS, Property
 from .checker import CheckReport
+from .facts import guard_facts
 from .machine import PropertyResult, TraceStep
 from .promela import LTL_PROPERTIES, PromelaModel, promela_model
 
@@ -62,7 +64,7 @@ def _run(args: list[str], cwd: Path, timeout: float = 600) -> str:
     done = subprocess.run(
         args, cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False
     )
-    if done.returncode != 0 and args[0] != "./pan":
+    if done.returncode != 0 and not args[0].startswith("./pan"):
         raise ProofError(f"{' '.join(args[:2])} failed: {(done.stdout + done.stderr)[-2000:]}")
     return done.stdout + done.stderr
 
@@ -79,8 +81,20 @@ def build_verifier(model: PromelaModel, workdir: Path) -> Path:
     return workdir / "pan"
 
 
+def _shortest_verifier(workdir: Path) -> str:
+    """``pan_reach``: the verifier built with ``-DREACH``, which ``pan -i`` needs to find the
+    *shortest* trail; built only once a claim is violated (it searches up to 20x slower)."""
+    if not (workdir / "pan_reach").exists():
+        cc = _compiler()
+        assert cc is not None
+        flags = ["-O0", "-w", "-DNOREDUCE", "-DSAFETY", "-DREACH"]
+        _run([cc, *flags, "-o", "pan_reach", "pan.c"], workdir)
+    return "./pan_reach"
+
+
 def _pan(workdir: Path, claim: str, shortest: bool = False) -> str:
-    args = ["./pan", "-N", claim, "-E", f"-m{MAX_DEPTH}", f"-w{HASH_BITS}"]
+    binary = _shortest_verifier(workdir) if shortest else "./pan"
+    args = [binary, "-N", claim, "-E", f"-m{MAX_DEPTH}", f"-w{HASH_BITS}"]
     out = _run(args + (["-i"] if shortest else []), workdir)
     if "max search depth too small" in out:
         raise ProofError(f"pan's depth bound {MAX_DEPTH} is too small for claim {claim}")
@@ -91,7 +105,7 @@ def _pan(workdir: Path, claim: str, shortest: bool = False) -> str:
 
 def _trace(model: PromelaModel, automaton: Automaton, workdir: Path, claim: str) -> tuple:
     """Replay the trail of ``claim`` and read it back as input-symbol steps."""
-    out = _run(["spin", "-t", "model.pml"], workdir)
+    out = _run(["./pan", "-r", "-S", "-N", claim], workdir)  # the model embeds C: not spin -t
     steps: list[TraceStep] = []
     for line in out.splitlines():
         if "DGRESTART" in line:  # restrictiveness: the compared run starts again at NOMINAL
@@ -121,7 +135,7 @@ def _ltl_result(
     if int(re.search(r"errors: (\d+)", out).group(1)) == 0:  # type: ignore[union-attr]
         return PropertyResult(prop, True, stored)
     trail.unlink()
-    _pan(workdir, prop.id, shortest=True)  # iterative search for a short counterexample
+    _pan(workdir, prop.id, shortest=True)  # iterative search for the shortest counterexample
     trace = _trace(model, automaton, workdir, prop.id)
     trail.unlink(missing_ok=True)
     return PropertyResult(prop, False, stored, f"SPIN: never claim {prop.id} matched", trace)
@@ -138,7 +152,8 @@ def _reach_results(
     infos = {st.name: st for st in automaton.states}
     results = []
     reached_levels = {infos[n].level for n in forward if infos[n].mode == "auto"}
-    missing = [f"L{n}" for n in (1, 2, 3) if n not in reached_levels]
+    names = guard_facts(automaton).level_names
+    missing = [names[n - 1] for n in range(1, len(names) + 1) if n not in reached_levels]
     dead = [n for n in model.states if n not in forward]
     why = (
         f"level(s) {', '.join(missing)} unreachable"
@@ -185,17 +200,18 @@ def _structural(automaton: Automaton, props: dict[str, Property]) -> list[Proper
         len(names) * n_sym,
         why or "structural (decided on the transition list, not by SPIN)",
     )
-    levels = automaton.spec.levels
+    facts = guard_facts(automaton)
+    names, actions = facts.level_names, facts.level_actions
     missing = [
-        f"{upper} lacks {lower}'s {action}"
-        for lower, upper in (("L1", "L2"), ("L2", "L3"))
-        for action in getattr(levels, lower).actions
-        if action not in getattr(levels, upper).actions
+        f"{names[k + 1]} lacks {names[k]}'s {action}"
+        for k in range(len(names) - 1)
+        for action in actions[k]
+        if action not in actions[k + 1]
     ]
     nested = PropertyResult(
         props["nested_actions"],
         not missing,
-        2,
+        max(len(names) - 1, 0),
         "; ".join(missing) or "structural (decided on the spec, not by SPIN)",
     )
     return [det, nested]

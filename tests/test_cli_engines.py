@@ -51,3 +51,18 @@ def test_compile_promela_writes_the_model(tmp_path: Path) -> None:
     assert main(["compile", PAPER, "--format", "promela", "--out", str(tmp_path)]) == EXIT_OK
     text = (tmp_path / "model.pml").read_text()
     assert "never" in text and "proctype" in text
+
+
+@needs_spin
+def test_check_with_spin_rejects_the_broken_v2_spec(capsys) -> None:
+    broken = str(ROOT / "examples" / "specs" / "broken-v2-speed-alone.yaml")
+    assert main(["check", broken, "--engine", "spin"]) == EXIT_VIOLATED
+    out = capsys.readouterr().out
+    assert "VIOLATED  transparency" in out and "novelty=N speed>15" in out
+
+
+def test_compile_c_for_a_two_signal_spec(tmp_path: Path) -> None:
+    spec = str(ROOT / "examples" / "specs" / "v2-two-signals.yaml")
+    assert main(["compile", spec, "--format", "c", "--out", str(tmp_path)]) == EXIT_OK
+    header = (tmp_path / "deepguard_guard.h").read_text()
+    assert "#define DG_N_SIGNALS 2" in header and "spec language v2" in header

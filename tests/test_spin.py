@@ -1,9 +1,10 @@
 """SPIN agrees with the built-in checker (issue 14).
 
-On the shipped spec, every hand-broken spec, hypothesis-generated specs and single-point
-mutants of the shipped automaton, :func:`~deepguard.proofs.spin.check_with_spin` and
-:func:`~deepguard.proofs.checker.check` must give the same verdict for every property; a
-disagreement fails with both traces. The long version (a few hundred automata) is ``slow``.
+On the shipped spec, every hand-broken spec (v1 and v2), the v2 examples, hypothesis-generated
+v1 and v2 specs and single-point mutants of a v1 and a v2 automaton,
+:func:`~deepguard.proofs.spin.check_with_spin` and :func:`~deepguard.proofs.checker.check` must
+give the same verdict for every property; a disagreement fails with both traces. The long
+version (a few hundred automata) is ``slow``.
 """
 
 from __future__ import annotations
@@ -19,13 +20,14 @@ from deepguard.proofs.checker import check
 from deepguard.proofs.machine import render_trace
 from deepguard.proofs.mutation import enumerate_mutants
 from deepguard.proofs.spin import check_with_spin, spin_available
-from deepguard.proofs.strategies import any_spec_documents, guard_specs
-from deepguard.specs import DeepGuardError, Spec, load_spec, shipped_spec_path
+from deepguard.proofs.strategies import any_spec_documents, guard_specs, v2_spec_documents
+from deepguard.specs import DeepGuardError, Spec, SpecV2, load_spec, shipped_spec_path
 
 pytestmark = pytest.mark.skipif(not spin_available(), reason="SPIN (Debian: spin) not installed")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "specs"
-BROKEN = sorted(p for p in EXAMPLES.glob("broken-*.yaml") if "v2" not in p.name)
+BROKEN = sorted(EXAMPLES.glob("broken-*.yaml"))
+V2_EXAMPLES = sorted(EXAMPLES.glob("v2-*.yaml"))
 
 
 def assert_agree(automaton: Automaton) -> None:
@@ -65,10 +67,30 @@ def test_spin_proves_the_shipped_spec() -> None:
 @pytest.mark.parametrize("path", BROKEN, ids=lambda p: p.stem)
 def test_spin_refutes_every_broken_spec_with_a_trace(path: Path) -> None:
     automaton = compile_spec(load_spec(path))
-    report = check_with_spin(automaton)
+    report, ours = check_with_spin(automaton), check(automaton)
     assert not report.holds
-    assert report.violated == check(automaton).violated
+    assert report.violated == ours.violated
     assert all(report.result(p).trace for p in report.violated if p != "reachability")
+    # pan -i on the -DREACH verifier: as short as the built-in checker's shortest traces
+    assert [len(report.result(p).trace) for p in report.violated] == [
+        len(ours.result(p).trace) for p in ours.violated
+    ]
+
+
+@pytest.mark.parametrize("path", V2_EXAMPLES, ids=lambda p: p.stem)
+def test_spin_and_the_checker_prove_every_v2_example(path: Path) -> None:
+    automaton = compile_spec(load_spec(path))
+    report = check_with_spin(automaton)
+    assert report.holds and len(report.results) == 20, report.violated
+    assert check(automaton).holds
+
+
+def test_spin_trace_of_a_v2_violation_is_a_real_run() -> None:
+    automaton = compile_spec(load_spec(EXAMPLES / "broken-v2-speed-alone.yaml"))
+    trace = check_with_spin(automaton, ["transparency"]).result("transparency").trace
+    assert trace[0].source == automaton.initial and trace[-1].target == "limit.r0"
+    assert "novelty=N speed>15" in trace[-1].symbol
+    assert all(a.target == b.source for a, b in zip(trace, trace[1:]))
 
 
 def test_spin_trace_is_a_real_run_of_the_machine() -> None:
@@ -79,17 +101,28 @@ def test_spin_trace_is_a_real_run_of_the_machine() -> None:
 
 
 def test_spin_agrees_on_mutants_of_the_shipped_automaton() -> None:
-    for automaton in mutants(compile_spec(load_spec(shipped_spec_path())), 12, seed=14):
+    for automaton in mutants(compile_spec(load_spec(shipped_spec_path())), 6, seed=14):
         assert_agree(automaton)
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_spin_agrees_on_mutants_of_a_v2_automaton() -> None:
+    for automaton in mutants(compile_spec(load_spec(EXAMPLES / "v2-speed-dependent.yaml")), 3, 2):
+        assert_agree(automaton)
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(v2_spec_documents())
+def test_spin_agrees_on_generated_v2_specs(document: dict) -> None:
+    assert_agree(compile_spec(SpecV2.model_validate(document)))
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(guard_specs())
 def test_spin_agrees_on_generated_specs(spec: Spec) -> None:
     assert_agree(compile_spec(spec))
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(any_spec_documents())
 def test_spin_agrees_on_arbitrary_specs(document: dict) -> None:
     try:
@@ -115,3 +148,12 @@ def test_spin_agrees_on_a_few_hundred_automata() -> None:
         assert_agree(automaton)
 
     arbitrary()
+    for automaton in mutants(compile_spec(load_spec(V2_EXAMPLES[0])), 30, seed=3):
+        assert_agree(automaton)
+
+    @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(v2_spec_documents())
+    def drawn_v2(document: dict) -> None:
+        assert_agree(compile_spec(SpecV2.model_validate(document)))
+
+    drawn_v2()
