@@ -36,6 +36,7 @@ Command(steer=0.1, throttle=0.7, brake=0.0)
 from __future__ import annotations
 
 from collections.abc import Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 from deepguard.specs import EnforcerError, Verdict
@@ -93,6 +94,7 @@ class Guard:
         automaton = getattr(enforcer, "automaton", None)
         self.signal_names: tuple[str, ...] = tuple(getattr(automaton, "signals", ()) or ())
         self._monitors: tuple[tuple[str, Any], ...] | None = None
+        self._pool: ThreadPoolExecutor | None = None
         if isinstance(monitor, Mapping):
             if not self.signal_names:
                 raise EnforcerError(
@@ -125,16 +127,60 @@ class Guard:
         signals: Mapping[str, Any] | Verdict | None = None,
     ) -> GuardStep:
         """Score ``frame``, merge ``signals``, edit ``command`` (steer, throttle, brake)."""
+        return self.decide(self.score(frame), command, speed, human=human, signals=signals)
+
+    def score(self, frame: Any) -> Any:
+        """The monitors' verdict(s) on ``frame`` (never raises: a raising monitor is a fault)."""
         if self._monitors is None:
-            verdict = _score(self.monitor, frame)
-            if signals is not None:
+            return _score(self.monitor, frame)
+        return {name: _score(monitor, frame) for name, monitor in self._monitors}
+
+    def score_async(self, frame: Any) -> Future[Any]:
+        """:meth:`score` on a worker thread of its own, so that the ADS can compute O meanwhile.
+
+        Torch and numpy release the GIL, so on two cores the monitor's forward pass and the
+        ADS's run side by side; pass ``future.result()`` to :meth:`decide`. The monitors are
+        stepped in the order of the calls, one frame at a time, so the verdicts are the same as
+        :meth:`step`'s. Call at most one ``score_async`` per :meth:`decide`.
+
+        >>> from deepguard.enforcer import Enforcer, compile_spec
+        >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
+        >>> class Calm:
+        ...     def reset(self): pass
+        ...     def step(self, frame): return Verdict(zone=0, score=0.0, error=0.0)
+        >>> spec = load_spec(shipped_spec_path())
+        >>> guard = Guard(Calm(), Enforcer(compile_spec(spec)))
+        >>> pending = guard.score_async(frame=None)      # the ADS computes O meanwhile
+        >>> guard.decide(pending.result(), (0.1, 0.5, 0.0), speed=12.0).command.throttle
+        0.5
+        >>> guard.close()
+        """
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="deepguard-score")
+        return self._pool.submit(self.score, frame)
+
+    def decide(
+        self,
+        verdict: Any,
+        command: Any,
+        speed: float,
+        human: str = "none",
+        signals: Mapping[str, Any] | Verdict | None = None,
+    ) -> GuardStep:
+        """The enforcer's half of :meth:`step`: merge ``signals`` into ``verdict``, edit O."""
+        if signals is not None:
+            if self._monitors is None:
                 verdict = self._merge_single(verdict, signals)
-        else:
-            verdict = {name: _score(monitor, frame) for name, monitor in self._monitors}
-            if signals is not None:
+            else:
                 verdict = self._merge(verdict, signals)
         decision = self.enforcer.step(verdict, command, speed, human=human)
         return GuardStep(verdict, decision, decision.command)
+
+    def close(self) -> None:
+        """Stop the scoring thread of :meth:`score_async` (a new one starts when needed)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     def _every_signal_faulted(self, reason: str) -> Any:
         if not self.signal_names:

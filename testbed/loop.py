@@ -181,13 +181,15 @@ class _Run:
         obs = self.inject(frame, step)
         speed = self.sim.state().speed
         intensity = self.inject.intensity(step)
+        # the monitors score the frame on the second core while the driver computes O
+        pending = None if self.guard is None else self.guard.score_async(obs)
         if self.guard is not None and self.guard.enforcer.mode == "manual":
             command, who = self.human.act(self.sim), "human"
         else:
             command, who = self.driver.act(obs, speed), self.driver.name
         guarded = None
-        if self.guard is not None:
-            guarded = self._guarded(self.guard, obs, command, speed, step)
+        if self.guard is not None and pending is not None:
+            guarded = self._guarded(self.guard, pending.result(), command, speed, step)
         applied = command if guarded is None else np.asarray(guarded.command, dtype=np.float64)
         frame = self.sim.step(applied)
         after = self.sim.state()
@@ -204,10 +206,11 @@ class _Run:
         return frame
 
     def _guarded(
-        self, guard: Guard, obs: np.ndarray, command: Any, speed: float, step: int
+        self, guard: Guard, verdict: Any, command: Any, speed: float, step: int
     ) -> GuardStep:
-        """Step ``guard`` on the ADS's or the human's command; tally; answer hand-overs."""
-        g = guard.step(obs, tuple(command), speed, human=self.event)
+        """Decide on the frame's ``verdict`` and the ADS's or the human's command; tally;
+        answer hand-overs."""
+        g = guard.decide(verdict, tuple(command), speed, human=self.event)
         d, res = g.decision, self.res
         res.interventions += int(d.intervened)
         res.max_level = max(res.max_level, d.level)
@@ -237,6 +240,8 @@ class _Run:
         self.res.seconds = seconds
         self.res.laps = self.sim.lap
         self.res.handovers = self.protocol.requests
+        if self.guard is not None:
+            self.guard.close()
         self.sim.close()
         if self.rec is not None:
             self.rec.close()
@@ -315,10 +320,11 @@ def drive(
     The 50 zoom-in frames are a warm-up (the car stands still, not logged). After a
     misbehaviour of a requirement in ``restart_on`` the car restarts at rest on the centreline.
     Guarded: a :class:`~deepguard.enforcer.Guard` of ``monitor`` and ``enforcer`` scores the
-    (anomalous) frame and edits O → O′; the human (the expert by default) answers hand-over
-    requests as :class:`~deepguard.testbed.handover.HandoverProtocol` says: takes over
-    ``human_delay`` steps after a request, drives ``reengage_after`` steps, then re-engages the
-    ADS at a nominal verdict.
+    (anomalous) frame — on a thread of its own while the driver computes O
+    (:meth:`~deepguard.enforcer.Guard.score_async`) — and edits O → O′; the human (the expert by
+    default) answers hand-over requests as :class:`~deepguard.testbed.handover.HandoverProtocol`
+    says: takes over ``human_delay`` steps after a request, drives ``reengage_after`` steps,
+    then re-engages the ADS at a nominal verdict.
     """
     from tqdm import tqdm
 

@@ -69,3 +69,35 @@ def test_an_unknown_enforcer_attribute_is_an_attribute_error() -> None:
 
     with pytest.raises(AttributeError):
         deepguard.enforcer.GuardedEnvironment  # noqa: B018
+
+
+def test_score_async_gives_step_s_verdicts_in_order_and_faults_a_raising_monitor() -> None:
+    """Scoring on the guard's own thread while the ADS runs changes nothing but the timing."""
+    from deepguard.enforcer import Enforcer, Guard, compile_spec
+    from deepguard.specs import Verdict, load_spec, shipped_spec_path
+
+    class Counting:  # a stateful monitor: its verdict depends on how many frames it has seen
+        def __init__(self) -> None:
+            self.seen = 0
+
+        def reset(self) -> None:
+            self.seen = 0
+
+        def step(self, frame: object) -> Verdict:
+            if frame == "boom":
+                raise RuntimeError("camera unplugged")
+            self.seen += 1
+            return Verdict(zone=min(self.seen // 3, 4), score=0.0, error=0.0)
+
+    spec = load_spec(shipped_spec_path())
+    frames = [0, 1, 2, 3, "boom", 5, 6, 7, 8, 9, 10, 11, 12]
+    sync = Guard(Counting(), Enforcer(compile_spec(spec)))
+    expected = [sync.step(f, (0.0, 0.6, 0.0), speed=10.0) for f in frames]
+    guard = Guard(Counting(), Enforcer(compile_spec(spec)))
+    got = []
+    for f in frames:
+        pending = guard.score_async(f)
+        got.append(guard.decide(pending.result(), (0.0, 0.6, 0.0), speed=10.0))
+    guard.close()
+    assert [g.decision for g in got] == [e.decision for e in expected]
+    assert got[4].decision.fault and "camera unplugged" in got[4].verdict.reason
