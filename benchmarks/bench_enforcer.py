@@ -13,26 +13,15 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import random
 import statistics
 import time
 from importlib.metadata import version
 
 from deepguard.enforcer import Enforcer, compile_spec
+from deepguard.enforcer.bench import score_trace
 from deepguard.specs import load_spec, shipped_spec_path
 
 CHUNK = 1000
-
-
-def random_trace(n: int, seed: int = 0) -> list[float]:
-    """Scores that wander through every band: nominal stretches, transients, long anomalies."""
-    rng = random.Random(seed)
-    scores, level = [], 0.03
-    for _ in range(n):
-        if rng.random() < 0.01:
-            level = rng.choice([0.03, 0.03, 0.052, 0.057, 0.063, 0.08])
-        scores.append(max(0.0, level + rng.gauss(0, 0.004)))
-    return scores
 
 
 def time_chunks(step, scores: list[float]) -> list[float]:
@@ -53,7 +42,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200_000)
     args = parser.parse_args()
     spec = load_spec(shipped_spec_path("deepguard"))
-    scores = random_trace(args.steps)
+    scores = score_trace(args.steps)
     k, theta = spec.timing.warning_after, spec.bands.B1
 
     enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())

@@ -268,6 +268,25 @@ def _add_plugin(sub: Any, name: str) -> None:
         p.set_defaults(func=_needs_extra(command, extra), takes_any_arguments=True)
 
 
+def run_standalone(
+    register: Callable[[Any], object],
+    argv: Sequence[str] | None,
+    prog: str = "deepguard",
+    refused: tuple[type[BaseException], ...] = (DeepGuardError,),
+) -> int:
+    """A plugin's commands without the facade (``python -m deepguard.<package>.cli ...``): a
+    ``refused`` error is one line on stderr and exit code 2 (the facade's :func:`main` also
+    turns every other error into one line)."""
+    parser = argparse.ArgumentParser(prog=prog)
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except refused as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand."""
     from deepguard import __version__

@@ -143,16 +143,9 @@ def register(subparsers: Any) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run these commands without the facade (``python -m deepguard.enforcer.cli``)."""
-    from deepguard.specs import DeepGuardError
+    from deepguard.cli import run_standalone
 
-    parser = argparse.ArgumentParser(prog="deepguard")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except DeepGuardError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone(register, argv, prog="deepguard")
 
 
 if __name__ == "__main__":  # pragma: no cover

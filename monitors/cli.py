@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -271,16 +270,9 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry point (``python -m deepguard.monitors.cli monitor ...``)."""
-    from deepguard.specs import DeepGuardError
+    from deepguard.cli import run_standalone
 
-    parser = argparse.ArgumentParser(prog="deepguard")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except DeepGuardError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone(register, argv, prog="deepguard")
 
 
 if __name__ == "__main__":

@@ -151,16 +151,9 @@ class CrossTrackError(_VehicleStage):
         return abs(self.raw)
 
 
-class DriftRate(_VehicleStage):
-    """``d|cte|/dt`` in m/s (``raw``; positive: drifting away from the centreline); the score
-    is its positive part. 0 on the first reading after a reset.
-
-    >>> d, r = DriftRate(), VehicleReading(1.0, 0.0, 5.0, 0.0, 0.5, 6.67)
-    >>> d.update(r), d.update(r._replace(cte=-1.5)), d.update(r._replace(cte=-1.0)), d.raw
-    (0.0, 1.0, 0.0, -1.0)
-    """
-
-    kind = "drift_rate"
+class _DifferencingStage(_VehicleStage):
+    """A stage that differences consecutive readings: it keeps the previous one (forgotten on
+    reset and after an unusable reading)."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -170,6 +163,18 @@ class DriftRate(_VehicleStage):
         """Start a new run."""
         super().reset()
         self._previous = None
+
+
+class DriftRate(_DifferencingStage):
+    """``d|cte|/dt`` in m/s (``raw``; positive: drifting away from the centreline); the score
+    is its positive part. 0 on the first reading after a reset.
+
+    >>> d, r = DriftRate(), VehicleReading(1.0, 0.0, 5.0, 0.0, 0.5, 6.67)
+    >>> d.update(r), d.update(r._replace(cte=-1.5)), d.update(r._replace(cte=-1.0)), d.raw
+    (0.0, 1.0, 0.0, -1.0)
+    """
+
+    kind = "drift_rate"
 
     def update(self, reading: Any) -> float:
         """Score of one reading."""
@@ -184,7 +189,7 @@ class DriftRate(_VehicleStage):
         return self.raw if self.raw > 0.0 else 0.0
 
 
-class TimeToLineCrossing(_VehicleStage):
+class TimeToLineCrossing(_DifferencingStage):
     """Time to cross the nearer lane edge (``raw``, s) and its score ``1 / max(TLC, dt)``
     (module doc). At ``cte == 0`` both edges are nearest: any lateral motion approaches one.
 
@@ -194,15 +199,6 @@ class TimeToLineCrossing(_VehicleStage):
     """
 
     kind = "time_to_line_crossing"
-
-    def __init__(self) -> None:
-        super().__init__()
-        self._previous: float | None = None
-
-    def reset(self) -> None:
-        """Start a new run."""
-        super().reset()
-        self._previous = None
 
     def update(self, reading: Any) -> float:
         """Score of one reading."""

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any, TypeVar
@@ -362,16 +361,9 @@ def register(subparsers: Any) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry point (``python -m deepguard.testbed.cli``); like the facade, a
     refused input is one line on stderr and exit code 2."""
-    from deepguard.specs import DeepGuardError
+    from deepguard.cli import run_standalone
 
-    parser = argparse.ArgumentParser(prog="deepguard-testbed")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except DeepGuardError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone(register, argv, prog="deepguard-testbed")
 
 
 if __name__ == "__main__":

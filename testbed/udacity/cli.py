@@ -22,7 +22,6 @@ import argparse
 import json
 import logging
 import signal
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -226,16 +225,10 @@ def register(subparsers: Any) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry point (``python -m deepguard.testbed.udacity.cli``); a refused input
     is one line on stderr and exit code 2."""
+    from deepguard.cli import run_standalone
     from deepguard.specs import DeepGuardError
 
-    parser = argparse.ArgumentParser(prog="deepguard")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except (DeepGuardError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_standalone(register, argv, prog="deepguard", refused=(DeepGuardError, OSError))
 
 
 if __name__ == "__main__":
