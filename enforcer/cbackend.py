@@ -415,14 +415,7 @@ class CEnforcer:
         if _is_v2(self.automaton):
             return self._step_v2(verdict, command, speed, human)
         zone, fault = self._zone(verdict)
-        try:
-            steer, throttle, brake = (float(x) for x in command)
-        except (TypeError, ValueError):
-            steer, throttle, brake = float("nan"), 0.0, 0.0  # C reads it as the fail-safe
-        try:
-            speed_value = float(speed)
-        except (TypeError, ValueError):
-            speed_value = float("nan")
+        steer, throttle, brake, speed_value = self._numbers(command, speed)
         d = self._decision
         previous = self._guard.state
         symbol_human = _HUMAN.get(human, 3) if isinstance(human, str) else 3
@@ -473,22 +466,19 @@ class CEnforcer:
         state, edit = array("H", bytes(2 * n)), array("H", bytes(2 * n))
         faulted, out = array("B", bytes(n)), array("d", bytes(8 * 3 * n))
 
-        def ptr(buf: array, kind: Any) -> Any:
-            return (kind * len(buf)).from_buffer(buf) if len(buf) else None
-
         self._lib.dg_run(
             ctypes.byref(self._guard),
             ctypes.c_long(n),
-            ptr(zone_a, ctypes.c_int),
-            ptr(score_a, ctypes.c_double),
-            ptr(fault_a, ctypes.c_int),
-            ptr(speed_a, ctypes.c_double),
-            ptr(human_a, ctypes.c_int),
-            ptr(cmd_a, ctypes.c_double),
-            ptr(state, ctypes.c_uint16),
-            ptr(edit, ctypes.c_uint16),
-            ptr(faulted, ctypes.c_uint8),
-            ptr(out, ctypes.c_double),
+            _pointer(zone_a, ctypes.c_int),
+            _pointer(score_a, ctypes.c_double),
+            _pointer(fault_a, ctypes.c_int),
+            _pointer(speed_a, ctypes.c_double),
+            _pointer(human_a, ctypes.c_int),
+            _pointer(cmd_a, ctypes.c_double),
+            _pointer(state, ctypes.c_uint16),
+            _pointer(edit, ctypes.c_uint16),
+            _pointer(faulted, ctypes.c_uint8),
+            _pointer(out, ctypes.c_double),
         )
         return state, edit, faulted, out
 
@@ -518,16 +508,15 @@ class CEnforcer:
         return state, edit, faulted, out
 
     def _inputs_v2(self, bands: Any, scores: Any, speeds: Any, humans: Any, commands: Any) -> list:
-        self._keep = [
-            (array(code, values), kind)
-            for code, values, kind in (
-                ("i", bands, ctypes.c_int),
-                ("d", scores, ctypes.c_double),
-                ("d", speeds, ctypes.c_double),
-                ("i", humans, ctypes.c_int),
-                ("d", commands, ctypes.c_double),
-            )
-        ]
+        return self._keep_inputs(
+            ("i", "d", "d", "i", "d"), (bands, scores, speeds, humans, commands)
+        )
+
+    def _keep_inputs(self, codes: Sequence[str], columns: Sequence[Any]) -> list:
+        """ctypes views of ``columns`` as arrays of ``codes`` ("i": int, "d": double), the
+        buffers kept alive on the guard until the next call."""
+        kinds = {"i": ctypes.c_int, "d": ctypes.c_double}
+        self._keep = [(array(code, values), kinds[code]) for code, values in zip(codes, columns)]
         return [_pointer(buf, kind) for buf, kind in self._keep]
 
     def bench(self, *batch: Sequence[Any], repeat: int = 1) -> float:
@@ -539,18 +528,9 @@ class CEnforcer:
             inputs = self._inputs_v2(*batch)
         else:
             zones, scores, faults, speeds, humans, commands = batch
-            self._keep = [
-                (array(code, values), kind)
-                for code, values, kind in (
-                    ("i", zones, ctypes.c_int),
-                    ("d", scores, ctypes.c_double),
-                    ("i", faults, ctypes.c_int),
-                    ("d", speeds, ctypes.c_double),
-                    ("i", humans, ctypes.c_int),
-                    ("d", commands, ctypes.c_double),
-                )
-            ]
-            inputs = [_pointer(buf, kind) for buf, kind in self._keep]
+            inputs = self._keep_inputs(
+                ("i", "d", "i", "d", "i", "d"), (zones, scores, faults, speeds, humans, commands)
+            )
         return float(
             self._lib.dg_bench(
                 ctypes.byref(self._guard), ctypes.c_long(n), ctypes.c_long(repeat), *inputs
