@@ -17,30 +17,63 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable, Iterable
 
 from deepguard.enforcer import IDENTITY, Edit
 from deepguard.specs import WARN_ZONE
 
 from .catalogue import Property
-from .machine import Machine, PropertyResult
+from .machine import Machine, PropertyResult, Tree
+
+Step = Callable[[str, int, str, Edit], bool]
+
+
+def scan_steps(
+    m: Machine,
+    prop: Property,
+    states: Iterable[str],
+    symbols: Iterable[int],
+    bad: Step,
+    why: Callable[[str, int, str, Edit], str],
+    *,
+    skip: Step | None = None,
+    parent: Tree | None = None,
+) -> PropertyResult:
+    """Check every transition (state, sym, dst, edit) of ``states`` × ``symbols``, in order:
+    those ``skip`` accepts are not cases; the first that is ``bad`` fails with message ``why``
+    and the trace to its state followed by that step."""
+    symbols = list(symbols)
+    cases = 0
+    for state in states:
+        row = m.succ[state]
+        for sym in symbols:
+            for dst, edit in row[sym]:
+                if skip is not None and skip(state, sym, dst, edit):
+                    continue
+                cases += 1
+                if bad(state, sym, dst, edit):
+                    return PropertyResult(
+                        prop,
+                        False,
+                        cases,
+                        why(state, sym, dst, edit),
+                        m.trace(state, (sym, dst, edit), parent=parent),
+                    )
+    return PropertyResult(prop, True, cases)
 
 
 def transparency(m: Machine, prop: Property) -> PropertyResult:
     """From NOMINAL every nominal symbol keeps NOMINAL with the identity edit."""
-    cases = 0
-    for sym in m.nominal_symbols():
-        for dst, edit in m.succ[m.initial][sym]:
-            cases += 1
-            if dst != m.initial or edit != IDENTITY:
-                return PropertyResult(
-                    prop,
-                    False,
-                    cases,
-                    f"nominal symbol {m.symbol(sym)} moves NOMINAL to {dst} with edit "
-                    f"'{edit.describe()}'",
-                    m.trace(m.initial, (sym, dst, edit)),
-                )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        [m.initial],
+        m.nominal_symbols(),
+        lambda state, sym, dst, edit: dst != m.initial or edit != IDENTITY,
+        lambda state, sym, dst, edit: (
+            f"nominal symbol {m.symbol(sym)} moves NOMINAL to {dst} with edit '{edit.describe()}'"
+        ),
+    )
 
 
 def escalation_order(m: Machine, prop: Property) -> PropertyResult:
@@ -67,24 +100,18 @@ def escalation_order(m: Machine, prop: Property) -> PropertyResult:
 
 def no_deescalation(m: Machine, prop: Property) -> PropertyResult:
     """Under an anomalous band (no takeover) no automatic state lowers its level."""
-    cases = 0
     anomalous = m.symbols(lambda i: m.fx[i].anomalous and m.alphabet[i].human != "takeover")
-    for state in m.order:
-        if m.mode[state] == "manual":
-            continue
-        for sym in anomalous:
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if m.level[dst] < m.level[state]:
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"under anomalous {m.symbol(sym)}, {state} (level {m.level[state]}) "
-                        f"de-escalates to {dst} (level {m.level[dst]})",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        unmanual(m),
+        anomalous,
+        lambda state, sym, dst, edit: m.level[dst] < m.level[state],
+        lambda state, sym, dst, edit: (
+            f"under anomalous {m.symbol(sym)}, {state} (level "
+            f"{m.level[state]}) de-escalates to {dst} (level {m.level[dst]})"
+        ),
+    )
 
 
 def nested_actions(m: Machine, prop: Property) -> PropertyResult:
@@ -160,27 +187,33 @@ def declared_edit(m: Machine, number: int, sym: int = 0) -> Edit:
 
 def actions_applied(m: Machine, prop: Property) -> PropertyResult:
     """Transitions into a level-n state output at least level n's declared edit."""
-    cases = 0
-    for state in m.order:
-        row = m.succ[state]
-        for sym in m.plain_first:
-            for dst, edit in row[sym]:
-                n = m.level[dst]
-                if n == 0 or m.mode[dst] == "manual" or m.healing(dst):
-                    continue
-                cases += 1
-                wanted = {n: declared_edit(m, n, sym)}
-                if not edit.covers(wanted[n]):
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"{m.symbol(sym)} in {state} enters {dst} (level {n}) with "
-                        f"'{edit.describe()}', short of {m.facts.level_names[n - 1]}'s actions "
-                        f"'{wanted[n].describe()}'",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+
+    def skip(state: str, sym: int, dst: str, edit: Edit) -> bool:
+        n = m.level[dst]
+        return n == 0 or m.mode[dst] == "manual" or m.healing(dst)
+
+    def why(state: str, sym: int, dst: str, edit: Edit) -> str:
+        n = m.level[dst]
+        return (
+            f"{m.symbol(sym)} in {state} enters {dst} (level {n}) with "
+            f"'{edit.describe()}', short of {m.facts.level_names[n - 1]}'s actions "
+            f"'{declared_edit(m, n, sym).describe()}'"
+        )
+
+    return scan_steps(
+        m,
+        prop,
+        m.order,
+        m.plain_first,
+        lambda state, sym, dst, edit: not edit.covers(declared_edit(m, m.level[dst], sym)),
+        why,
+        skip=skip,
+    )
+
+
+def unmanual(m: Machine) -> list[str]:
+    """The reachable automatic and disengaged states, in breadth-first order."""
+    return [s for s in m.order if m.mode[s] != "manual"]
 
 
 _RANK = {"N": 0, "B1": 1, WARN_ZONE: 1, "B2": 2, "B3": 3}
@@ -188,25 +221,18 @@ _RANK = {"N": 0, "B1": 1, WARN_ZONE: 1, "B2": 2, "B3": 3}
 
 def level_response(m: Machine, prop: Property) -> PropertyResult:
     """No symbol (but a takeover) lands below the level the triggers assign to its band."""
-    cases = 0
     others = m.symbols(lambda i: m.alphabet[i].human != "takeover")
-    for state in m.order:
-        if m.mode[state] == "manual":
-            continue
-        for sym in others:
-            need = m.fx[sym].demand
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if m.level[dst] < need:
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"{m.symbol(sym)} in {state} leads to {dst} (level {m.level[dst]}) "
-                        f"although its input triggers {m.facts.level_names[need - 1]}",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        unmanual(m),
+        others,
+        lambda state, sym, dst, edit: m.level[dst] < m.fx[sym].demand,
+        lambda state, sym, dst, edit: (
+            f"{m.symbol(sym)} in {state} leads to {dst} (level {m.level[dst]}) although its "
+            f"input triggers {m.facts.level_names[m.fx[sym].demand - 1]}"
+        ),
+    )
 
 
 def _healing_steps(m: Machine, anomalous: list[int]) -> dict[str, float]:
@@ -279,24 +305,18 @@ def same_step_reaction(m: Machine, prop: Property) -> PropertyResult:
     """B3 (or a fault mapped to it) brakes in that step, in automatic/disengaged states."""
     brake = m.facts.brake
     floor = brake.min_brake
-    cases = 0
     reacting = m.symbols(lambda i: m.fx[i].top and m.alphabet[i].human != "takeover")
-    for state in m.order:
-        if m.mode[state] == "manual":
-            continue
-        for sym in reacting:
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if not edit.covers(brake):
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"{m.symbol(sym)} in {state} outputs '{edit.describe()}' instead of "
-                        f"throttle 0 and brake >= {floor:g}",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        unmanual(m),
+        reacting,
+        lambda state, sym, dst, edit: not edit.covers(brake),
+        lambda state, sym, dst, edit: (
+            f"{m.symbol(sym)} in {state} outputs '{edit.describe()}' "
+            f"instead of throttle 0 and brake >= {floor:g}"
+        ),
+    )
 
 
 def fail_safe_fault(m: Machine, prop: Property) -> PropertyResult:
@@ -304,25 +324,20 @@ def fail_safe_fault(m: Machine, prop: Property) -> PropertyResult:
     except into MANUAL; unlike ``same_step_reaction`` it ignores ``timing.fault_band``."""
     brake = m.facts.brake
     floor = brake.min_brake
-    cases = 0
     faulted = m.symbols(lambda i: m.fx[i].fault)
-    for state in m.order:
-        for sym in faulted:
-            for dst, edit in m.succ[state][sym]:
-                if m.mode[dst] == "manual":
-                    continue
-                cases += 1
-                if not edit.covers(brake):
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"a monitor fault ({m.symbol(sym)}) in {state} outputs "
-                        f"'{edit.describe()}' instead of throttle 0 and brake >= {floor:g} "
-                        f"({m.facts.fault_rule})",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        m.order,
+        faulted,
+        lambda state, sym, dst, edit: not edit.covers(brake),
+        lambda state, sym, dst, edit: (
+            f"a monitor fault ({m.symbol(sym)}) in {state} outputs "
+            f"'{edit.describe()}' instead of throttle 0 and brake >= {floor:g} "
+            f"({m.facts.fault_rule})"
+        ),
+        skip=lambda state, sym, dst, edit: m.mode[dst] == "manual",
+    )
 
 
 def determinism(m: Machine, prop: Property) -> PropertyResult:

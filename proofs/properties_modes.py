@@ -22,6 +22,7 @@ from deepguard.enforcer import Edit
 
 from .catalogue import Property
 from .machine import Machine, PropertyResult
+from .properties import scan_steps, unmanual
 
 
 def recovery_depth(m: Machine, symbols: list[int]) -> dict[str, float]:
@@ -163,67 +164,49 @@ def recovery_dwell(m: Machine, prop: Property) -> PropertyResult:
 def handover_exit(m: Machine, prop: Property) -> PropertyResult:
     """DISENGAGED and the top level are left only by a human event (the top level also towards
     DISENGAGED)."""
-    cases = 0
     top = m.facts.top_state
     allowed = {"DISENGAGED": {"DISENGAGED"}, top: {top, "DISENGAGED"}}
-    for state in m.order:
-        if state not in allowed:
-            continue
-        for sym in range(m.n_symbols):
-            if m.alphabet[sym].human != "none":
-                continue
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if dst not in allowed[state]:
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"{state} is left to {dst} on {m.symbol(sym)} without a human event",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        [s for s in m.order if s in allowed],
+        [sym for sym in range(m.n_symbols) if m.alphabet[sym].human == "none"],
+        lambda state, sym, dst, edit: dst not in allowed[state],
+        lambda state, sym, dst, edit: (
+            f"{state} is left to {dst} on {m.symbol(sym)} without a human event"
+        ),
+    )
 
 
 def manual_only_by_takeover(m: Machine, prop: Property) -> PropertyResult:
     """No symbol but a takeover leads from an automatic or disengaged state into MANUAL."""
-    cases = 0
     others = m.symbols(lambda i: m.alphabet[i].human != "takeover")
-    for state in m.order:
-        if m.mode[state] == "manual":
-            continue
-        for sym in others:
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if m.mode[dst] == "manual":
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"{state} enters {dst} (commands pass through unedited) on "
-                        f"{m.symbol(sym)} without a takeover event",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        unmanual(m),
+        others,
+        lambda state, sym, dst, edit: m.mode[dst] == "manual",
+        lambda state, sym, dst, edit: (
+            f"{state} enters {dst} (commands pass through unedited) on "
+            f"{m.symbol(sym)} without a takeover event"
+        ),
+    )
 
 
 def takeover_honoured(m: Machine, prop: Property) -> PropertyResult:
     """Every takeover symbol, in every reachable state, leads into MANUAL."""
-    cases = 0
     takeovers = m.symbols(lambda i: m.alphabet[i].human == "takeover")
-    for state in m.order:
-        for sym in takeovers:
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if m.mode[dst] != "manual":
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"a takeover ({m.symbol(sym)}) in {state} leads to {dst}, not MANUAL",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        m.order,
+        takeovers,
+        lambda state, sym, dst, edit: m.mode[dst] != "manual",
+        lambda state, sym, dst, edit: (
+            f"a takeover ({m.symbol(sym)}) in {state} leads to {dst}, not MANUAL"
+        ),
+    )
 
 
 def safe_disengagement(m: Machine, prop: Property) -> PropertyResult:
@@ -235,24 +218,18 @@ def safe_disengagement(m: Machine, prop: Property) -> PropertyResult:
     floor = brake.min_brake
     top = m.facts.top
     stopped = m.symbols(lambda i: m.alphabet[i].stopped and m.alphabet[i].human == "none")
-    cases = 0
-    for state in m.order:
-        if m.level[state] != top or m.mode[state] == "manual":
-            continue
-        for sym in stopped:
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if not edit.handover or not edit.covers(brake):
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"the car is stopped in {state} ({m.symbol(sym)}) but the step outputs "
-                        f"'{edit.describe()}' instead of the hand-over request with throttle 0 "
-                        f"and brake >= {floor:g}",
-                        m.trace(state, (sym, dst, edit)),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        [s for s in m.order if m.level[s] == top and m.mode[s] != "manual"],
+        stopped,
+        lambda state, sym, dst, edit: not edit.handover or not edit.covers(brake),
+        lambda state, sym, dst, edit: (
+            f"the car is stopped in {state} ({m.symbol(sym)}) but the step outputs "
+            f"'{edit.describe()}' instead of the hand-over request with throttle 0 "
+            f"and brake >= {floor:g}"
+        ),
+    )
 
 
 def reachability(m: Machine, prop: Property) -> PropertyResult:
@@ -309,19 +286,16 @@ def outcome_safety(m: Machine, prop: Property) -> PropertyResult:
     no_takeover = m.symbols(lambda i: alphabet[i].human != "takeover")
     danger = [i for i in no_takeover if not alphabet[i].stopped and m.fx[i].danger]
     parent, order = m.tree(no_takeover)
-    cases = 0
-    for state in order:
-        for sym in danger:
-            for dst, edit in m.succ[state][sym]:
-                cases += 1
-                if not edit.covers(brake):
-                    return PropertyResult(
-                        prop,
-                        False,
-                        cases,
-                        f"{m.symbol(sym)} while moving, in {state} (reached without a takeover), "
-                        f"outputs '{edit.describe()}': throttle is not cut to 0 with brake >= "
-                        f"{floor:g}",
-                        m.trace(state, (sym, dst, edit), parent=parent),
-                    )
-    return PropertyResult(prop, True, cases)
+    return scan_steps(
+        m,
+        prop,
+        order,
+        danger,
+        lambda state, sym, dst, edit: not edit.covers(brake),
+        lambda state, sym, dst, edit: (
+            f"{m.symbol(sym)} while moving, in {state} (reached without a takeover), "
+            f"outputs '{edit.describe()}': throttle is not cut to 0 with brake >= "
+            f"{floor:g}"
+        ),
+        parent=parent,
+    )
