@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
@@ -179,20 +179,7 @@ class Automaton:
     # -- identity --------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form: states, alphabet, zones and every transition with its edit."""
-        return {
-            "spec": self.spec.name,
-            "spec_sha256": self.spec.sha256(),
-            "initial": self.initial,
-            "zones": list(self.zones),
-            "zone_level": list(self.zone_level),
-            "fault_zone": self.zones[self.fault_zone],
-            "states": [s._asdict() for s in self.states],
-            "alphabet": [s._asdict() for s in self.alphabet],
-            "transitions": [
-                {"from": src, "symbol": sym, "to": dst, "edit": edit._asdict(), "reason": reason}
-                for src, sym, dst, edit, reason in self.edges
-            ],
-        }
+        return self._body(full=True)
 
     def sha256(self) -> str:
         """Content hash of the machine (states, alphabet, transitions, edits), for certificates.
@@ -204,36 +191,37 @@ class Automaton:
 
     @cached_property
     def _sha256(self) -> str:
-        edit_bodies: dict[Edit, dict[str, Any]] = {}
-        body = {
+        body = self._body(full=False)
+        return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+    def _body(self, full: bool) -> dict[str, Any]:
+        """:meth:`to_dict` (``full``) or the hashed form (no ``spec_sha256``, no reasons)."""
+        return {
             "spec": self.spec.name,
+            **({"spec_sha256": self.spec.sha256()} if full else {}),
             "initial": self.initial,
             "zones": list(self.zones),
             "zone_level": list(self.zone_level),
             "fault_zone": self.zones[self.fault_zone],
             "states": [s._asdict() for s in self.states],
             "alphabet": [s._asdict() for s in self.alphabet],
-            "transitions": [
-                {
-                    "from": src,
-                    "symbol": sym,
-                    "to": dst,
-                    "edit": edit_bodies.get(edit) or edit_bodies.setdefault(edit, edit._asdict()),
-                }
-                for src, sym, dst, edit, _ in self.edges
-            ],
+            "transitions": self._transitions(with_reasons=full),
         }
-        return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+    def _transitions(self, with_reasons: bool) -> list[dict[str, Any]]:
+        """Every edge as JSON; an edit shared by many edges is converted once."""
+        edit_bodies: dict[Edit, dict[str, Any]] = {}
+        return [
+            {
+                "from": src,
+                "symbol": sym,
+                "to": dst,
+                "edit": edit_bodies.get(edit) or edit_bodies.setdefault(edit, edit._asdict()),
+            }
+            | ({"reason": reason} if with_reasons else {})
+            for src, sym, dst, edit, reason in self.edges
+        ]
 
     def replace_edges(self, edges: tuple[tuple[str, int, str, Edit, str], ...]) -> Automaton:
-        """A copy with other transitions (used by mutation testing and by tools)."""
-        return Automaton(
-            spec=self.spec,
-            zones=self.zones,
-            zone_level=self.zone_level,
-            fault_zone=self.fault_zone,
-            states=self.states,
-            alphabet=self.alphabet,
-            edges=edges,
-            initial=self.initial,
-        )
+        """A copy (of the same class) with other transitions (mutation testing, tools)."""
+        return replace(self, edges=edges, _index={})

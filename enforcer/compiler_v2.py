@@ -28,7 +28,6 @@ a Mealy machine whose every output is a finite restriction of O.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from typing import Any, NamedTuple
 
 from deepguard.specs import HUMAN_EVENTS, SpecV2
@@ -132,13 +131,8 @@ class AutomatonV2(Automaton):
             parts.append(sym.human)
         return " ".join(parts)
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON form (v2): signals, speed cuts, levels, states, alphabet, transitions."""
-        body = self._body(with_reasons=True)
-        body["spec_sha256"] = self.spec.sha256()
-        return body
-
-    def _body(self, with_reasons: bool) -> dict[str, Any]:
+    def _body(self, full: bool) -> dict[str, Any]:
+        """The v2 JSON form: signals, speed cuts, levels, states, alphabet, transitions."""
         return {
             "spec_version": 2,
             "spec": self.spec.name,
@@ -157,38 +151,9 @@ class AutomatonV2(Automaton):
                 for s in self.alphabet
             ],
             "demand": list(self.demand),
-            "transitions": [
-                {"from": src, "symbol": sym, "to": dst, "edit": edit._asdict()}
-                | ({"reason": reason} if with_reasons else {})
-                for src, sym, dst, edit, reason in self.edges
-            ],
+            "transitions": self._transitions(with_reasons=full),
+            **({"spec_sha256": self.spec.sha256()} if full else {}),
         }
-
-    @cached_property
-    def _sha256(self) -> str:
-        import hashlib
-        import json
-
-        body = self._body(with_reasons=False)
-        return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
-
-    def replace_edges(self, edges: tuple[tuple[str, int, str, Edit, str], ...]) -> AutomatonV2:
-        """A copy with other transitions (mutation testing, tools)."""
-        return AutomatonV2(
-            spec=self.spec,
-            zones=self.zones,
-            zone_level=self.zone_level,
-            fault_zone=self.fault_zone,
-            states=self.states,
-            alphabet=self.alphabet,
-            edges=edges,
-            initial=self.initial,
-            signals=self.signals,
-            signal_zones=self.signal_zones,
-            speed_cuts=self.speed_cuts,
-            level_names=self.level_names,
-            demand=self.demand,
-        )
 
 
 def demanded_levels(spec: SpecV2, alphabet: tuple[SymbolV2, ...]) -> tuple[int, ...]:
