@@ -49,7 +49,7 @@ from .errors import SpecError
 from .model import Spec
 from .v2 import SpecV2
 
-SHIPPED_SPECS = ("deepguard", "deepguard-calibrated")
+SHIPPED_SPECS = ("deepguard", "deepguard-calibrated", "deepguard-aware")
 #: Largest spec file (and YAML text) accepted, in bytes (characters for text).
 MAX_SPEC_BYTES = 1 << 20
 #: Deepest nesting of mappings and sequences accepted (a spec needs 4).

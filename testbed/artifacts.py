@@ -13,16 +13,20 @@ read the cache (in the workers of a parallel campaign, which never train).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .cells import artifact_fingerprints
 from .config import CampaignConfig
 
 if TYPE_CHECKING:
     from deepguard.monitors import Monitor
 
+    from .deeproad import DeepRoadValidator
+    from .guards import GuardPlan
     from .models import ADSDriver
 
 
@@ -134,3 +138,97 @@ def ensure_monitor(
     monitor = Monitor.from_detector(detector, spec, horizon=cfg.ar_horizon, mode=cfg.ar_mode)
     monitor.save(folder)
     return monitor
+
+
+def nominal_drives_folder(ads: str, cfg: CampaignConfig, cache: Path) -> Path:
+    """Cache folder of the ADS's own nominal drives on the calibration tracks.
+
+    >>> from deepguard.testbed.config import quick_demo_config
+    >>> nominal_drives_folder("dave2", quick_demo_config(), Path("c")).parent.name
+    'nominal-drives'
+    """
+    tracks = "-".join(str(t) for t in cfg.calibration_tracks)
+    return ads_folder(cfg, cache) / "nominal-drives" / f"{ads}-t{tracks}-s{cfg.steps}"
+
+
+def ensure_nominal_drives(
+    ads: str, driver: ADSDriver, cfg: CampaignConfig, cache: Path, progress: bool
+) -> tuple[list[dict[str, np.ndarray]], list[np.ndarray]]:
+    """The ADS's unguarded nominal runs on ``cfg.calibration_tracks`` (driven once, then
+    cached): their logs and frames, what the vehicle-state and uncertainty signals are
+    calibrated on (:func:`~.guards.calibrated_signals`)."""
+    from .loop import DriveConfig, drive
+    from .recording import read_run
+
+    folder = nominal_drives_folder(ads, cfg, cache)
+    logs, frames = [], []
+    for track in cfg.calibration_tracks:
+        log = folder / f"track{track}.csv"
+        frames_file = log.with_suffix(".frames.npz")
+        if not frames_file.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            config = DriveConfig(
+                model=ads, track=track, steps=cfg.steps, spec=cfg.spec, save_frames=True
+            )
+            drive(config, driver, log=log, progress=progress)
+        logs.append(read_run(log))
+        with np.load(frames_file) as z:
+            frames.append(z["frames"])
+    return logs, frames
+
+
+@dataclass(frozen=True)
+class CampaignArtifacts:
+    """What the cells of a campaign are driven and scored with, built (or loaded) once in the
+    driver process: the dataset, the DeepRoad validator, the ADS drivers and the monitors."""
+
+    data: dict[str, np.ndarray]
+    validator: DeepRoadValidator | None
+    drivers: dict[str, ADSDriver]
+    monitors: dict[str, Monitor]
+    #: per ADS: the guards' calibrated signal monitors, by signal
+    signals: dict[str, dict[str, Any]]
+    #: per ADS: each signal scored alone (one cut at θ(FAR)), by signal
+    alone: dict[str, dict[str, Any]]
+
+    def fingerprints(self, guards: dict[str, GuardPlan]) -> dict[str, str]:
+        """What the cells are computed with (``artifacts.json``): the trained artifacts, each
+        guard's automaton and each calibrated signal's cut points."""
+        prints: dict[str, str] = {}
+        for ads, driver in self.drivers.items():
+            prints.update(artifact_fingerprints(ads, driver, self.monitors))
+            for name, mon in self.signals[ads].items():
+                prints[f"signal {ads}/{name}"] = repr(tuple(round(c, 12) for c in mon.bands.cuts))
+        for name, plan in guards.items():
+            prints[f"guard {name}"] = plan.automaton.sha256()[:16]
+        return prints
+
+
+def campaign_artifacts(
+    cfg: CampaignConfig, cache: Path, progress: bool, guards: dict[str, GuardPlan]
+) -> CampaignArtifacts:
+    """Build (or load from ``cache``) every artifact of the campaign, in the driver process:
+    the trained ones, and each ADS's nominal drives on the calibration tracks with the signal
+    monitors calibrated on them."""
+    from .deeproad import DeepRoadValidator
+    from .guards import ads_signals
+    from .survival import alone_monitors
+
+    data = ensure_dataset(cfg, cache, progress)
+    validator = (
+        DeepRoadValidator(far=cfg.threshold_far).fit(data["frames"], groups=data["track"])
+        if cfg.deeproad
+        else None
+    )
+    drivers = {ads: ensure_ads(ads, data, cfg, cache, progress) for ads in cfg.ads}
+    monitors = {d: ensure_monitor(d, data, cfg, cache, progress) for d in cfg.detectors}
+    signals = {ads: ads_signals(guards, ads, d, cfg, cache, progress) for ads, d in drivers.items()}
+    alone: dict[str, dict[str, Any]] = {}
+    for ads, driver in drivers.items():
+        logs, frames = (
+            ensure_nominal_drives(ads, driver, cfg, cache, progress)
+            if cfg.survival_signals
+            else ([], [])
+        )
+        alone[ads] = alone_monitors(cfg.survival_signals, cfg.threshold_far, logs, frames, driver)
+    return CampaignArtifacts(data, validator, drivers, monitors, signals, alone)

@@ -208,18 +208,27 @@ def _drive(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- demo, evaluate
 def _print_tables(results: Any) -> None:
-    from .report import T4_COLUMNS, T5_COLUMNS, markdown_table
+    from .report import T4_COLUMNS, markdown_table
+    from .report_tables import SURVIVAL_COLUMNS, T5_COLUMNS
 
     print("\nTable 4 — prediction\n")
     print(markdown_table(results.table4, T4_COLUMNS))
     if results.table5:
-        print("\nTable 5 — prevention\n")
-        print(markdown_table(results.table5, T5_COLUMNS))
+        print("\nTable 5 — prevention (all anomalies; per anomaly in report.md)\n")
+        print(markdown_table([r for r in results.table5 if r.anomaly == "all"], T5_COLUMNS))
+    overall = [r for r in results.survival if r.anomaly == "all"]
+    if overall:
+        print("\nSurvival-aware prediction (negatives: nominal runs and survived anomalies)\n")
+        print(markdown_table(overall, SURVIVAL_COLUMNS))
 
 
 def _evaluate(cfg: Any, args: argparse.Namespace) -> int:
     from .evaluation import run_campaign
     from .executors import make_executor
+
+    if getattr(args, "guard", None):  # the guards of --guard beside the campaign's own
+        cfg = cfg.model_copy(update={"guards": (*cfg.guard_refs, *args.guard)})
+        cfg = type(cfg).model_validate(cfg.model_dump())
 
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     folder = writable_folder(args.out or Path("runs") / cfg.name, "--out")
@@ -269,6 +278,13 @@ def _executor_options(p: argparse.ArgumentParser) -> None:
         help="cells driven at once (local: default 1, in this process; ray: default all CPUs)",
     )
     p.add_argument("--address", default=None, help="Ray cluster to join (default: start one)")
+    p.add_argument(
+        "--guard",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="also evaluate this guard (a shipped spec name or a spec YAML path; repeatable)",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 

@@ -98,6 +98,21 @@ class CampaignConfig(BaseModel):
     guarded_detectors: tuple[str, ...] | None = Field(
         None, description="detectors whose DeepGuard monitor drives guarded runs (None = all)"
     )
+    guards: tuple[str, ...] = Field(
+        (),
+        description="the guards evaluated side by side: shipped spec names or spec YAML paths "
+        "(v1 or v2; relative paths are read from the campaign file's folder, else the working "
+        "directory); empty: the paper guard `spec` alone",
+    )
+    calibration_tracks: tuple[int, ...] = Field(
+        (500, 501, 502),
+        description="tracks of the ADS's own nominal drives that calibrate the vehicle-state and "
+        "uncertainty signals (unseen by the ADS, disjoint from the test tracks)",
+    )
+    survival_signals: tuple[str, ...] = Field(
+        ("cte", "drift_rate", "tlc", "heading", "oscillation", "uncertainty"),
+        description="testbed signals scored alone in the survival-aware table",
+    )
 
     @model_validator(mode="after")
     def _disjoint(self) -> CampaignConfig:
@@ -107,7 +122,33 @@ class CampaignConfig(BaseModel):
         unknown = sorted(set(self.guarded_detectors or ()) - set(self.detectors))
         if unknown:
             raise ValueError(f"guarded_detectors {unknown} are not among the detectors")
+        shared = sorted(set(self.calibration_tracks) & set(self.test_tracks))
+        if shared:
+            raise ValueError(f"calibration tracks must not be test tracks: {shared}")
+        from .guards import TESTBED_SIGNALS
+
+        alone = [name for name in TESTBED_SIGNALS if name != "novelty"]  # novelty is DeepGuard
+        unknown = sorted(set(self.survival_signals) - set(alone))
+        if unknown:
+            raise ValueError(
+                f"survival_signals {unknown}: not a testbed signal scored alone "
+                f"(known: {', '.join(alone)})"
+            )
         return self
+
+    @property
+    def guard_refs(self) -> tuple[str, ...]:
+        """The guards' specs (names or paths): ``guards``, or the paper guard ``spec``.
+
+        >>> CampaignConfig().guard_refs
+        ('deepguard-calibrated',)
+        """
+        return self.guards or (self.spec,)
+
+    @property
+    def full_intensity_step(self) -> int:
+        """The step at which the anomaly ramp reaches its final intensity."""
+        return self.ramp_start + self.ramp_steps
 
     @property
     def runs(self) -> list[tuple[AnomalySetting | None, int]]:
@@ -142,6 +183,7 @@ def quick_demo_config() -> CampaignConfig:
     return CampaignConfig(
         name="demo-quick",
         detectors=("vae",),
+        guards=("deepguard-calibrated", "deepguard-aware"),
         anomalies=(AnomalySetting(kind="fog"),),
         train_tracks=(1, 2, 3),
         test_tracks=(1000,),
@@ -171,4 +213,15 @@ def load_campaign(path: str | os.PathLike[str]) -> CampaignConfig:
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise SpecError(f"cannot read campaign: {reason}", source=str(path)) from exc
-    return parse_yaml_model(text, CampaignConfig, source=str(path))
+    cfg = parse_yaml_model(text, CampaignConfig, source=str(path))
+    return cfg.model_copy(update={"guards": tuple(_beside(g, Path(path)) for g in cfg.guards)})
+
+
+def _beside(ref: str, campaign: Path) -> str:
+    """A guard's spec path as given, or read from the campaign file's folder when it is there."""
+    from deepguard.specs import SHIPPED_SPECS
+
+    if ref in SHIPPED_SPECS or Path(ref).is_absolute():
+        return ref
+    candidate = campaign.parent / ref
+    return str(candidate) if candidate.is_file() and not Path(ref).is_file() else ref

@@ -29,10 +29,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .artifacts import ensure_ads, ensure_dataset, ensure_monitor
-from .cells import CellStore, artifact_fingerprints, check_artifacts
+from .artifacts import CampaignArtifacts, campaign_artifacts
+from .cells import CellStore, check_artifacts
 from .config import AnomalySetting, CampaignConfig, demo_config, load_campaign, quick_demo_config
 from .executors import Executor, SerialExecutor, WorkerContext, drive_cells
+from .guards import GuardPlan, guard_parts, load_guards
 from .report import GuardedTrace, write_report
 from .results import (
     Approach,
@@ -40,17 +41,33 @@ from .results import (
     OutcomeRow,
     PredictionRow,
     PreventionRow,
+    SurvivalRow,
+    SurvivorRow,
     TTMRow,
     campaign_meta,
 )
-from .runs import CellRunner, RecordedRun, campaign_cells, errors_cell, read_logs, run_set
-from .tables import prediction_rows, prevention_row, score_by_outcome
+from .runs import (
+    CellRunner,
+    RecordedRun,
+    campaign_cells,
+    errors_cell,
+    guarded_prefix,
+    read_logs,
+    run_set,
+)
+from .survival import replay_runs, score_signals
+from .tables import (
+    prediction_rows,
+    prevention_rows_per_anomaly,
+    score_by_outcome,
+    survival_rows,
+    survivor_rows,
+)
 
 if TYPE_CHECKING:
     from deepguard.monitors import Monitor
 
     from .deeproad import DeepRoadValidator
-    from .models import ADSDriver
 
 __all__ = [
     "AnomalySetting",
@@ -70,11 +87,13 @@ class _Campaign:
 
     cfg: CampaignConfig
     store: CellStore
-    automaton: Any
-    recover_after: int
+    guards: dict[str, GuardPlan]
+    paper: Any
     progress: bool
     table4: list[PredictionRow] = field(default_factory=list)
     table5: list[PreventionRow] = field(default_factory=list)
+    survival: list[SurvivalRow] = field(default_factory=list)
+    survivors: list[SurvivorRow] = field(default_factory=list)
     ttm: list[TTMRow] = field(default_factory=list)
     outcomes: list[OutcomeRow] = field(default_factory=list)
     traces: dict[tuple[str, str], GuardedTrace] = field(default_factory=dict)
@@ -86,7 +105,13 @@ class _Campaign:
             table5=tuple(self.table5),
             ttm=tuple(self.ttm),
             score_by_outcome=tuple(self.outcomes),
-            meta=campaign_meta(self.cfg, seconds),
+            survival=tuple(self.survival),
+            survivors=tuple(self.survivors),
+            meta=campaign_meta(
+                self.cfg,
+                seconds,
+                near_miss_cte=near_miss_cte(self.paper),
+            ),
         )
 
 
@@ -99,23 +124,10 @@ class _Unguarded:
     logs: dict[str, dict[str, np.ndarray]]
     flags: dict[str, np.ndarray]
 
-
-@dataclass(frozen=True)
-class _Artifacts:
-    """What the cells of a campaign are driven and scored with, built (or loaded) once in the
-    driver process: the dataset, the DeepRoad validator, the ADS drivers and the monitors."""
-
-    data: dict[str, np.ndarray]
-    validator: DeepRoadValidator | None
-    drivers: dict[str, ADSDriver]
-    monitors: dict[str, Monitor]
-
-    def fingerprints(self) -> dict[str, str]:
-        """What the cells are computed with (``artifacts.json``)."""
-        prints: dict[str, str] = {}
-        for ads, driver in self.drivers.items():
-            prints.update(artifact_fingerprints(ads, driver, self.monitors))
-        return prints
+    @property
+    def survived(self) -> dict[str, bool]:
+        """Whether the ADS survived each run (no misbehaviour at all), by cell key."""
+        return {k: not bool(np.any(f)) for k, f in self.flags.items()}
 
 
 def run_campaign(
@@ -131,7 +143,6 @@ def run_campaign(
     process, serially) drives the cells not done yet; the scoring and the tables follow here."""
     import torch
 
-    from deepguard.enforcer import compile_spec
     from deepguard.specs import load_spec, shipped_spec_path
 
     from .data import cache_dir
@@ -143,43 +154,43 @@ def run_campaign(
     cache_path = cache_dir(cache)
     store = CellStore(out / "cells")
     (out / "campaign.json").write_text(cfg.model_dump_json(indent=1))
-    spec = load_spec(shipped_spec_path(cfg.spec))
-    campaign = _Campaign(cfg, store, compile_spec(spec), spec.timing.recover_after, progress)
-    arts = _artifacts(cfg, cache_path, progress)
+    guards = load_guards(cfg.guard_refs)  # a bad guard spec fails before any training
+    paper = load_spec(shipped_spec_path(cfg.spec))  # its requirements judge every run
+    campaign = _Campaign(cfg, store, guards, paper, progress)
+    arts = campaign_artifacts(cfg, cache_path, progress, guards)
     torch.set_num_threads(1)  # the cells and their scoring are single-threaded, as ADSDriver sets
-    prints = arts.fingerprints()
+    prints = arts.fingerprints(guards)
     check_artifacts(out, prints)
     guarding = {name: arts.monitors[name] for name in cfg.guarded_by}
-    runner = CellRunner(cfg, store, arts.drivers, guarding, campaign.automaton)
+    runner = CellRunner(cfg, store, arts.drivers, guarding, guards, arts.signals)
     context = WorkerContext(cfg, store.root, cache_path, prints)
-    drive_cells(executor or SerialExecutor(), campaign_cells(cfg), runner, context, progress)
+    cells = campaign_cells(cfg, tuple(guards))
+    drive_cells(executor or SerialExecutor(), cells, runner, context, progress)
     for ads in cfg.ads:
         runs = run_set(cfg, f"unguarded/{ads}")
         logs = read_logs(store, runs)
         flags = {k: np.asarray(log["misbehaviour"], int).astype(bool) for k, log in logs.items()}
         unguarded = _Unguarded(ads, runs, logs, flags)
+        campaign.survivors += survivor_rows(
+            ads, runs, flags, cfg.ramp_start, cfg.ramp_steps, cfg.steps
+        )
         dg_scores = _score_unguarded(campaign, unguarded, arts.monitors, arts.validator)
+        stage = _signals_alone(campaign, unguarded, arts)
         for name in cfg.guarded_by:
-            _guarded(campaign, unguarded, name, arts.monitors[name], dg_scores[name])
+            for plan in guards.values():
+                scores = {**stage, "novelty": dg_scores[name]}
+                levels = _replay(campaign, unguarded, plan, name, arts, scores)
+                _guarded(campaign, unguarded, plan, name, arts.monitors[name], levels)
     results = campaign.results(time.perf_counter() - t0)
     results.write(out / "results.json")
     write_report(results, campaign.traces, out)
     return results
 
 
-def _artifacts(cfg: CampaignConfig, cache: Path, progress: bool) -> _Artifacts:
-    """Build (or load from ``cache``) every artifact of the campaign, in the driver process."""
-    from .deeproad import DeepRoadValidator
-
-    data = ensure_dataset(cfg, cache, progress)
-    validator = (
-        DeepRoadValidator(far=cfg.threshold_far).fit(data["frames"], groups=data["track"])
-        if cfg.deeproad
-        else None
-    )
-    drivers = {ads: ensure_ads(ads, data, cfg, cache, progress) for ads in cfg.ads}
-    monitors = {d: ensure_monitor(d, data, cfg, cache, progress) for d in cfg.detectors}
-    return _Artifacts(data, validator, drivers, monitors)
+def near_miss_cte(paper: Any) -> float:
+    """A survivor is a *near miss* when its unguarded |cross-track error| reached this: 2/3 of
+    SR1's bound (2 m of 3 m in the paper spec)."""
+    return 2.0 * float(paper.requirements["SR1"].max_cross_track_error) / 3.0
 
 
 def _scorers(
@@ -238,40 +249,102 @@ def _score_unguarded(
             )
             campaign.table4.append(row)
             campaign.ttm += curve
+            campaign.survival += survival_rows(
+                approach, ads, name, runs, scores, flags, theta, campaign.cfg.protocol
+            )
     return dg_scores
+
+
+def _signals_alone(
+    campaign: _Campaign, unguarded: _Unguarded, arts: CampaignArtifacts
+) -> dict[str, dict[str, np.ndarray]]:
+    """Every testbed signal the guards or the survival table read (novelty aside), scored
+    along each unguarded run; the survival rows of each signal of ``survival_signals`` alone at
+    its θ(FAR). Returns the scores by signal, then cell key."""
+    ads, runs = unguarded.ads, unguarded.runs
+    alone = arts.alone[ads]
+    monitors = {**arts.signals[ads], **alone}  # a signal's scores do not depend on its bands
+    scores = score_signals(campaign.store, ads, runs, unguarded.logs, monitors)
+    for name, mon in alone.items():
+        campaign.survival += survival_rows(
+            name,
+            ads,
+            "",
+            runs,
+            scores[name],
+            unguarded.flags,
+            float(mon.bands.cuts[0]),
+            campaign.cfg.protocol,
+        )
+    return scores
+
+
+def _replay(
+    campaign: _Campaign,
+    unguarded: _Unguarded,
+    plan: GuardPlan,
+    detector: str,
+    arts: CampaignArtifacts,
+    scores: dict[str, dict[str, np.ndarray]],
+) -> dict[str, np.ndarray]:
+    """The guard replayed open loop along each unguarded run (its per-step level) and its
+    survival rows (alarm: the stop level). Returns the levels by cell key."""
+    ads, runs = unguarded.ads, unguarded.runs
+    parts = guard_parts(plan, arts.monitors[detector], arts.signals[ads], campaign.cfg.spec)
+    levels = replay_runs(plan, parts.enforcer, runs, unguarded.logs, scores)
+    campaign.survival += survival_rows(
+        f"guard:{plan.name}",
+        ads,
+        detector,
+        runs,
+        levels,
+        unguarded.flags,
+        float(plan.stop_level),
+        campaign.cfg.protocol,
+    )
+    return levels
 
 
 def _guarded(
     campaign: _Campaign,
     unguarded: _Unguarded,
+    plan: GuardPlan,
     name: str,
     monitor: Monitor,
-    dg_scores: dict[str, np.ndarray],
+    levels: dict[str, np.ndarray],
 ) -> None:
-    """The runs of one ADS guarded by detector ``name``'s monitor (driven by then): its
-    Table 5 row and the guarded trace of the first anomalous run (for the score-and-level
-    plot)."""
-    ads, runs = unguarded.ads, unguarded.runs
-    theta = monitor.bands.cuts[0]  # DeepGuard's Table 4 threshold for this detector
-    g_runs = run_set(campaign.cfg, f"guarded/{ads}/{name}")
+    """The runs of one ADS guarded by ``plan`` with detector ``name``'s monitor (driven by
+    then): its Table 5 rows (all anomalies, then each one) and the guarded trace of the first
+    anomalous run (for the score-and-level plot). ``levels``: the guard replayed along the
+    unguarded runs (a misbehaviour is *predicted* when the replay left the nominal level)."""
+    cfg, ads, runs = campaign.cfg, unguarded.ads, unguarded.runs
+    g_runs = run_set(cfg, guarded_prefix(ads, plan.name, name))
     g_logs = read_logs(campaign.store, g_runs)
     paired = {(g.setting, g.track): g_logs[g.key] for g in g_runs}
     anomalous = [r for r in runs if r.setting]
-    campaign.table5.append(
-        prevention_row(
-            campaign.cfg,
-            ads,
-            name,
-            unguarded=[unguarded.logs[r.key] for r in anomalous],
-            guarded=[paired[(r.setting, r.track)] for r in anomalous],
-            nominal_guarded=[paired[(r.setting, r.track)] for r in runs if not r.setting],
-            predicted=[bool(np.any(dg_scores[r.key] >= theta)) for r in anomalous],
-            recover_after=campaign.recover_after,
-        )
+    nominal_guarded = [paired[(r.setting, r.track)] for r in runs if not r.setting]
+    stop_speed = plan.spec.vehicle.stop_speed if plan.version == 2 else plan.spec.timing.stop_speed
+    recover_after = (
+        plan.spec.timing.recover_after if plan.version == 1 else campaign.paper.timing.recover_after
+    )
+    campaign.table5 += prevention_rows_per_anomaly(
+        cfg,
+        ads,
+        name,
+        unguarded=[unguarded.logs[r.key] for r in anomalous],
+        guarded=[paired[(r.setting, r.track)] for r in anomalous],
+        nominal_guarded=nominal_guarded,
+        predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
+        recover_after=recover_after,
+        labels=[r.setting.label for r in anomalous if r.setting],
+        spec=plan.name,
+        near_miss_cte=near_miss_cte(campaign.paper),
+        stop_speed=stop_speed,
     )
     if anomalous:
         first = paired[(anomalous[0].setting, anomalous[0].track)]
-        campaign.traces[(ads, name)] = GuardedTrace(
+        primary = plan.name == next(iter(campaign.guards))
+        campaign.traces[(ads, name if primary else f"{name}-{plan.name}")] = GuardedTrace(
             scores=np.nan_to_num(np.asarray(first["score"], float)).tolist(),
             level=np.asarray(first["level"], int).tolist(),
             mode=np.asarray(first["mode"]).astype(str).tolist(),

@@ -127,10 +127,8 @@ def worker_runner(context: WorkerContext) -> CellRunner:
     torch.set_num_threads(1)
     if _RUNNER is not None and _RUNNER[0] == context:
         return _RUNNER[1]
-    from deepguard.enforcer import compile_spec
-    from deepguard.specs import load_spec, shipped_spec_path
-
     from .artifacts import load_ads, load_monitor
+    from .guards import ads_signals, load_guards
 
     cfg, cache = context.cfg, context.cache
     drivers = {ads: load_ads(ads, cfg, cache) for ads in cfg.ads}
@@ -143,8 +141,9 @@ def worker_runner(context: WorkerContext) -> CellRunner:
                 f"worker {os.getpid()}: the cache {cache} holds other {', '.join(changed)} than "
                 "the driver built: the workers must see the driver's --cache"
             )
-    automaton = compile_spec(load_spec(shipped_spec_path(cfg.spec)))
-    runner = CellRunner(cfg, CellStore(context.cells), drivers, monitors, automaton)
+    guards = load_guards(cfg.guard_refs)
+    signals = {ads: ads_signals(guards, ads, driver, cfg, cache) for ads, driver in drivers.items()}
+    runner = CellRunner(cfg, CellStore(context.cells), drivers, monitors, guards, signals)
     _RUNNER = (context, runner)
     return runner
 

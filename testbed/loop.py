@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol
@@ -21,6 +22,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from deepguard.enforcer import Guard, GuardStep
+from deepguard.monitors.vehicle import reading_from_state
 from deepguard.specs import load_spec, shipped_spec_path
 
 from .anomalies import AnomalyConfig, AnomalyInjector
@@ -29,7 +31,7 @@ from .expert import Expert, ExpertConfig
 from .handover import HandoverProtocol, HumanEvent
 from .recording import RunRecorder
 from .requirements import RequirementChecks, checks_from_spec
-from .sim import ZOOM_FRAMES, CarRacingSim, VehicleState
+from .sim import FPS, ROAD_HALF_WIDTH, ZOOM_FRAMES, CarRacingSim, VehicleState
 
 
 class Driver(Protocol):
@@ -118,8 +120,11 @@ class _StepTrace(NamedTuple):
 
 
 def _verdict_numbers(verdict: Any) -> tuple[float, float]:
-    """(loss, score) of a verdict for the log; NaN for what it lacks."""
+    """(loss, score) of a verdict for the log; NaN for what it lacks. A multi-signal guard's
+    verdicts (a mapping signal -> verdict) log their first signal's (the frame monitor's)."""
     nan = float("nan")
+    if isinstance(verdict, Mapping):
+        verdict = next(iter(verdict.values()), None)
     if verdict is None:
         return nan, nan
     return float(getattr(verdict, "error", nan)), float(getattr(verdict, "score", nan))
@@ -141,6 +146,7 @@ def _log_row(sim: CarRacingSim, t: _StepTrace) -> dict[str, Any]:
         "brake": t.command[2],
         "speed": t.after.speed,
         "cte": t.after.cte,
+        "heading_error": t.after.heading_error,
         "wheels_off": t.after.wheels_off_road,
         "crashed": "SR2" in t.violated,
         "misbehaviour": t.misbehaviour,
@@ -173,13 +179,15 @@ class _Run:
     rec: RunRecorder | None
     res: RunResult
     protocol: HandoverProtocol
+    vehicle_signals: Mapping[str, Any] = field(default_factory=dict)
     violated_before: set[str] = field(default_factory=set)
     event: HumanEvent = "none"
 
     def step(self, frame: np.ndarray, step: int) -> np.ndarray:
         """Control step ``step`` from ``frame``; returns the next frame."""
         obs = self.inject(frame, step)
-        speed = self.sim.state().speed
+        state = self.sim.state()
+        speed = state.speed
         intensity = self.inject.intensity(step)
         # the monitors score the frame on the second core while the driver computes O
         pending = None if self.guard is None else self.guard.score_async(obs)
@@ -189,7 +197,8 @@ class _Run:
             command, who = self.driver.act(obs, speed), self.driver.name
         guarded = None
         if self.guard is not None and pending is not None:
-            guarded = self._guarded(self.guard, pending.result(), command, speed, step)
+            signals = self._vehicle_verdicts(state, command)
+            guarded = self._guarded(self.guard, pending.result(), command, speed, step, signals)
         applied = command if guarded is None else np.asarray(guarded.command, dtype=np.float64)
         frame = self.sim.step(applied)
         after = self.sim.state()
@@ -205,18 +214,33 @@ class _Run:
             self.driver.reset()
         return frame
 
+    def _vehicle_verdicts(self, state: VehicleState, command: Any) -> dict[str, Any] | None:
+        """The vehicle-state signals' verdicts on the state the frame was taken in and the
+        command just issued (``None`` without vehicle signals). ``SignalMonitor.step`` never
+        raises: an unusable reading is a fault of its signal."""
+        if not self.vehicle_signals:
+            return None
+        reading = reading_from_state(state, float(command[0]), 1.0 / FPS, ROAD_HALF_WIDTH)
+        return {name: mon.step(reading) for name, mon in self.vehicle_signals.items()}
+
     def _guarded(
-        self, guard: Guard, verdict: Any, command: Any, speed: float, step: int
+        self,
+        guard: Guard,
+        verdict: Any,
+        command: Any,
+        speed: float,
+        step: int,
+        signals: dict[str, Any] | None = None,
     ) -> GuardStep:
-        """Decide on the frame's ``verdict`` and the ADS's or the human's command; tally;
-        answer hand-overs."""
-        g = guard.decide(verdict, tuple(command), speed, human=self.event)
+        """Decide on the frame's ``verdict`` (and the vehicle signals') and the ADS's or the
+        human's command; tally; answer hand-overs."""
+        g = guard.decide(verdict, tuple(command), speed, human=self.event, signals=signals)
         d, res = g.decision, self.res
         res.interventions += int(d.intervened)
         res.max_level = max(res.max_level, d.level)
         if d.level:
             res.first_level_step.setdefault(d.level, step)
-        nominal = not d.fault and d.band == guard.enforcer.automaton.zones[0]
+        nominal = not d.fault and nominal_band(d.band, guard.enforcer.automaton)
         self.event = self.protocol.update(d.mode, d.handover, nominal)
         if self.event == "reengage":
             self.driver.reset()
@@ -248,6 +272,19 @@ class _Run:
         return self.res
 
 
+def nominal_band(band: str, automaton: Any) -> bool:
+    """Whether a decision's ``band`` is all-nominal: v1, the lowest zone; v2 (a label such as
+    ``novelty=N drift=B1``), every signal in its lowest band ``N``.
+
+    >>> nominal_band("novelty=N drift=N", None), nominal_band("novelty=N drift=B1", None)
+    (True, False)
+    """
+    zones = getattr(automaton, "zones", ())
+    if zones:
+        return band == zones[0]
+    return bool(band) and all(part.endswith("=N") for part in band.split())
+
+
 def _recorder(
     config: DriveConfig, driver: str, monitor: Any, log: str | os.PathLike[str] | None
 ) -> RunRecorder | None:
@@ -276,6 +313,7 @@ def _start(
     enforcer: Any,
     log: str | os.PathLike[str] | None,
     human: Any,
+    vehicle_signals: Mapping[str, Any] | None = None,
 ) -> tuple[_Run, np.ndarray]:
     """Everything a run needs, reset, and the first frame after the zoom-in."""
     checks = checks_from_spec(load_spec(shipped_spec_path(config.spec)))
@@ -288,7 +326,10 @@ def _start(
     for _ in range(ZOOM_FRAMES):
         frame = sim.step(np.array([0.0, 0.0, 0.0]))
     driver.reset()
-    for part in (monitor, enforcer):  # a guard's parts; reset even when the run is unguarded
+    frame_monitors = monitor.values() if isinstance(monitor, Mapping) else (monitor,)
+    vehicle_signals = dict(vehicle_signals or {})
+    # a guard's parts; reset even when the run is unguarded
+    for part in (*frame_monitors, *vehicle_signals.values(), enforcer):
         if part is not None:
             part.reset()
     run = _Run(
@@ -302,6 +343,7 @@ def _start(
         rec=_recorder(config, driver.name, monitor, log),
         res=RunResult(steps=config.steps, log=Path(log) if log is not None else None),
         protocol=HandoverProtocol(config.human_delay, config.reengage_after),
+        vehicle_signals=vehicle_signals,
     )
     return run, frame
 
@@ -314,6 +356,7 @@ def drive(
     log: str | os.PathLike[str] | None = None,
     progress: bool = False,
     human: Any = None,
+    vehicle_signals: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Run ``driver`` for ``config.steps`` steps; guarded when ``config.guarded``.
 
@@ -325,10 +368,16 @@ def drive(
     default) answers hand-over requests as :class:`~deepguard.testbed.handover.HandoverProtocol`
     says: takes over ``human_delay`` steps after a request, drives ``reengage_after`` steps,
     then re-engages the ADS at a nominal verdict.
+
+    A multi-signal (spec v2) guard: ``monitor`` is a mapping ``{signal: frame monitor}`` (the
+    camera's novelty, the ADS's uncertainty) and ``vehicle_signals`` a mapping ``{signal:
+    SignalMonitor}`` over :class:`~deepguard.monitors.vehicle.VehicleReading`: each step the
+    loop reads the vehicle state the frame was taken in (localization and odometry, as a real
+    car has them) with the command just issued, and the enforcer gets every signal's verdict.
     """
     from tqdm import tqdm
 
-    run, frame = _start(config, driver, monitor, enforcer, log, human)
+    run, frame = _start(config, driver, monitor, enforcer, log, human, vehicle_signals)
     t0 = time.perf_counter()
     for step in tqdm(range(config.steps), disable=not progress, desc=f"drive {driver.name}"):
         frame = run.step(frame, step)

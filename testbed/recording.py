@@ -36,6 +36,7 @@ FIELDS: tuple[str, ...] = (
     "brake",
     "speed",
     "cte",
+    "heading_error",
     "wheels_off",
     "crashed",
     "misbehaviour",

@@ -1,7 +1,9 @@
 """``report.md`` and its plots for a campaign's results (matplotlib, Agg backend).
 
-Plots: score over time with θ and the bands coloured by guard level (paper Figs. 2/4), TPR/FPR
-bars per approach (Fig. 8), AUC-PRC over time-to-misbehaviour (Fig. 9).
+Tables (:mod:`.report_tables`): Table 4, the survival-aware prediction, Table 5 per guard spec
+and per anomaly, how survivors are decided, DeepGuard's score by outcome. Plots: score over time
+with θ and the bands coloured by guard level (paper Figs. 2/4), TPR/FPR bars per approach
+(Fig. 8), AUC-PRC over time-to-misbehaviour (Fig. 9).
 """
 
 from __future__ import annotations
@@ -12,9 +14,25 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel
-
+from .report_tables import (
+    T5_COLUMNS,
+    markdown_table,
+    prevention_lines,
+    survival_lines,
+    survivor_lines,
+)
+from .report_tables import format_cell as _cell
 from .results import CampaignResults, OutcomeRow, PredictionRow, TTMRow
+
+__all__ = [
+    "OUTCOME_COLUMNS",
+    "T4_COLUMNS",
+    "T5_COLUMNS",
+    "GuardedTrace",
+    "comparison_lines",
+    "markdown_table",
+    "write_report",
+]
 
 T4_COLUMNS = (
     "approach",
@@ -31,45 +49,6 @@ T4_COLUMNS = (
     "f1",
     "precision",
 )
-T5_COLUMNS = (
-    "ads",
-    "detector",
-    "misbehaviours",
-    "predicted_pct",
-    "prevented_pct",
-    "prevented_on_road_pct",
-    "prevented_by_handover_pct",
-    "not_prevented_pct",
-    "nominal_interventions_per_km",
-    "needless_edit_pct",
-    "edits_without_cause",
-)
-
-
-def _cell(value: Any) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return "–"
-        # scores (reconstruction errors) are small: keep 3 significant digits for them
-        return f"{value:.3g}" if 0 < abs(value) < 0.1 else f"{value:.3f}"
-    return str(value)
-
-
-def markdown_table(rows: Sequence[BaseModel | Mapping[str, Any]], columns: tuple[str, ...]) -> str:
-    """A GitHub-flavoured markdown table of ``rows`` (result rows, or plain mappings).
-
-    >>> print(markdown_table([{"a": 1, "b": 0.5, "c": 0.00681}], ("a", "b", "c")))
-    | a | b | c |
-    |---|---|---|
-    | 1 | 0.500 | 0.00681 |
-    """
-    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
-    for row in rows:
-        values = row.model_dump() if isinstance(row, BaseModel) else row
-        lines.append("| " + " | ".join(_cell(values.get(c, "")) for c in columns) + " |")
-    return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -288,10 +267,11 @@ def write_report(
         "",
         *comparison_lines(results.table4, results.ttm),
         "",
+        *survival_lines(results),
         "## Table 5 — prevention (guarded runs, same seeds and ramps)",
         "",
-        markdown_table(results.table5, T5_COLUMNS),
-        "",
+        *prevention_lines(results),
+        *survivor_lines(results),
         *_outcome_lines(results.score_by_outcome),
     ]
     for name in plots:

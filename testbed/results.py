@@ -10,6 +10,13 @@ memory and one read back from its file are equal.
 ...                     precision=float("nan"), auc_prc_frames=0.9)
 >>> row.precision is None, '"precision":null' in row.model_dump_json()
 (True, True)
+
+An approach is an open label (the paper's baselines, a single signal, or a guard spec):
+
+>>> SurvivalRow(approach="guard:deepguard-aware", ads="dave2", detector="", anomaly="all",
+...             threshold=0.5, auc_prc=0.8, precision=0.5, tpr=1.0, fpr=0.1, tp=2, fp=2,
+...             tn=18, fn=0, failing_runs=2, survivor_runs=3, nominal_runs=1).approach
+'guard:deepguard-aware'
 """
 
 from __future__ import annotations
@@ -18,17 +25,22 @@ import math
 import os
 import platform
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict
+from pydantic import BaseModel, BeforeValidator, ConfigDict, StringConstraints, model_validator
 
 from .config import CampaignConfig
 from .deeproad import FEATURES as DEEPROAD_FEATURES
 from .metrics import WindowProtocol
 from .names import ModelName
 
-#: The approaches of Table 4, scored side by side on the same recorded frames.
-Approach = Literal["DeepGuard", "SelfOracle", "DeepRoad"]
+#: The paper's approaches of Table 4, scored side by side on the same recorded frames.
+PAPER_APPROACHES: tuple[str, ...] = ("DeepGuard", "SelfOracle", "DeepRoad")
+
+#: Who made a prediction row: one of :data:`PAPER_APPROACHES`, a single signal (``"cte"``,
+#: ``"drift_rate"``, ``"time_to_line_crossing"``, ``"heading_error"``,
+#: ``"steering_oscillation"``, ``"mc_dropout"``, ...) or a guard spec (``"guard:<spec name>"``).
+Approach = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9_:.+-]+$")]
 
 #: The packages whose versions a results file records.
 VERSIONED = ("deepguard-rt", "torch", "gymnasium", "numpy", "statsmodels", "scikit-learn")
@@ -78,8 +90,54 @@ class TTMRow(_Row):
     tpr: Rate
 
 
+class SurvivalRow(_Row):
+    """Survival-aware prediction: one approach on one ADS × detector (``""``: none) and one
+    anomaly (``"all"`` or a label such as ``"fog@1"``). Positives: the anomaly windows before
+    the misbehaviours of the failing runs; negatives: the normal windows of the nominal runs
+    *and* of the anomalous runs the ADS survived."""
+
+    approach: Approach
+    ads: ModelName
+    detector: str
+    anomaly: str
+    threshold: float
+    auc_prc: Rate
+    precision: Rate
+    tpr: Rate
+    fpr: Rate
+    tp: int
+    fp: int
+    tn: int
+    fn: int
+    failing_runs: int
+    survivor_runs: int
+    nominal_runs: int
+
+
+class SurvivorRow(_Row):
+    """How a survivor of a finite run is decided, per ADS × anomaly label: how long the runs
+    stayed at the final intensity, and how late after reaching it the failing runs failed.
+    ``stable``: the exposure is at least twice the latest such onset (or no run failed after
+    full intensity), so a run that survived the whole exposure would most likely keep
+    surviving."""
+
+    ads: ModelName
+    anomaly: str
+    runs: int
+    survived: int
+    exposure_steps: int
+    onsets_after_full: int
+    latest_onset_after_full: int | None
+    stable: bool
+
+
 class PreventionRow(_Row):
-    """Table 5: one ADS guarded by one detector's monitor against the same runs unguarded."""
+    """Table 5: one ADS guarded by one guard spec (and detector) against the same runs
+    unguarded, over all anomalies (``anomaly="all"``) or one anomaly label.
+
+    The columns added with guard specs default to "not recorded" so that a results file of
+    an earlier version still loads (its rows have ``spec=""``).
+    """
 
     ads: ModelName
     detector: str
@@ -93,6 +151,24 @@ class PreventionRow(_Row):
     nominal_km: float
     needless_edit_pct: Rate
     edits_without_cause: int
+    spec: str = ""
+    anomaly: str = "all"
+    prevented_of_all_pct: Rate = None
+    survivors: int | None = None
+    near_miss_survivors: int | None = None
+    needless_stop_pct: Rate = None
+    needless_stop_clear_pct: Rate = None
+    nominal_warnings_per_km: Rate = None
+    nominal_edits_per_km: Rate = None
+    autonomous_distance_share: Rate = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _edits_are_interventions(cls, data: Any) -> Any:
+        # an earlier results file names the nominal edit episodes "interventions" only
+        if isinstance(data, dict) and "nominal_edits_per_km" not in data:
+            data = {**data, "nominal_edits_per_km": data.get("nominal_interventions_per_km")}
+        return data
 
 
 class OutcomeRow(_Row):
@@ -124,6 +200,7 @@ class Meta(_Row):
     machine: str
     versions: dict[str, str]
     deeproad_features: str
+    near_miss_cte: float | None = None
 
 
 class CampaignResults(_Row):
@@ -134,6 +211,8 @@ class CampaignResults(_Row):
     ttm: tuple[TTMRow, ...]
     score_by_outcome: tuple[OutcomeRow, ...]
     meta: Meta
+    survival: tuple[SurvivalRow, ...] = ()
+    survivors: tuple[SurvivorRow, ...] = ()
 
     def write(self, path: str | os.PathLike[str]) -> Path:
         """Write the results as JSON to ``path``; returns it."""
@@ -148,8 +227,9 @@ class CampaignResults(_Row):
         return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
 
 
-def campaign_meta(cfg: CampaignConfig, seconds: float) -> Meta:
-    """The :class:`Meta` of a campaign ``cfg`` that took ``seconds``.
+def campaign_meta(cfg: CampaignConfig, seconds: float, near_miss_cte: float | None = None) -> Meta:
+    """The :class:`Meta` of a campaign ``cfg`` that took ``seconds``; ``near_miss_cte``: the
+    |cross-track error| (m) from which a survivor counts as a near miss in Table 5.
 
     >>> meta = campaign_meta(CampaignConfig(name="mini"), 1.5)
     >>> meta.campaign, meta.anomalies, meta.fps
@@ -175,4 +255,5 @@ def campaign_meta(cfg: CampaignConfig, seconds: float) -> Meta:
         machine=f"{platform.machine()}, {os.cpu_count()} CPUs",
         versions={n: installed(n) for n in VERSIONED},
         deeproad_features=DEEPROAD_FEATURES,
+        near_miss_cte=near_miss_cte,
     )

@@ -38,33 +38,38 @@ def run_key(prefix: str, setting: AnomalySetting | None, track: int) -> str:
 
 def run_set(cfg: CampaignConfig, prefix: str) -> list[RecordedRun]:
     """The runs of ``cfg.runs`` under ``prefix`` (``unguarded/<ads>``,
-    ``guarded/<ads>/<detector>``), in order.
+    ``guarded/<ads>/<guard>/<detector>``), in order.
 
     >>> from deepguard.testbed.config import quick_demo_config
-    >>> [r.key for r in run_set(quick_demo_config(), "guarded/dave2/vae")]
-    ['guarded/dave2/vae/nominal/track1000', 'guarded/dave2/vae/fog@1/track1000']
+    >>> [r.key for r in run_set(quick_demo_config(), "unguarded/dave2")]
+    ['unguarded/dave2/nominal/track1000', 'unguarded/dave2/fog@1/track1000']
     """
     return [RecordedRun(s, track, run_key(prefix, s, track)) for s, track in cfg.runs]
 
 
 class DriveCell(NamedTuple):
     """One driving cell of a campaign, the unit of work of its executors: the ADS, the
-    detector whose monitor guards the run (``""``: unguarded), the anomaly (None: nominal) and
-    the track.
+    detector whose monitor guards the run (``""``: unguarded), the anomaly (None: nominal), the
+    track and the guard (its spec's name).
 
-    >>> DriveCell("dave2", "vae", None, 1000).key
-    'guarded/dave2/vae/nominal/track1000'
+    >>> DriveCell("dave2", "vae", None, 1000, "deepguard-aware").key
+    'guarded/dave2/deepguard-aware/vae/nominal/track1000'
     """
 
     ads: str
     detector: str
     setting: AnomalySetting | None
     track: int
+    guard: str = ""
 
     @property
     def prefix(self) -> str:
         """The run set of the cell."""
-        return f"guarded/{self.ads}/{self.detector}" if self.detector else f"unguarded/{self.ads}"
+        return (
+            guarded_prefix(self.ads, self.guard, self.detector)
+            if self.detector
+            else (f"unguarded/{self.ads}")
+        )
 
     @property
     def key(self) -> str:
@@ -77,39 +82,60 @@ class DriveCell(NamedTuple):
         return RecordedRun(self.setting, self.track, self.key)
 
 
-def campaign_cells(cfg: CampaignConfig) -> list[DriveCell]:
+def guarded_prefix(ads: str, guard: str, detector: str) -> str:
+    """The run set of ``ads`` guarded by ``guard`` (a spec name) with ``detector``'s monitor.
+
+    >>> guarded_prefix("dave2", "deepguard-calibrated", "vae")
+    'guarded/dave2/deepguard-calibrated/vae'
+    """
+    return f"guarded/{ads}/{guard}/{detector}"
+
+
+def campaign_cells(cfg: CampaignConfig, guards: tuple[str, ...] | None = None) -> list[DriveCell]:
     """Every driving cell of a campaign: per ADS its unguarded runs, then its runs guarded by
-    each detector of :attr:`~.config.CampaignConfig.guarded_by`. The cells are independent:
-    a guarded run needs the monitor, not the unguarded run.
+    each guard (spec names; default: those of ``cfg.guard_refs``) with each detector of
+    :attr:`~.config.CampaignConfig.guarded_by`. The cells are independent: a guarded run needs
+    the monitors, not the unguarded run.
 
     >>> from deepguard.testbed.config import quick_demo_config
     >>> [c.key for c in campaign_cells(quick_demo_config())][1:3]
-    ['unguarded/dave2/fog@1/track1000', 'guarded/dave2/vae/nominal/track1000']
+    ['unguarded/dave2/fog@1/track1000', 'guarded/dave2/deepguard-calibrated/vae/nominal/track1000']
     """
-    return [
-        DriveCell(ads, detector, setting, track)
-        for ads in cfg.ads
-        for detector in ("", *cfg.guarded_by)
-        for setting, track in cfg.runs
-    ]
+    if guards is None:
+        from .guards import load_guards
+
+        guards = tuple(load_guards(cfg.guard_refs))
+    unguarded = [DriveCell(ads, "", s, t) for ads in cfg.ads for s, t in cfg.runs]
+    cells: list[DriveCell] = []
+    for ads in cfg.ads:
+        cells += [c for c in unguarded if c.ads == ads]
+        cells += [
+            DriveCell(ads, detector, setting, track, guard)
+            for guard in guards
+            for detector in cfg.guarded_by
+            for setting, track in cfg.runs
+        ]
+    return cells
 
 
 @dataclass
 class CellRunner:
     """Drives cells with one process's artifacts: the ADS drivers by name, the guarding
-    monitors by detector and the compiled spec. Each guarded cell gets an enforcer of its own;
-    the drivers and monitors are reset at the start of every run (:func:`~.loop.drive`), so a
-    cell's result depends only on the cell, not on what the process drove before."""
+    monitors by detector, the guards by spec name (:class:`~.guards.GuardPlan`) and each ADS's
+    calibrated signal monitors (by ADS, then signal name). Each guarded cell gets an enforcer of
+    its own; the drivers and monitors are reset at the start of every run (:func:`~.loop.drive`),
+    so a cell's result depends only on the cell, not on what the process drove before."""
 
     cfg: CampaignConfig
     store: CellStore
     drivers: dict[str, Any]
     monitors: dict[str, Any]
-    automaton: Any
+    guards: dict[str, Any]
+    signals: dict[str, dict[str, Any]]
 
     def run(self, cell: DriveCell) -> dict[str, Any]:
         """Drive ``cell`` into the store (unless done); its summary."""
-        from deepguard.enforcer import Enforcer
+        from .guards import guard_parts
 
         driver = self.drivers[cell.ads]
         if not cell.detector:
@@ -117,14 +143,18 @@ class CellRunner:
                 self.store, cell.run, self.cfg, ads=cell.ads, driver=driver, save_frames=True
             )
         monitor = self.monitors[cell.detector]
+        parts = guard_parts(
+            self.guards[cell.guard], monitor, self.signals.get(cell.ads, {}), self.cfg.spec
+        )
         return drive_cell(
             self.store,
             cell.run,
             self.cfg,
             ads=cell.ads,
             driver=driver,
-            monitor=monitor,
-            enforcer=Enforcer(self.automaton, bands=monitor.bands),
+            monitor=parts.monitor,
+            enforcer=parts.enforcer,
+            vehicle_signals=parts.vehicle_signals,
             detector=cell.detector,
             threshold=monitor.bands.cuts[0],  # DeepGuard's Table 4 threshold for this detector
         )
@@ -142,6 +172,7 @@ def drive_cell(
     save_frames: bool = False,
     detector: str = "",
     threshold: float | None = None,
+    vehicle_signals: Any = None,
 ) -> dict[str, Any]:
     """Drive one run (guarded when ``monitor`` is given) into its cell; its summary."""
     from .anomalies import AnomalyConfig, Ramp
@@ -170,7 +201,14 @@ def drive_cell(
     )
     store.start(run.key)
     log = store.path(run.key) / "run.csv"
-    result = drive(config, driver, monitor=monitor, enforcer=enforcer, log=log)
+    result = drive(
+        config,
+        driver,
+        monitor=monitor,
+        enforcer=enforcer,
+        log=log,
+        vehicle_signals=vehicle_signals,
+    )
     summary = {
         "misbehaviours": [m.step for m in result.misbehaviours],
         "crashes": result.crashes,

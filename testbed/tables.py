@@ -1,8 +1,11 @@
 """The campaign's tables from recorded runs: Table 4 (prediction, window protocol) with its
-time-to-misbehaviour curve, Table 5 (prevention, paired unguarded/guarded runs), DeepGuard's
-score by run outcome, and the check that no command was edited without cause.
+time-to-misbehaviour curve, the survival-aware prediction rows (the anomalous runs the ADS
+survives give negatives too) and the survivor rule, Table 5 (prevention, paired
+unguarded/guarded runs; :mod:`.prevention`), DeepGuard's score by run outcome, and the check
+that no command was edited without cause.
 
-Logs are the columns of a run log (:func:`deepguard.testbed.recording.read_run`).
+Scores and misbehaviour flags are per-frame arrays by cell key; logs are the columns of a run
+log (:func:`deepguard.testbed.recording.read_run`).
 
 >>> log = {"state": np.array(["NOMINAL", "L1.r0"]), "band": np.array(["N", "B1"]),
 ...        "intervened": np.array([0, 1]), "mode": np.array(["auto", "auto"])}
@@ -16,15 +19,28 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .config import CampaignConfig
 from .metrics import RunTrace, WindowProtocol, evaluate, frame_metrics, ttm_curve
-from .results import Approach, OutcomeRow, PredictionRow, PreventionRow, TTMRow
+from .prevention import (
+    Log,
+    edits_without_cause,
+    guard_stops,
+    prevention_row,
+    prevention_rows_per_anomaly,
+)
+from .results import Approach, OutcomeRow, PredictionRow, SurvivalRow, SurvivorRow, TTMRow
 from .runs import RecordedRun
 
-Log = Mapping[str, np.ndarray]
-
-#: A run-log band that is no alarm (``nan``/empty: no verdict that step).
-_QUIET_BANDS = ("N", "nan", "")
+__all__ = [
+    "Log",
+    "edits_without_cause",
+    "guard_stops",
+    "prediction_rows",
+    "prevention_row",
+    "prevention_rows_per_anomaly",
+    "score_by_outcome",
+    "survival_rows",
+    "survivor_rows",
+]
 
 
 def prediction_rows(
@@ -109,105 +125,113 @@ def score_by_outcome(
     return rows
 
 
-def edits_without_cause(log: Log, recover_after: int) -> int:
-    """Steps whose command was edited although no non-nominal verdict came since the last
-    NOMINAL state (for L1/L2: within ``recover_after`` steps). Must be 0."""
-    bad = 0
-    last_alarm = -(10**9)
-    since_nominal_alarm = False
-    for i in range(len(log["state"])):
-        state = str(log["state"][i])
-        band = str(log["band"][i])
-        if band not in _QUIET_BANDS:
-            last_alarm, since_nominal_alarm = i, True
-        if state == "NOMINAL":
-            since_nominal_alarm = False
-        if int(log["intervened"][i]) and str(log["mode"][i]) != "manual":
-            latched = state in ("L3", "DISENGAGED")
-            if not since_nominal_alarm and band in _QUIET_BANDS:
-                bad += 1
-            elif not latched and i - last_alarm > recover_after:
-                bad += 1
-    return bad
+def _labels(runs: Sequence[RecordedRun]) -> list[str]:
+    """The anomaly labels of ``runs``, in the order they first appear (the campaign's)."""
+    return list(dict.fromkeys(r.setting.label for r in runs if r.setting))
 
 
-def _pct(a: int, b: int) -> float:
-    return 100.0 * a / b if b else float("nan")
+def _failed(flags: np.ndarray) -> bool:
+    return bool(np.any(np.asarray(flags, bool)))
 
 
-def _distance_km(log: Log, fps: float) -> float:
-    return float(np.nansum(np.asarray(log["speed"], float)) / fps / 1000.0)
-
-
-def _episodes(flags: np.ndarray) -> int:
-    flags = np.asarray(flags, bool)
-    return int(np.sum(flags & ~np.concatenate([[False], flags[:-1]])))
-
-
-def _prevention_counts(
-    unguarded: Sequence[Log], guarded: Sequence[Log], predicted: Sequence[bool], half: int
-) -> dict[str, int]:
-    """Misbehaviours of the unguarded runs and what the paired guarded runs made of them."""
-    n = dict.fromkeys(("events", "predicted", "prevented", "on_road", "handover"), 0)
-    n.update(survived=0, needless=0)
-    for u_log, g_log, pred in zip(unguarded, guarded, predicted):
-        u_onsets = np.flatnonzero(np.asarray(u_log["misbehaviour"], int))
-        g_onsets = np.flatnonzero(np.asarray(g_log["misbehaviour"], int))
-        modes = np.asarray(g_log["mode"]).astype(str)
-        if len(u_onsets) == 0:
-            n["survived"] += 1
-            n["needless"] += bool(np.any(np.asarray(g_log["level"], int) >= 2))
-            continue
-        for m in u_onsets:
-            n["events"] += 1
-            if not pred:
-                continue
-            n["predicted"] += 1
-            lo, hi = max(0, m - half), m + half
-            if np.any((g_onsets >= lo) & (g_onsets <= hi)):
-                continue
-            n["prevented"] += 1
-            handed_over = np.any(np.isin(modes[lo : hi + 1], ("disengaged", "manual")))
-            n["handover" if handed_over else "on_road"] += 1
-    return n
-
-
-def prevention_row(
-    cfg: CampaignConfig,
+def survival_rows(
+    approach: Approach,
     ads: str,
     detector: str,
-    unguarded: Sequence[Log],
-    guarded: Sequence[Log],
-    nominal_guarded: Sequence[Log],
-    predicted: Sequence[bool],
-    recover_after: int,
-) -> PreventionRow:
-    """Table 5 for one ADS × detector from paired unguarded / guarded runs.
+    runs: Sequence[RecordedRun],
+    scores: Mapping[str, np.ndarray],
+    flags: Mapping[str, np.ndarray],
+    threshold: float,
+    protocol: WindowProtocol,
+) -> list[SurvivalRow]:
+    """Survival-aware prediction of one approach whose per-frame ``scores`` (by cell key) are
+    compared with ``threshold``: positives are the anomaly windows before each misbehaviour of
+    the anomalous runs that misbehave; negatives are the normal windows of the nominal runs
+    *and* of the anomalous runs the ADS survives (no misbehaviour flag at all), with the window
+    protocol of :func:`~.metrics.evaluate`. One row over all anomalies (``anomaly="all"``),
+    then one per anomaly label (its failing and surviving runs, and every nominal run).
 
-    A misbehaviour of the unguarded run (at step m) counts as prevented when the guarded run
-    has none within the anomaly window around m; it was prevented *by hand-over* when the
-    guarded run stopped and handed over (DISENGAGED/MANUAL) in that stretch, *on the road*
-    otherwise. Needless edits: anomalous runs that the unguarded ADS survived but where the
-    guarded car was slowed or stopped (level ≥ 2). ``predicted``: whether DeepGuard's score
-    crossed θ in each unguarded run.
+    >>> from deepguard.testbed.config import AnomalySetting
+    >>> fog = AnomalySetting(kind="fog")
+    >>> runs = [RecordedRun(fog, 1, "fails"), RecordedRun(fog, 2, "copes"),
+    ...         RecordedRun(None, 1, "nominal")]
+    >>> crash = np.zeros(40, bool); crash[30] = True
+    >>> flags = {"fails": crash, "copes": np.zeros(40, bool), "nominal": np.zeros(40, bool)}
+    >>> scores = {"fails": np.full(40, 0.9), "copes": np.full(40, 0.9),
+    ...           "nominal": np.zeros(40)}
+    >>> p = WindowProtocol(fps=10, reaction_seconds=0.5, anomaly_seconds=1, normal_seconds=1)
+    >>> row = survival_rows("DeepGuard", "dave2", "vae", runs, scores, flags, 0.5, p)[0]
+    >>> row.anomaly, (row.tp, row.fp, row.tn, row.fn), row.precision
+    ('all', (1, 1, 4, 0), 0.5)
     """
-    half = cfg.protocol.frames(cfg.protocol.anomaly_seconds)
-    n = _prevention_counts(unguarded, guarded, predicted, half)
-    uncaused = sum(edits_without_cause(log, recover_after) for log in guarded)
-    km = sum(_distance_km(log, cfg.protocol.fps) for log in nominal_guarded)
-    interventions = sum(_episodes(np.asarray(log["intervened"], int)) for log in nominal_guarded)
-    uncaused += sum(edits_without_cause(log, recover_after) for log in nominal_guarded)
-    return PreventionRow(
-        ads=ads,
-        detector=detector,
-        misbehaviours=n["events"],
-        predicted_pct=_pct(n["predicted"], n["events"]),
-        prevented_pct=_pct(n["prevented"], n["predicted"]),
-        prevented_on_road_pct=_pct(n["on_road"], n["predicted"]),
-        prevented_by_handover_pct=_pct(n["handover"], n["predicted"]),
-        not_prevented_pct=_pct(n["predicted"] - n["prevented"], n["predicted"]),
-        nominal_interventions_per_km=interventions / km if km else float("nan"),
-        nominal_km=km,
-        needless_edit_pct=_pct(n["needless"], n["survived"]),
-        edits_without_cause=uncaused,
-    )
+    who = {"approach": approach, "ads": ads, "detector": detector, "threshold": threshold}
+    nominal = [r for r in runs if not r.setting]
+    groups = {"all": [r for r in runs if r.setting]}
+    groups.update({label: [r for r in groups["all"] if r.setting.label == label]
+                   for label in _labels(runs)})  # fmt: skip
+
+    def traces(chosen: Sequence[RecordedRun]) -> list[RunTrace]:
+        return [RunTrace(scores[r.key], flags[r.key]) for r in chosen]
+
+    rows = []
+    for anomaly, anomalous in groups.items():
+        failing = traces([r for r in anomalous if _failed(flags[r.key])])
+        survivors = traces([r for r in anomalous if not _failed(flags[r.key])])
+        m = evaluate(failing, survivors + traces(nominal), threshold, protocol)
+        rows.append(
+            SurvivalRow(
+                **who, anomaly=anomaly, auc_prc=m.auc_prc, precision=m.precision, tpr=m.tpr,
+                fpr=m.fpr, tp=m.tp, fp=m.fp, tn=m.tn, fn=m.fn, failing_runs=len(failing),
+                survivor_runs=len(survivors), nominal_runs=len(nominal),
+            )
+        )  # fmt: skip
+    return rows
+
+
+def survivor_rows(
+    ads: str,
+    runs: Sequence[RecordedRun],
+    flags: Mapping[str, np.ndarray],
+    ramp_start: int,
+    ramp_steps: int,
+    steps: int,
+) -> list[SurvivorRow]:
+    """How a survivor of a finite run is decided, per anomaly label of ``runs``: the ramp
+    reaches full intensity at step ``ramp_start + ramp_steps``, so a run of ``steps`` steps is
+    exposed to it for ``exposure_steps = steps - ramp_start - ramp_steps``; of the failing
+    runs, those whose first misbehaviour came at full intensity say how long the ADS may
+    cope before failing (``latest_onset_after_full``: the longest). A survivor is taken to be
+    one (``stable``) when the exposure is at least twice that, or when no run failed at full
+    intensity.
+
+    >>> from deepguard.testbed.config import AnomalySetting
+    >>> fog = AnomalySetting(kind="fog")
+    >>> runs = [RecordedRun(fog, 1, "a"), RecordedRun(fog, 2, "b"), RecordedRun(None, 1, "n")]
+    >>> late = np.zeros(600, bool); late[450] = True
+    >>> flags = {"a": late, "b": np.zeros(600, bool), "n": np.zeros(600, bool)}
+    >>> row, = survivor_rows("dave2", runs, flags, ramp_start=100, ramp_steps=300, steps=600)
+    >>> row.survived, row.exposure_steps, row.latest_onset_after_full, row.stable
+    (1, 200, 50, True)
+    """
+    full = ramp_start + ramp_steps
+    exposure = max(0, steps - full)
+    rows = []
+    for label in _labels(runs):
+        keys = [r.key for r in runs if r.setting and r.setting.label == label]
+        firsts = [int(np.flatnonzero(np.asarray(flags[k], bool))[0]) for k in keys
+                  if _failed(flags[k])]  # fmt: skip
+        after = [first - full for first in firsts if first >= full]
+        latest = max(after) if after else None
+        rows.append(
+            SurvivorRow(
+                ads=ads,
+                anomaly=label,
+                runs=len(keys),
+                survived=len(keys) - len(firsts),
+                exposure_steps=exposure,
+                onsets_after_full=len(after),
+                latest_onset_after_full=latest,
+                stable=latest is None or exposure >= 2 * latest,
+            )
+        )
+    return rows

@@ -42,7 +42,15 @@ def log(
         "band": np.asarray(band if band is not None else ["N"] * n),
         "intervened": np.asarray(intervened if intervened is not None else [0] * n),
         "speed": np.full(n, speed),
+        "cte": np.zeros(n),
+        "handover": np.zeros(n, int),
+        "warning": np.zeros(n, int),
+        "edited_brake": np.zeros(n),
     }
+
+
+#: What every Table 5 row of these tests is computed with (no near miss, no stop at speed 10).
+GUARD = {"spec": "deepguard-calibrated", "near_miss_cte": 2.0, "stop_speed": 0.5}
 
 
 def test_campaign_yaml_errors_name_field_and_line(tmp_path: Path) -> None:
@@ -110,6 +118,7 @@ def test_prevention_accounting_on_hand_made_runs() -> None:
         nominal,
         predicted=[True, True, False],
         recover_after=25,
+        **GUARD,
     )
     assert row.misbehaviours == 2
     assert row.predicted_pct == 100.0
@@ -125,7 +134,7 @@ def test_prevention_accounting_on_hand_made_runs() -> None:
 def test_rates_without_cases_are_null_not_nan() -> None:
     """No misbehaviour to predict and no nominal run: the rates are undefined (null in JSON)."""
     quiet = [log(50)]
-    row = prevention_row(CampaignConfig(), "dave2", "vae", quiet, quiet, [], [False], 25)
+    row = prevention_row(CampaignConfig(), "dave2", "vae", quiet, quiet, [], [False], 25, **GUARD)
     assert row.misbehaviours == 0 and row.predicted_pct is None
     assert row.nominal_interventions_per_km is None and row.needless_edit_pct == 0.0
     assert json.loads(row.model_dump_json())["prevented_pct"] is None
@@ -197,7 +206,9 @@ def test_results_file_is_validated_by_the_model(tmp_path: Path) -> None:
     path = _results().write(tmp_path / "results.json")
     assert CampaignResults.read(path) == _results()
     data = json.loads(path.read_text())
-    assert list(data) == ["table4", "table5", "ttm", "score_by_outcome", "meta"]
+    assert list(data) == [
+        "table4", "table5", "ttm", "score_by_outcome", "meta", "survival", "survivors"
+    ]  # fmt: skip
     del data["table4"][0]["auc_prc"]
     with pytest.raises(ValidationError, match="table4.0.auc_prc"):
         CampaignResults.model_validate(data)

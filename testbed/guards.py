@@ -1,0 +1,344 @@
+"""The guards a campaign evaluates, named by spec: a shipped spec's name or any YAML file (v1 or
+v2), and the testbed signals a v2 spec's signals are read from.
+
+A v2 spec names its signals; in the testbed each name is one of :data:`TESTBED_SIGNALS`:
+
+* ``novelty`` — the campaign detector's DeepGuard score (the AR-filtered reconstruction error of
+  the camera frame; FAR cut points resolved by the monitor's own Gamma calibration);
+* ``uncertainty`` — the ADS's MC-dropout steering spread (:class:`~deepguard.monitors.uncertainty
+  .MCDropout`, ``UNCERTAINTY_PASSES`` passes);
+* ``cte``, ``drift_rate``, ``tlc``, ``heading``, ``oscillation`` — the vehicle-state stages of
+  :mod:`deepguard.monitors.vehicle` (cross-track error, its rate, time to line crossing, heading
+  error, steering oscillation), read each step from the simulator's localization and odometry
+  exactly as a user's vehicle would feed them (``docs/signals.md``).
+
+Every signal other than ``novelty`` is calibrated on the ADS's *own* nominal driving: unguarded
+nominal runs on the campaign's ``calibration_tracks`` (unseen by the ADS, disjoint from the test
+tracks). No anomaly is seen by any calibration, so every band is chosen without the anomaly it
+is scored on (the campaign's leave-one-anomaly-out rule holds by construction).
+
+>>> plan = load_guard("deepguard-calibrated")
+>>> plan.name, plan.version, plan.frame_signals, plan.vehicle_signals
+('deepguard-calibrated', 1, (), ())
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import TestbedError
+
+#: Testbed signal name -> what it is (the names a v2 spec evaluated here may use).
+TESTBED_SIGNALS: dict[str, str] = {
+    "novelty": "the detector's AR-filtered reconstruction error of the camera frame",
+    "uncertainty": "MC-dropout steering spread of the ADS",
+    "cte": "|cross-track error| (m)",
+    "drift_rate": "lateral drift rate away from the centreline (m/s)",
+    "tlc": "time-to-line-crossing urgency (1/s)",
+    "heading": "|heading error| (rad)",
+    "oscillation": "steering oscillation (sign changes of the steering rate)",
+}
+
+#: The vehicle-state signals and their stage classes (in :mod:`deepguard.monitors.vehicle`).
+VEHICLE_STAGES: dict[str, str] = {
+    "cte": "CrossTrackError",
+    "drift_rate": "DriftRate",
+    "tlc": "TimeToLineCrossing",
+    "heading": "HeadingError",
+    "oscillation": "SteeringOscillation",
+}
+
+#: The signals computed from the camera frame.
+FRAME_SIGNALS = ("novelty", "uncertainty")
+
+#: The actions that stop the car: a level with one of them is a guard *stop*.
+STOPPING_ACTIONS = frozenset({"emergency_brake", "safe_disengagement"})
+
+#: MC-dropout passes of the ``uncertainty`` signal.
+UNCERTAINTY_PASSES = 8
+
+
+@dataclass(frozen=True)
+class GuardPlan:
+    """One guard of a campaign: its spec, compiled automaton and the testbed signals it reads."""
+
+    name: str
+    source: str
+    spec: Any
+    automaton: Any
+    version: int
+    frame_signals: tuple[str, ...]
+    vehicle_signals: tuple[str, ...]
+
+    @property
+    def stop_level(self) -> int:
+        """The lowest level whose actions stop the car (emergency brake or hand-over): a guard
+        *stop* is a decision at or above it."""
+        for i, level in enumerate(_levels(self.spec), start=1):
+            if set(level) & STOPPING_ACTIONS:
+                return i
+        return len(_levels(self.spec)) + 1
+
+
+def _levels(spec: Any) -> list[tuple[str, ...]]:
+    """Each level's action names, lowest first (v1 and v2)."""
+    levels = spec.levels
+    if isinstance(levels, Mapping):
+        levels = list(levels.values())
+    elif not isinstance(levels, Sequence):  # v1: the model of L1, L2, L3
+        levels = [levels.L1, levels.L2, levels.L3]
+    return [tuple(getattr(level, "actions", ())) for level in levels]
+
+
+def guard_source(ref: str) -> Path:
+    """The spec file of a campaign guard: a shipped spec's name or a YAML path.
+
+    >>> guard_source("deepguard").name
+    'deepguard.yaml'
+    """
+    from deepguard.specs import SHIPPED_SPECS, shipped_spec_path
+
+    if ref in SHIPPED_SPECS:
+        return shipped_spec_path(ref)
+    path = Path(ref)
+    if not path.is_file():
+        raise TestbedError(
+            f"guard {ref!r}: no such spec file, and not a shipped spec ({', '.join(SHIPPED_SPECS)})"
+        )
+    return path
+
+
+def load_guard(ref: str) -> GuardPlan:
+    """Load, compile and check the signals of one campaign guard (:class:`TestbedError` for a
+    signal the testbed cannot provide; a :class:`~deepguard.specs.SpecError` for a bad spec)."""
+    from deepguard.enforcer import compile_spec
+    from deepguard.specs import load_spec
+
+    path = guard_source(ref)
+    spec = load_spec(path)
+    version = int(getattr(spec, "spec_version", 1))
+    signals = tuple(getattr(spec, "signals", {}) or ()) if version == 2 else ()
+    unknown = [s for s in signals if s not in TESTBED_SIGNALS]
+    if unknown:
+        known = ", ".join(f"{k} ({v})" for k, v in TESTBED_SIGNALS.items())
+        raise TestbedError(
+            f"guard {spec.name!r} ({path}): unknown signal(s) {unknown}; the "
+            f"testbed provides: {known}"
+        )
+    return GuardPlan(
+        name=spec.name,
+        source=str(path),
+        spec=spec,
+        automaton=compile_spec(spec),
+        version=version,
+        frame_signals=tuple(s for s in signals if s in FRAME_SIGNALS),
+        vehicle_signals=tuple(s for s in signals if s in VEHICLE_STAGES),
+    )
+
+
+def load_guards(refs: Sequence[str]) -> dict[str, GuardPlan]:
+    """The guards of a campaign by name, in order (names must be unique).
+
+    >>> list(load_guards(["deepguard-calibrated", "deepguard"]))
+    ['deepguard-calibrated', 'deepguard-paper']
+    """
+    plans: dict[str, GuardPlan] = {}
+    for ref in refs:
+        plan = load_guard(ref)
+        if plan.name in plans:
+            raise TestbedError(f"two campaign guards are named {plan.name!r}: rename one spec")
+        plans[plan.name] = plan
+    return plans
+
+
+# --------------------------------------------------------------------------- signal monitors
+def vehicle_stage(name: str) -> Any:
+    """A fresh stage of vehicle signal ``name``.
+
+    >>> vehicle_stage("cte").kind
+    'cross_track_error'
+    """
+    from deepguard.monitors import vehicle
+
+    return getattr(vehicle, VEHICLE_STAGES[name])()
+
+
+def uncertainty_stage(driver: Any) -> Any:
+    """The MC-dropout stage of an ADS driver: a copy of its model (the stage switches dropout on
+    while it scores, on the guard's thread, while the ADS drives with the original) and its
+    preprocessing."""
+    from deepguard.monitors.uncertainty import MCDropout
+
+    from .models import preprocess
+
+    model = copy.deepcopy(driver.model)
+    return MCDropout(model, preprocess, passes=UNCERTAINTY_PASSES, seed=0)
+
+
+def readings_of(log: Mapping[str, np.ndarray]) -> list[Any]:
+    """The vehicle readings a guard saw along a recorded run: at step i the state the frame was
+    taken in (the state after step i-1; step 0: its own) with the command issued at step i.
+
+    >>> log = {"cte": np.array([0.1, 0.2]), "heading_error": np.array([0.0, 0.01]),
+    ...        "speed": np.array([5.0, 6.0]), "steering": np.array([0.0, 0.1])}
+    >>> [round(r.cte, 2) for r in readings_of(log)]
+    [0.1, 0.1]
+    """
+    from deepguard.monitors.vehicle import VehicleReading
+
+    from .sim import FPS, ROAD_HALF_WIDTH
+
+    def shifted(column: str) -> np.ndarray:
+        values = np.asarray(log[column], dtype=np.float64)
+        return np.concatenate([values[:1], values[:-1]]) if len(values) else values
+
+    cte, heading, speed = shifted("cte"), shifted("heading_error"), shifted("speed")
+    steering = np.asarray(log["steering"], dtype=np.float64)
+    return [
+        VehicleReading(float(c), float(h), float(v), float(s), 1.0 / FPS, ROAD_HALF_WIDTH)
+        for c, h, v, s in zip(cte, heading, speed, steering)
+    ]
+
+
+def signal_scores(monitor: Any, inputs: Sequence[Any]) -> np.ndarray:
+    """Per-step scores of a signal monitor on a recorded run (fresh state; NaN where a step
+    faulted)."""
+    return np.asarray(monitor.score_batch(inputs).scores, dtype=np.float64)
+
+
+def calibrate_signal_monitor(
+    name: str, stage: Any, nominal_inputs: Sequence[Sequence[Any]], signal: Any
+) -> Any:
+    """A :class:`~deepguard.monitors.signals.SignalMonitor` of ``stage`` whose bands are
+    ``signal``'s (a v2 spec signal), fitted on the scores of nominal runs (one sequence per
+    run, each scored from a fresh state)."""
+    from deepguard.monitors.signals import SignalMonitor
+
+    monitor = SignalMonitor(stage, name=name)
+    scores = np.concatenate([signal_scores(monitor, run) for run in nominal_inputs])
+    monitor.fit_bands(scores[np.isfinite(scores)], signal=signal)
+    return monitor
+
+
+def novelty_monitor(monitor: Any, signal: Any) -> Any:
+    """The detector's monitor re-banded for a v2 ``novelty`` signal: the same detector, a copy
+    of its fitted filter and calibration, ``signal``'s cut points (FAR ones resolved with the
+    monitor's calibration)."""
+    from deepguard.monitors import Monitor
+
+    bands = signal.resolve(monitor.calibration.threshold if monitor.calibration else None)
+    return Monitor(
+        monitor.detector, bands, copy.deepcopy(monitor.filter), calibration=monitor.calibration
+    )
+
+
+@dataclass
+class GuardParts:
+    """What :func:`~deepguard.testbed.loop.drive` takes to run one guard: the frame monitor (a
+    mapping for v2), the enforcer and the vehicle signals."""
+
+    monitor: Any
+    enforcer: Any
+    vehicle_signals: dict[str, Any]
+
+
+def guard_parts(
+    plan: GuardPlan, monitor: Any, calibrated: Mapping[str, Any], paper_spec: str
+) -> GuardParts:
+    """The monitors and a fresh enforcer of ``plan`` for one run. ``monitor``: the detector's
+    DeepGuard monitor (banded by the campaign's paper spec ``paper_spec``); ``calibrated``: the
+    ADS's calibrated signal monitors by signal name (:func:`calibrated_signals`)."""
+    from deepguard.enforcer import Enforcer
+    from deepguard.monitors import Monitor
+
+    if plan.version == 1:
+        mon = monitor
+        if Path(plan.source) != guard_source(paper_spec):  # same detector, filter, calibration
+            mon = Monitor(
+                monitor.detector,
+                plan.spec,
+                copy.deepcopy(monitor.filter),
+                calibration=monitor.calibration,
+            )
+        return GuardParts(mon, Enforcer(plan.automaton, bands=mon.bands), {})
+    frame: dict[str, Any] = {}
+    for name in plan.frame_signals:
+        frame[name] = (
+            novelty_monitor(monitor, plan.spec.signals[name])
+            if name == "novelty"
+            else calibrated[name]
+        )
+    vehicle = {name: calibrated[name] for name in plan.vehicle_signals}
+    bands = {name: m.bands for name, m in {**frame, **vehicle}.items()}
+    return GuardParts(frame, Enforcer(plan.automaton, bands=bands), vehicle)
+
+
+def calibrated_signals(
+    plans: Mapping[str, GuardPlan],
+    nominal_logs: Sequence[Mapping[str, np.ndarray]],
+    nominal_frames: Sequence[np.ndarray],
+    driver: Any,
+) -> dict[str, Any]:
+    """Every non-novelty signal the guards read, calibrated for one ADS on its nominal drives
+    (``nominal_logs``: their run logs; ``nominal_frames``: their frames, for ``uncertainty``).
+    A signal read by two guards must have the same cut points in both."""
+    out: dict[str, Any] = {}
+    seen: dict[str, Any] = {}
+    for plan in plans.values():
+        for name in (*plan.frame_signals, *plan.vehicle_signals):
+            if name == "novelty":
+                continue
+            signal = plan.spec.signals[name]
+            if name in seen:
+                if seen[name] != signal:
+                    raise TestbedError(
+                        f"signal {name!r} has other cut points in guard "
+                        f"{plan.name!r} than in another guard of the campaign"
+                    )
+                continue
+            seen[name] = signal
+            if name in VEHICLE_STAGES:
+                inputs = [readings_of(log) for log in nominal_logs]
+                out[name] = calibrate_signal_monitor(name, vehicle_stage(name), inputs, signal)
+            else:
+                inputs = [list(frames) for frames in nominal_frames]
+                out[name] = calibrate_signal_monitor(
+                    name, uncertainty_stage(driver), inputs, signal
+                )
+    return out
+
+
+def ads_signals(
+    plans: Mapping[str, GuardPlan],
+    ads: str,
+    driver: Any,
+    cfg: Any,
+    cache: Path,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """The calibrated signal monitors the guards read for ``ads`` (none when they read only
+    ``novelty``), from its cached nominal drives (driven first when missing)."""
+    if not any(
+        name != "novelty" for p in plans.values() for name in (*p.frame_signals, *p.vehicle_signals)
+    ):
+        return {}
+    from .artifacts import ensure_nominal_drives
+
+    logs, frames = ensure_nominal_drives(ads, driver, cfg, cache, progress)
+    return calibrated_signals(plans, logs, frames, driver)
+
+
+def guard_path_for_docs(path: str | os.PathLike[str]) -> str:
+    """A spec path as the report shows it (relative to the working directory when inside it)."""
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(Path.cwd()).as_posix()
+    except ValueError:
+        return p.as_posix()

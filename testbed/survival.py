@@ -1,0 +1,151 @@
+"""Survival-aware scoring of a campaign's unguarded runs: every single testbed signal and every
+guard, scored offline on the same recorded runs as the paper's approaches, so that the
+survival-aware table (``results.json`` rows ``survival``) sets them side by side.
+
+* a **single signal** (``cte``, ``tlc``, ``uncertainty``, ...) is scored from the run's log (the
+  vehicle readings the guard saw, :func:`~.guards.readings_of`) or frames, and alarms at its
+  θ(FAR ``threshold_far``), calibrated on the ADS's nominal drives (never on an anomaly);
+* a **guard** is replayed open loop: its enforcer is stepped along the unguarded run with the
+  signals' per-step scores, and its per-step *level* is the score; it alarms at its stop level
+  (emergency brake or hand-over), the decision that matters for needless stops.
+
+>>> import numpy as np
+>>> from deepguard.testbed.guards import load_guard
+>>> from deepguard.enforcer import Enforcer
+>>> plan = load_guard("deepguard")
+>>> enforcer = Enforcer(plan.automaton, bands=plan.spec.bands.resolve())
+>>> log = {"steering": np.zeros(3), "throttle": np.full(3, .5), "brake": np.zeros(3),
+...        "speed": np.full(3, 10.0)}
+>>> replay_levels(plan, enforcer, {"novelty": np.array([0.0, 0.5, 0.5])}, log).tolist()
+[0.0, 3.0, 3.0]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .guards import (
+    VEHICLE_STAGES,
+    GuardPlan,
+    calibrate_signal_monitor,
+    readings_of,
+    signal_scores,
+    uncertainty_stage,
+    vehicle_stage,
+)
+
+if TYPE_CHECKING:
+    from .runs import RecordedRun
+
+
+def alone_monitors(
+    names: tuple[str, ...],
+    far: float,
+    nominal_logs: list[Mapping[str, np.ndarray]],
+    nominal_frames: list[np.ndarray],
+    driver: Any,
+) -> dict[str, Any]:
+    """Each signal of ``names`` as a one-cut monitor at θ(``far``), calibrated on the ADS's
+    nominal drives: what the survival table scores each signal alone with."""
+    from deepguard.specs.v2 import Signal
+
+    import warnings
+
+    from deepguard.specs import CalibrationError
+
+    one_cut = Signal(scale="far", cuts={"B1": far})
+    monitors = {}
+    for name in names:
+        if name in VEHICLE_STAGES:
+            stage, inputs = vehicle_stage(name), [readings_of(log) for log in nominal_logs]
+        else:
+            stage, inputs = uncertainty_stage(driver), [list(f) for f in nominal_frames]
+        try:
+            monitors[name] = calibrate_signal_monitor(name, stage, inputs, one_cut)
+        except CalibrationError as exc:  # e.g. a constant signal: it cannot be scored alone
+            warnings.warn(f"signal {name} left out of the survival table: {exc}", stacklevel=2)
+    return monitors
+
+
+def run_signal_scores(
+    name: str, monitor: Any, log: Mapping[str, np.ndarray], frames: Any = None
+) -> np.ndarray:
+    """Per-step scores of signal ``name`` along one recorded run (``frames`` for a frame
+    signal)."""
+    if name in VEHICLE_STAGES:
+        return signal_scores(monitor, readings_of(log))
+    return signal_scores(monitor, list(frames))
+
+
+def _previous(values: np.ndarray) -> np.ndarray:
+    return np.concatenate([values[:1], values[:-1]]) if len(values) else values
+
+
+def replay_levels(
+    plan: GuardPlan,
+    enforcer: Any,
+    scores: Mapping[str, np.ndarray],
+    log: Mapping[str, np.ndarray],
+) -> np.ndarray:
+    """The level ``plan``'s ``enforcer`` (reset first; banded as in the guarded runs, e.g.
+    :func:`~.guards.guard_parts`) takes at every step of a recorded (unguarded) run, stepped
+    open loop with the signals' per-step ``scores`` (``novelty`` alone for a v1 guard), the
+    run's commands and the speed the frame was taken at. A NaN score is a fault (fail-safe)."""
+    enforcer.reset()
+    names = tuple(plan.spec.signals) if plan.version == 2 else ("novelty",)
+    columns = [np.asarray(scores[n], dtype=np.float64) for n in names]
+    steer, throttle, brake = (
+        np.asarray(log[c], dtype=np.float64) for c in ("steering", "throttle", "brake")
+    )
+    speed = _previous(np.asarray(log["speed"], dtype=np.float64))
+    levels = np.zeros(len(steer), dtype=np.float64)
+    for i in range(len(steer)):
+        values = [float(c[i]) for c in columns]
+        verdict: Any = values[0] if plan.version == 1 else dict(zip(names, values))
+        command = (float(steer[i]), float(throttle[i]), float(brake[i]))
+        levels[i] = enforcer.step(verdict, command, float(speed[i])).level
+    return levels
+
+
+def score_signals(
+    store: Any,
+    ads: str,
+    runs: Sequence[RecordedRun],
+    logs: Mapping[str, Mapping[str, np.ndarray]],
+    monitors: Mapping[str, Any],
+) -> dict[str, dict[str, np.ndarray]]:
+    """Each signal monitor's per-step scores along each recorded run, by signal then cell key;
+    frame signals are scored on the run's recorded frames and cached as error cells."""
+    from .runs import errors_cell
+
+    scores: dict[str, dict[str, np.ndarray]] = {}
+    for name, mon in monitors.items():
+        if name in VEHICLE_STAGES:
+            scores[name] = {r.key: run_signal_scores(name, mon, logs[r.key]) for r in runs}
+            continue
+
+        def scorer(frames: Any, mon: Any = mon, name: str = name) -> np.ndarray:
+            return run_signal_scores(name, mon, {}, frames)
+
+        scores[name] = {
+            r.key: errors_cell(store, f"errors/{ads}/{name}/{r.key}", r, scorer) for r in runs
+        }
+    return scores
+
+
+def replay_runs(
+    plan: GuardPlan,
+    enforcer: Any,
+    runs: Sequence[RecordedRun],
+    logs: Mapping[str, Mapping[str, np.ndarray]],
+    scores: Mapping[str, Mapping[str, np.ndarray]],
+) -> dict[str, np.ndarray]:
+    """:func:`replay_levels` along each run (``scores``: by signal, then cell key)."""
+    names = tuple(plan.spec.signals) if plan.version == 2 else ("novelty",)
+    return {
+        r.key: replay_levels(plan, enforcer, {n: scores[n][r.key] for n in names}, logs[r.key])
+        for r in runs
+    }

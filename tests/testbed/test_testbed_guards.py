@@ -1,0 +1,187 @@
+"""Campaign guards named by spec (shipped names, YAML paths), the testbed's signal names, the
+vehicle readings a guard sees along a recorded run, the open-loop replay of a guard, and the
+closed loop with a multi-signal guard; plus the design property of the shipped combined guard:
+novelty alone never stops the car."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from deepguard.enforcer import Enforcer
+from deepguard.specs import Verdict
+from deepguard.testbed.config import load_campaign
+from deepguard.testbed.errors import TestbedError
+from deepguard.testbed.guards import (
+    TESTBED_SIGNALS,
+    calibrate_signal_monitor,
+    load_guard,
+    load_guards,
+    readings_of,
+    vehicle_stage,
+)
+from deepguard.testbed.runs import campaign_cells
+from deepguard.testbed.survival import replay_levels
+
+AWARE = "deepguard-aware"
+
+
+def test_the_shipped_combined_guard_reads_novelty_from_frames_and_drift_from_the_vehicle():
+    plan = load_guard(AWARE)
+    assert plan.version == 2
+    assert plan.frame_signals == ("novelty",)
+    assert plan.vehicle_signals == ("cte", "tlc")
+    assert plan.stop_level == 3
+
+
+def test_novelty_alone_never_demands_a_stop_in_the_combined_guard():
+    """Exhaustively over the automaton: from every state below the stop level, no symbol whose
+    drift signals are nominal and unfaulted leads to the stop level, whatever novelty says."""
+    plan = load_guard(AWARE)
+    a = plan.automaton
+    table = a.table
+    cte, tlc = a.signals.index("cte"), a.signals.index("tlc")
+    checked = 0
+    for s, state in enumerate(a.states):
+        if state.level >= plan.stop_level or state.mode != "auto":
+            continue
+        for i, sym in enumerate(a.alphabet):
+            calm_drift = sym.bands[cte] == 0 and sym.bands[tlc] == 0
+            if not calm_drift or any(sym.faults) or sym.human != "none":
+                continue
+            checked += 1
+            assert a.states[table.next_state[s][i]].level < plan.stop_level, (
+                state.name,
+                a.describe_symbol(i),
+            )
+    assert checked > 0
+
+
+def test_a_guard_spec_given_by_path_loads_and_a_relative_path_is_read_beside_the_campaign(
+    tmp_path: Path,
+):
+    spec = Path("examples/specs/v2-two-signals.yaml").read_text()
+    (tmp_path / "mine.yaml").write_text(spec.replace("two-signal-four-level", "my-guard"))
+    (tmp_path / "c.yaml").write_text(
+        "name: c\ndetectors: [vae]\nguards: [deepguard-calibrated, mine.yaml]\n"
+    )
+    cfg = load_campaign(tmp_path / "c.yaml")
+    assert list(load_guards(cfg.guard_refs)) == ["deepguard-calibrated", "my-guard"]
+    keys = {c.key.split("/")[2] for c in campaign_cells(cfg) if c.detector}
+    assert keys == {"deepguard-calibrated", "my-guard"}
+
+
+def test_a_guard_reading_a_signal_the_testbed_lacks_is_refused_naming_the_known_ones(
+    tmp_path: Path,
+):
+    spec = Path("examples/specs/v2-two-signals.yaml").read_text()
+    (tmp_path / "g.yaml").write_text(spec.replace("uncertainty", "lidar"))
+    with pytest.raises(TestbedError, match="lidar") as info:
+        load_guard(str(tmp_path / "g.yaml"))
+    assert all(name in str(info.value) for name in TESTBED_SIGNALS)
+
+
+def test_a_missing_guard_file_is_refused_naming_it():
+    with pytest.raises(TestbedError, match="no-such.yaml"):
+        load_guard("no-such.yaml")
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-3, 3, allow_nan=False), min_size=1, max_size=30))
+def test_the_reading_at_a_step_is_the_state_the_frame_was_taken_in(ctes: list[float]):
+    n = len(ctes)
+    log = {
+        "cte": np.array(ctes),
+        "heading_error": np.zeros(n),
+        "speed": np.linspace(1, 2, n),
+        "steering": np.linspace(-1, 1, n),
+    }
+    readings = readings_of(log)
+    assert [r.cte for r in readings] == [ctes[0], *ctes[:-1]]  # the state after step i-1
+    assert [r.steering for r in readings] == pytest.approx(log["steering"].tolist())
+
+
+def _calibrated(name: str) -> object:
+    plan = load_guard(AWARE)
+    rng = np.random.default_rng(0)
+    runs = []
+    for _ in range(3):
+        log = {
+            "cte": rng.normal(0, 0.3, 400),
+            "heading_error": rng.normal(0, 0.02, 400),
+            "speed": np.full(400, 15.0),
+            "steering": rng.normal(0, 0.1, 400),
+        }
+        runs.append(readings_of(log))
+    return calibrate_signal_monitor(name, vehicle_stage(name), runs, plan.spec.signals[name])
+
+
+def test_the_replayed_combined_guard_stops_on_drift_not_on_novelty():
+    plan = load_guard(AWARE)
+    cte, tlc = _calibrated("cte"), _calibrated("tlc")
+    n = 60
+    log = {
+        "steering": np.zeros(n),
+        "throttle": np.full(n, 0.5),
+        "brake": np.zeros(n),
+        "speed": np.full(n, 15.0),
+    }
+    novelty_bands = plan.spec.signals["novelty"].resolve(lambda far: {0.05: 1.0, 0.01: 2.0}[far])
+    bands = {"novelty": novelty_bands, "cte": cte.bands, "tlc": tlc.bands}
+    enforcer = Enforcer(plan.automaton, bands=bands)
+    unfamiliar = {"novelty": np.full(n, 5.0), "cte": np.zeros(n), "tlc": np.zeros(n)}
+    levels = replay_levels(plan, enforcer, unfamiliar, log)
+    assert levels.max() == 2  # warns and eases off, never stops
+    drifting = {**unfamiliar, "cte": np.full(n, 10.0)}
+    assert replay_levels(plan, enforcer, drifting, log).max() == plan.stop_level
+
+
+def test_the_loop_drives_a_multi_signal_guard_with_vehicle_signals(tmp_path: Path):
+    from deepguard.testbed.loop import DriveConfig, drive
+    from deepguard.testbed.models import ADSDriver, build_model
+    from deepguard.testbed.recording import read_run
+
+    class Calm:
+        def reset(self) -> None:
+            pass
+
+        def step(self, frame: object) -> Verdict:
+            return Verdict(zone=0, score=0.0, error=0.0)
+
+    plan = load_guard(AWARE)
+    cte, tlc = _calibrated("cte"), _calibrated("tlc")
+    bands = {"cte": cte.bands, "tlc": tlc.bands}
+    enforcer = Enforcer(plan.automaton, bands=bands)
+    seen: list[object] = []
+
+    class Recording:
+        def __init__(self, inner: object) -> None:
+            self.inner = inner
+            self.bands = inner.bands
+
+        def reset(self) -> None:
+            self.inner.reset()
+
+        def step(self, reading: object) -> Verdict:
+            seen.append(reading)
+            return self.inner.step(reading)
+
+    cfg = DriveConfig(track=1001, steps=40, guarded=True)
+    driver = ADSDriver(build_model("dave2"), "dave2")
+    log = tmp_path / "run.csv"
+    result = drive(
+        cfg,
+        driver,
+        monitor={"novelty": Calm()},
+        enforcer=enforcer,
+        log=log,
+        vehicle_signals={"cte": Recording(cte), "tlc": tlc},
+    )
+    run = read_run(log)
+    assert result.steps == 40 and len(seen) == 40
+    assert all(str(b).startswith("novelty=") and "cte=" in str(b) for b in run["band"])
+    assert np.isfinite(run["heading_error"]).all()
