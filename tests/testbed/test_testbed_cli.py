@@ -112,4 +112,13 @@ def test_bad_input_is_refused_before_work(tmp_path: Path, capsys) -> None:
     assert "folder" in _refused([*drive, "--log", str(tmp_path)], capsys)
     assert "Monitor" in _refused([*drive, "--guarded"], capsys)
     assert "steps" in _refused(["collect", "--cache", cache, "--steps", "0"], capsys)
+    quick = ["demo", "--quick", "--cache", cache, "--out", str(tmp_path / "o")]
+    assert "mine.yaml" in _refused([*quick, "--guard", str(tmp_path / "mine.yaml")], capsys)
+    lidar = tmp_path / "lidar.yaml"
+    spec = Path("examples/specs/v2-two-signals.yaml").read_text()
+    lidar.write_text(spec.replace("uncertainty", "lidar"))
+    assert "lidar" in _refused([*quick, "--guard", str(lidar)], capsys)
+    broken = tmp_path / "broken.yaml"
+    broken.write_text(spec.replace("cuts: {B1: 0.2", "cuts: {B1: -0.2"))
+    assert "broken.yaml:12:" in _refused([*quick, "--guard", str(broken)], capsys)
     assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").iterdir())
