@@ -200,7 +200,7 @@ class CampaignArtifacts:
             for name, mon in self.signals[ads].items():
                 prints[f"signal {ads}/{name}"] = repr(tuple(round(c, 12) for c in mon.bands.cuts))
         for name, plan in guards.items():
-            prints[f"guard {name}"] = plan.automaton.sha256()[:16]
+            prints[f"guard {name}"] = plan.fingerprint
         return prints
 
 

@@ -101,8 +101,8 @@ class CampaignConfig(BaseModel):
     guards: tuple[str, ...] = Field(
         (),
         description="the guards evaluated side by side: shipped spec names or spec YAML paths "
-        "(v1 or v2; relative paths are read from the campaign file's folder, else the working "
-        "directory); empty: the paper guard `spec` alone",
+        "(v1 or v2; a relative path is read from the working directory, else from the campaign "
+        "file's folder); empty: the paper guard `spec` alone",
     )
     calibration_tracks: tuple[int, ...] = Field(
         (500, 501, 502),

@@ -324,9 +324,6 @@ def _guarded(
     anomalous = [r for r in runs if r.setting]
     nominal_guarded = [paired[(r.setting, r.track)] for r in runs if not r.setting]
     stop_speed = plan.spec.vehicle.stop_speed if plan.version == 2 else plan.spec.timing.stop_speed
-    recover_after = (
-        plan.spec.timing.recover_after if plan.version == 1 else campaign.paper.timing.recover_after
-    )
     campaign.table5 += prevention_rows_per_anomaly(
         cfg,
         ads,
@@ -335,11 +332,12 @@ def _guarded(
         guarded=[paired[(r.setting, r.track)] for r in anomalous],
         nominal_guarded=nominal_guarded,
         predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
-        recover_after=recover_after,
+        recover_after=plan.recover_after,
         labels=[r.setting.label for r in anomalous if r.setting],
         spec=plan.name,
         near_miss_cte=near_miss_cte(campaign.paper),
         stop_speed=stop_speed,
+        latched_states=plan.latched_states,
     )
     if anomalous:
         first = paired[(anomalous[0].setting, anomalous[0].track)]

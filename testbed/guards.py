@@ -43,7 +43,7 @@ TESTBED_SIGNALS: dict[str, str] = {
     "drift_rate": "lateral drift rate away from the centreline (m/s)",
     "tlc": "time-to-line-crossing urgency (1/s)",
     "heading": "|heading error| (rad)",
-    "oscillation": "steering oscillation (sign changes of the steering rate)",
+    "oscillation": "steering oscillation (sign changes of the steering command)",
 }
 
 #: The vehicle-state signals and their stage classes (in :mod:`deepguard.monitors.vehicle`).
@@ -76,6 +76,34 @@ class GuardPlan:
     version: int
     frame_signals: tuple[str, ...]
     vehicle_signals: tuple[str, ...]
+
+    @property
+    def latched_states(self) -> tuple[str, ...]:
+        """States left only by a human event: the top level's (v1: L3) and DISENGAGED, and for
+        v2 every level declared ``latched``."""
+        if self.version == 1:
+            return ("L3", "DISENGAGED")
+        levels = self.spec.levels
+        names = [lv.name for lv in levels[:-1] if getattr(lv, "latched", False)]
+        return (*names, levels[-1].name, "DISENGAGED")
+
+    @property
+    def recover_after(self) -> int:
+        """The longest calm stretch any recovering level waits before it is left."""
+        timing = self.spec.timing.recover_after
+        if self.version == 1:
+            return int(timing)
+        own = [lv.recover_after for lv in self.spec.levels if lv.recover_after is not None]
+        return int(max([timing, *own]))
+
+    @property
+    def fingerprint(self) -> str:
+        """sha256 (16 hex digits) of the spec's content and of the automaton: what a guarded
+        cell was driven with (editing a FAR cut changes the first, not the second)."""
+        import hashlib
+
+        body = self.spec.model_dump_json() + self.automaton.sha256()
+        return hashlib.sha256(body.encode()).hexdigest()[:16]
 
     @property
     def stop_level(self) -> int:
@@ -154,6 +182,15 @@ def load_guards(refs: Sequence[str]) -> dict[str, GuardPlan]:
         plan = load_guard(ref)
         if plan.name in plans:
             raise TestbedError(f"two campaign guards are named {plan.name!r}: rename one spec")
+        for other in plans.values():
+            for name in set(plan.frame_signals + plan.vehicle_signals) & set(
+                other.frame_signals + other.vehicle_signals
+            ):
+                if name != "novelty" and plan.spec.signals[name] != other.spec.signals[name]:
+                    raise TestbedError(
+                        f"signal {name!r} has other cut points in guard {plan.name!r} than in "
+                        f"guard {other.name!r}: one calibration per signal and ADS"
+                    )
         plans[plan.name] = plan
     return plans
 

@@ -30,22 +30,39 @@ _QUIET_BANDS = ("N", "nan", "")
 _HANDED_OVER = ("disengaged", "manual")
 
 
-def edits_without_cause(log: Log, recover_after: int) -> int:
+def quiet_band(band: str) -> bool:
+    """Whether a logged band is no alarm: ``N`` (or no verdict) for a v1 guard, every signal at
+    ``N`` for a v2 guard (``novelty=N cte=N``).
+
+    >>> quiet_band("N"), quiet_band("novelty=N cte=N"), quiet_band("novelty=B1 cte=N")
+    (True, True, False)
+    """
+    if band in _QUIET_BANDS:
+        return True
+    parts = band.split()
+    return bool(parts) and all("=" in p and p.endswith("=N") for p in parts)
+
+
+def edits_without_cause(
+    log: Log, recover_after: int, latched_states: tuple[str, ...] = ("L3", "DISENGAGED")
+) -> int:
     """Steps whose command was edited although no non-nominal verdict came since the last
-    NOMINAL state (for L1/L2: within ``recover_after`` steps). Must be 0."""
+    NOMINAL state (for the recovering levels: within ``recover_after`` steps; states in
+    ``latched_states`` are left only by a human event). Must be 0."""
     bad = 0
     last_alarm = -(10**9)
     since_nominal_alarm = False
     for i in range(len(log["state"])):
         state = str(log["state"][i])
         band = str(log["band"][i])
-        if band not in _QUIET_BANDS:
+        quiet = quiet_band(band)
+        if not quiet:
             last_alarm, since_nominal_alarm = i, True
         if state == "NOMINAL":
             since_nominal_alarm = False
         if int(log["intervened"][i]) and str(log["mode"][i]) != "manual":
-            latched = state in ("L3", "DISENGAGED")
-            if not since_nominal_alarm and band in _QUIET_BANDS:
+            latched = state in latched_states
+            if not since_nominal_alarm and quiet:
                 bad += 1
             elif not latched and i - last_alarm > recover_after:
                 bad += 1
@@ -187,6 +204,7 @@ def prevention_row(
     anomaly: str = "all",
     near_miss_cte: float,
     stop_speed: float,
+    latched_states: tuple[str, ...] = ("L3", "DISENGAGED"),
 ) -> PreventionRow:
     """Table 5 for one ADS × guard ``spec`` × detector from paired unguarded / guarded
     anomalous runs (``anomaly``: which anomalies they cover) and the nominal guarded runs.
@@ -194,7 +212,7 @@ def prevention_row(
     - A misbehaviour of the unguarded run (at step m) is *prevented* when the guarded run has
       none within the anomaly window around m; *by hand-over* when the guarded run was in mode
       DISENGAGED/MANUAL somewhere in that stretch, *on the road* otherwise. ``predicted``:
-      whether DeepGuard's score crossed θ in each unguarded run; ``prevented_pct`` and its
+      whether the guard, replayed along each unguarded run, left level 0; ``prevented_pct`` and its
       split count the predicted misbehaviours, ``prevented_of_all_pct`` every prevented
       misbehaviour (predicted or not) over all misbehaviours.
     - A *survivor* is an anomalous run whose unguarded run has no misbehaviour; a *near miss*
@@ -215,7 +233,10 @@ def prevention_row(
     """
     fps = cfg.protocol.fps
     half = cfg.protocol.frames(cfg.protocol.anomaly_seconds)
-    uncaused = sum(edits_without_cause(log, recover_after) for log in [*guarded, *nominal_guarded])
+    uncaused = sum(
+        edits_without_cause(log, recover_after, latched_states)
+        for log in [*guarded, *nominal_guarded]
+    )
     return PreventionRow(
         ads=ads,
         detector=detector,
@@ -242,13 +263,19 @@ def prevention_rows_per_anomaly(
     spec: str,
     near_miss_cte: float,
     stop_speed: float,
+    latched_states: tuple[str, ...] = ("L3", "DISENGAGED"),
 ) -> list[PreventionRow]:
     """The ``anomaly="all"`` row of :func:`prevention_row`, then one row per anomaly label
     (``labels``: each anomalous run's label, in the order of ``unguarded``) over that label's
     runs and every nominal guarded run."""
     if not len(labels) == len(unguarded) == len(guarded) == len(predicted):
         raise ValueError("labels, unguarded, guarded and predicted must pair up one per run")
-    common = {"spec": spec, "near_miss_cte": near_miss_cte, "stop_speed": stop_speed}
+    common = {
+        "spec": spec,
+        "near_miss_cte": near_miss_cte,
+        "stop_speed": stop_speed,
+        "latched_states": latched_states,
+    }
     rows = [
         prevention_row(
             cfg, ads, detector, unguarded, guarded, nominal_guarded, predicted, recover_after,

@@ -188,7 +188,8 @@ def _prevention_legend(rows: Sequence[PreventionRow]) -> list[str]:
     if not rows:
         return []
     return [
-        "`prevented_pct` and its split count the misbehaviours DeepGuard's score predicted; "
+        "`prevented_pct` and its split count the misbehaviours the guard predicted (its replay "
+        "along the unguarded run left level 0); "
         "`prevented_of_all_pct` every prevented misbehaviour over all of them. A *guard stop*: "
         "a step in mode DISENGAGED/MANUAL, a hand-over, or the guard braking with the car at "
         "the spec's stop speed. `needless_stop_pct`: survivors (anomalous runs the unguarded "

@@ -38,8 +38,8 @@ from .names import ModelName
 PAPER_APPROACHES: tuple[str, ...] = ("DeepGuard", "SelfOracle", "DeepRoad")
 
 #: Who made a prediction row: one of :data:`PAPER_APPROACHES`, a single signal (``"cte"``,
-#: ``"drift_rate"``, ``"time_to_line_crossing"``, ``"heading_error"``,
-#: ``"steering_oscillation"``, ``"mc_dropout"``, ...) or a guard spec (``"guard:<spec name>"``).
+#: ``"drift_rate"``, ``"tlc"``, ``"heading"``,
+#: ``"oscillation"``, ``"uncertainty"``, ...) or a guard spec (``"guard:<spec name>"``).
 Approach = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9_:.+-]+$")]
 
 #: The packages whose versions a results file records.

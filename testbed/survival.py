@@ -50,11 +50,10 @@ def alone_monitors(
 ) -> dict[str, Any]:
     """Each signal of ``names`` as a one-cut monitor at θ(``far``), calibrated on the ADS's
     nominal drives: what the survival table scores each signal alone with."""
-    from deepguard.specs.v2 import Signal
-
     import warnings
 
     from deepguard.specs import CalibrationError
+    from deepguard.specs.v2 import Signal
 
     one_cut = Signal(scale="far", cuts={"B1": far})
     monitors = {}

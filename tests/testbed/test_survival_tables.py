@@ -308,3 +308,21 @@ def test_the_report_shows_the_survival_tables_only_when_there_are_rows(tmp_path:
     text = write_report(bare, {}, tmp_path).read_text()
     assert "Survival-aware" not in text and "Survivors of finite runs" not in text
     assert "## Table 5" in text
+
+
+def test_an_edit_under_an_all_nominal_v2_verdict_is_an_edit_without_cause():
+    from deepguard.testbed.prevention import edits_without_cause
+
+    def log(band: str) -> dict[str, np.ndarray]:
+        return {
+            "state": np.array(["NOMINAL", "ease.r0", "ease.r0"]),
+            "band": np.array([band] * 3),
+            "intervened": np.array([0, 1, 1]),
+            "mode": np.array(["auto"] * 3),
+        }
+
+    assert edits_without_cause(log("novelty=N cte=N"), recover_after=25) == 2
+    assert edits_without_cause(log("novelty=B2 cte=N"), recover_after=25) == 0
+    latched = {**log("novelty=N cte=N"), "state": np.array(["stop"] * 3)}
+    latched["band"] = np.array(["novelty=N cte=B2", "novelty=N cte=N", "novelty=N cte=N"])
+    assert edits_without_cause(latched, 25, latched_states=("stop", "DISENGAGED")) == 0
