@@ -186,7 +186,7 @@ class CampaignArtifacts:
     validator: DeepRoadValidator | None
     drivers: dict[str, ADSDriver]
     monitors: dict[str, Monitor]
-    #: per ADS: the guards' calibrated signal monitors, by signal
+    #: per ADS: the guards' calibrated signal monitors, by guard then signal
     signals: dict[str, dict[str, Any]]
     #: per ADS: each signal scored alone (one cut at θ(FAR)), by signal
     alone: dict[str, dict[str, Any]]
@@ -197,8 +197,10 @@ class CampaignArtifacts:
         prints: dict[str, str] = {}
         for ads, driver in self.drivers.items():
             prints.update(artifact_fingerprints(ads, driver, self.monitors))
-            for name, mon in self.signals[ads].items():
-                prints[f"signal {ads}/{name}"] = repr(tuple(round(c, 12) for c in mon.bands.cuts))
+            for guard, monitors in self.signals[ads].items():
+                for name, mon in monitors.items():
+                    cuts = tuple(round(c, 12) for c in mon.bands.cuts)
+                    prints[f"signal {ads}/{guard}/{name}"] = repr(cuts)
         for name, plan in guards.items():
             prints[f"guard {name}"] = plan.fingerprint
         return prints

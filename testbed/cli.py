@@ -250,6 +250,9 @@ def _demo(args: argparse.Namespace) -> int:
     from .config import demo_config, quick_demo_config
 
     cfg = quick_demo_config() if args.quick else demo_config()
+    if args.workers is None and args.executor == "local" and not args.quick:
+        # the full demo drives its cells on two processes where there are two cores
+        args.workers = min(2, os.cpu_count() or 1)
     return _evaluate(cfg, args)
 
 

@@ -164,14 +164,34 @@ class CampaignConfig(BaseModel):
         return self.guarded_detectors if self.guarded_detectors is not None else self.detectors
 
 
+#: The demo's anomalies: each effect at half and at full intensity.
+DEMO_ANOMALIES = tuple(
+    AnomalySetting(kind=kind, intensity=level)
+    for kind in ("fog", "rain", "snow", "night")
+    for level in (0.5, 1.0)
+)
+
+
 def demo_config() -> CampaignConfig:
     """``deepguard demo``: DAVE-2; VAE, denoising and deep AE scored side by side with
-    SelfOracle and DeepRoad; guarded runs with the paper's best detector, the VAE.
+    SelfOracle and DeepRoad; the paper's guard and the combined guard (``deepguard-aware``)
+    driven side by side with the paper's best detector, the VAE; fog, rain, snow and night at
+    half and full intensity with 500 steps (10 s) at the final intensity, so that a real share
+    of anomalous runs survive unguarded. The vehicle-state signals are scored alone beside them
+    (the ADS's MC-dropout uncertainty, 8 forward passes a frame, only in the full campaign,
+    ``examples/campaigns/aware.yaml``).
 
-    >>> demo_config().guarded_by
-    ('vae',)
+    >>> cfg = demo_config()
+    >>> cfg.guarded_by, cfg.guard_refs, len(cfg.runs), cfg.steps - cfg.full_intensity_step
+    (('vae',), ('deepguard-calibrated', 'deepguard-aware'), 27, 500)
     """
-    return CampaignConfig(guarded_detectors=("vae",))
+    return CampaignConfig(
+        guarded_detectors=("vae",),
+        guards=("deepguard-calibrated", "deepguard-aware"),
+        anomalies=DEMO_ANOMALIES,
+        steps=900,
+        survival_signals=("cte", "drift_rate", "tlc", "heading", "oscillation"),
+    )
 
 
 def quick_demo_config() -> CampaignConfig:

@@ -263,7 +263,9 @@ def _signals_alone(
     its θ(FAR). Returns the scores by signal, then cell key."""
     ads, runs = unguarded.ads, unguarded.runs
     alone = arts.alone[ads]
-    monitors = {**arts.signals[ads], **alone}  # a signal's scores do not depend on its bands
+    # a signal's scores do not depend on its bands: one scoring per signal
+    monitors = {n: m for guard in arts.signals[ads].values() for n, m in guard.items()}
+    monitors.update(alone)
     scores = score_signals(campaign.store, ads, runs, unguarded.logs, monitors)
     for name, mon in alone.items():
         campaign.survival += survival_rows(
@@ -290,7 +292,8 @@ def _replay(
     """The guard replayed open loop along each unguarded run (its per-step level) and its
     survival rows (alarm: the stop level). Returns the levels by cell key."""
     ads, runs = unguarded.ads, unguarded.runs
-    parts = guard_parts(plan, arts.monitors[detector], arts.signals[ads], campaign.cfg.spec)
+    calibrated = arts.signals[ads].get(plan.name, {})
+    parts = guard_parts(plan, arts.monitors[detector], calibrated, campaign.cfg.spec)
     levels = replay_runs(plan, parts.enforcer, runs, unguarded.logs, scores)
     campaign.survival += survival_rows(
         f"guard:{plan.name}",

@@ -182,15 +182,6 @@ def load_guards(refs: Sequence[str]) -> dict[str, GuardPlan]:
         plan = load_guard(ref)
         if plan.name in plans:
             raise TestbedError(f"two campaign guards are named {plan.name!r}: rename one spec")
-        for other in plans.values():
-            for name in set(plan.frame_signals + plan.vehicle_signals) & set(
-                other.frame_signals + other.vehicle_signals
-            ):
-                if name != "novelty" and plan.spec.signals[name] != other.spec.signals[name]:
-                    raise TestbedError(
-                        f"signal {name!r} has other cut points in guard {plan.name!r} than in "
-                        f"guard {other.name!r}: one calibration per signal and ADS"
-                    )
         plans[plan.name] = plan
     return plans
 
@@ -291,7 +282,7 @@ def guard_parts(
 ) -> GuardParts:
     """The monitors and a fresh enforcer of ``plan`` for one run. ``monitor``: the detector's
     DeepGuard monitor (banded by the campaign's paper spec ``paper_spec``); ``calibrated``: the
-    ADS's calibrated signal monitors by signal name (:func:`calibrated_signals`)."""
+    ADS's calibrated signal monitors of this guard, by signal name (:func:`calibrated_signals`)."""
     from deepguard.enforcer import Enforcer
     from deepguard.monitors import Monitor
 
@@ -322,33 +313,28 @@ def calibrated_signals(
     nominal_logs: Sequence[Mapping[str, np.ndarray]],
     nominal_frames: Sequence[np.ndarray],
     driver: Any,
-) -> dict[str, Any]:
-    """Every non-novelty signal the guards read, calibrated for one ADS on its nominal drives
-    (``nominal_logs``: their run logs; ``nominal_frames``: their frames, for ``uncertainty``).
-    A signal read by two guards must have the same cut points in both."""
-    out: dict[str, Any] = {}
-    seen: dict[str, Any] = {}
+) -> dict[str, dict[str, Any]]:
+    """Every non-novelty signal each guard reads, calibrated for one ADS on its nominal drives
+    (``nominal_logs``: their run logs; ``nominal_frames``: their frames, for ``uncertainty``):
+    by guard name, then signal. Guards that declare a signal with the same cut points share
+    one calibrated monitor; other cut points get their own."""
+    out: dict[str, dict[str, Any]] = {}
+    done: dict[tuple[str, str], Any] = {}
     for plan in plans.values():
+        mine = out.setdefault(plan.name, {})
         for name in (*plan.frame_signals, *plan.vehicle_signals):
             if name == "novelty":
                 continue
             signal = plan.spec.signals[name]
-            if name in seen:
-                if seen[name] != signal:
-                    raise TestbedError(
-                        f"signal {name!r} has other cut points in guard "
-                        f"{plan.name!r} than in another guard of the campaign"
-                    )
-                continue
-            seen[name] = signal
-            if name in VEHICLE_STAGES:
-                inputs = [readings_of(log) for log in nominal_logs]
-                out[name] = calibrate_signal_monitor(name, vehicle_stage(name), inputs, signal)
-            else:
-                inputs = [list(frames) for frames in nominal_frames]
-                out[name] = calibrate_signal_monitor(
-                    name, uncertainty_stage(driver), inputs, signal
-                )
+            key = (name, signal.model_dump_json())
+            if key not in done:
+                if name in VEHICLE_STAGES:
+                    stage, inputs = vehicle_stage(name), [readings_of(lg) for lg in nominal_logs]
+                else:
+                    stage = uncertainty_stage(driver)
+                    inputs = [list(frames) for frames in nominal_frames]
+                done[key] = calibrate_signal_monitor(name, stage, inputs, signal)
+            mine[name] = done[key]
     return out
 
 
@@ -359,9 +345,10 @@ def ads_signals(
     cfg: Any,
     cache: Path,
     progress: bool = False,
-) -> dict[str, Any]:
-    """The calibrated signal monitors the guards read for ``ads`` (none when they read only
-    ``novelty``), from its cached nominal drives (driven first when missing)."""
+) -> dict[str, dict[str, Any]]:
+    """The calibrated signal monitors the guards read for ``ads``, by guard then signal (empty
+    when they read only ``novelty``), from its cached nominal drives (driven first when
+    missing)."""
     if not any(
         name != "novelty" for p in plans.values() for name in (*p.frame_signals, *p.vehicle_signals)
     ):

@@ -122,9 +122,10 @@ def campaign_cells(cfg: CampaignConfig, guards: tuple[str, ...] | None = None) -
 class CellRunner:
     """Drives cells with one process's artifacts: the ADS drivers by name, the guarding
     monitors by detector, the guards by spec name (:class:`~.guards.GuardPlan`) and each ADS's
-    calibrated signal monitors (by ADS, then signal name). Each guarded cell gets an enforcer of
-    its own; the drivers and monitors are reset at the start of every run (:func:`~.loop.drive`),
-    so a cell's result depends only on the cell, not on what the process drove before."""
+    calibrated signal monitors (by ADS, then guard, then signal name). Each guarded cell gets
+    an enforcer of its own; the drivers and monitors are reset at the start of every run
+    (:func:`~.loop.drive`), so a cell's result depends only on the cell, not on what the
+    process drove before."""
 
     cfg: CampaignConfig
     store: CellStore
@@ -143,9 +144,8 @@ class CellRunner:
                 self.store, cell.run, self.cfg, ads=cell.ads, driver=driver, save_frames=True
             )
         monitor = self.monitors[cell.detector]
-        parts = guard_parts(
-            self.guards[cell.guard], monitor, self.signals.get(cell.ads, {}), self.cfg.spec
-        )
+        calibrated = self.signals.get(cell.ads, {}).get(cell.guard, {})
+        parts = guard_parts(self.guards[cell.guard], monitor, calibrated, self.cfg.spec)
         return drive_cell(
             self.store,
             cell.run,

@@ -34,8 +34,8 @@ def test_the_shipped_combined_guard_reads_novelty_from_frames_and_drift_from_the
     plan = load_guard(AWARE)
     assert plan.version == 2
     assert plan.frame_signals == ("novelty",)
-    assert plan.vehicle_signals == ("cte", "tlc")
-    assert plan.stop_level == 3
+    assert plan.vehicle_signals == ("cte",)
+    assert plan.stop_level == 4
 
 
 def test_novelty_alone_never_demands_a_stop_in_the_combined_guard():
@@ -44,13 +44,13 @@ def test_novelty_alone_never_demands_a_stop_in_the_combined_guard():
     plan = load_guard(AWARE)
     a = plan.automaton
     table = a.table
-    cte, tlc = a.signals.index("cte"), a.signals.index("tlc")
+    cte = a.signals.index("cte")
     checked = 0
     for s, state in enumerate(a.states):
         if state.level >= plan.stop_level or state.mode != "auto":
             continue
         for i, sym in enumerate(a.alphabet):
-            calm_drift = sym.bands[cte] == 0 and sym.bands[tlc] == 0
+            calm_drift = sym.bands[cte] == 0
             if not calm_drift or any(sym.faults) or sym.human != "none":
                 continue
             checked += 1
@@ -122,7 +122,7 @@ def _calibrated(name: str) -> object:
 
 def test_the_replayed_combined_guard_stops_on_drift_not_on_novelty():
     plan = load_guard(AWARE)
-    cte, tlc = _calibrated("cte"), _calibrated("tlc")
+    cte = _calibrated("cte")
     n = 60
     log = {
         "steering": np.zeros(n),
@@ -131,13 +131,20 @@ def test_the_replayed_combined_guard_stops_on_drift_not_on_novelty():
         "speed": np.full(n, 15.0),
     }
     novelty_bands = plan.spec.signals["novelty"].resolve(lambda far: {0.05: 1.0, 0.01: 2.0}[far])
-    bands = {"novelty": novelty_bands, "cte": cte.bands, "tlc": tlc.bands}
+    bands = {"novelty": novelty_bands, "cte": cte.bands}
     enforcer = Enforcer(plan.automaton, bands=bands)
-    unfamiliar = {"novelty": np.full(n, 5.0), "cte": np.zeros(n), "tlc": np.zeros(n)}
+    unfamiliar = {"novelty": np.full(n, 5.0), "cte": np.zeros(n)}
     levels = replay_levels(plan, enforcer, unfamiliar, log)
     assert levels.max() == 2  # warns and eases off, never stops
-    drifting = {**unfamiliar, "cte": np.full(n, 10.0)}
+    b1, b2, b3 = cte.bands.cuts
+    slight = {**unfamiliar, "cte": np.full(n, (b1 + b2) / 2)}
+    assert replay_levels(plan, enforcer, slight, log).max() == 3  # drift under novelty: slow
+    drifting = {**unfamiliar, "cte": np.full(n, (b2 + b3) / 2)}
     assert replay_levels(plan, enforcer, drifting, log).max() == plan.stop_level
+    familiar = {"novelty": np.zeros(n), "cte": np.full(n, (b2 + b3) / 2)}
+    assert replay_levels(plan, enforcer, familiar, log).max() == 1  # the same drift: a warning
+    far_off = {"novelty": np.zeros(n), "cte": np.full(n, b3 * 1.1)}
+    assert replay_levels(plan, enforcer, far_off, log).max() == plan.stop_level
 
 
 def test_the_loop_drives_a_multi_signal_guard_with_vehicle_signals(tmp_path: Path):
@@ -153,9 +160,8 @@ def test_the_loop_drives_a_multi_signal_guard_with_vehicle_signals(tmp_path: Pat
             return Verdict(zone=0, score=0.0, error=0.0)
 
     plan = load_guard(AWARE)
-    cte, tlc = _calibrated("cte"), _calibrated("tlc")
-    bands = {"cte": cte.bands, "tlc": tlc.bands}
-    enforcer = Enforcer(plan.automaton, bands=bands)
+    cte = _calibrated("cte")
+    enforcer = Enforcer(plan.automaton, bands={"cte": cte.bands})
     seen: list[object] = []
 
     class Recording:
@@ -179,9 +185,37 @@ def test_the_loop_drives_a_multi_signal_guard_with_vehicle_signals(tmp_path: Pat
         monitor={"novelty": Calm()},
         enforcer=enforcer,
         log=log,
-        vehicle_signals={"cte": Recording(cte), "tlc": tlc},
+        vehicle_signals={"cte": Recording(cte)},
     )
     run = read_run(log)
     assert result.steps == 40 and len(seen) == 40
     assert all(str(b).startswith("novelty=") and "cte=" in str(b) for b in run["band"])
     assert np.isfinite(run["heading_error"]).all()
+
+
+def test_guards_declaring_one_signal_with_other_cut_points_each_get_their_own(tmp_path: Path):
+    from deepguard.testbed.guards import calibrated_signals
+
+    spec = Path("specs/deepguard-aware.yaml").read_text()
+    other = spec.replace("name: deepguard-aware", "name: tighter").replace(
+        "cuts: {B1: 0.01, B2: 0.003, B3: 0.001}", "cuts: {B1: 0.05, B2: 0.01, B3: 0.003}"
+    )
+    assert other != spec.replace("name: deepguard-aware", "name: tighter")
+    (tmp_path / "tighter.yaml").write_text(other)
+    plans = load_guards([AWARE, str(tmp_path / "tighter.yaml")])
+    rng = np.random.default_rng(1)
+    logs = [
+        {
+            "cte": rng.normal(0, 0.3, 300),
+            "heading_error": np.zeros(300),
+            "speed": np.full(300, 15.0),
+            "steering": rng.normal(0, 0.1, 300),
+        }
+        for _ in range(2)
+    ]
+    plans = {**plans, "again": load_guard(AWARE)}  # the same cut points, another name
+    plans["again"] = plans["again"].__class__(**{**plans["again"].__dict__, "name": "again"})
+    out = calibrated_signals(plans, logs, [], driver=None)
+    assert set(out) == {AWARE, "tighter", "again"}
+    assert out["tighter"]["cte"].bands.cuts[0] < out[AWARE]["cte"].bands.cuts[0]
+    assert out["again"]["cte"] is out[AWARE]["cte"]  # same cut points: one calibration
