@@ -279,7 +279,8 @@ def _executor_options(p: argparse.ArgumentParser) -> None:
         "--workers",
         type=int,
         default=None,
-        help="cells driven at once (local: default 1, in this process; ray: default all CPUs)",
+        help="cells driven at once (local: default 1, in this process — `demo`: 2 processes "
+        "where there are 2 cores; ray: default all CPUs)",
     )
     p.add_argument("--address", default=None, help="Ray cluster to join (default: start one)")
     p.add_argument(
