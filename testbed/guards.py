@@ -248,9 +248,14 @@ def calibrate_signal_monitor(
     ``signal``'s (a v2 spec signal), fitted on the scores of nominal runs (one sequence per
     run, each scored from a fresh state)."""
     from deepguard.monitors.signals import SignalMonitor
+    from deepguard.specs import CalibrationError
 
     monitor = SignalMonitor(stage, name=name)
-    scores = np.concatenate([signal_scores(monitor, run) for run in nominal_inputs])
+    batches = [monitor.score_batch(run) for run in nominal_inputs]
+    scores = np.concatenate([np.asarray(b.scores, dtype=np.float64) for b in batches] or [[]])
+    if not np.isfinite(scores).any():
+        reason = next((r for b in batches for r in b.reasons if r), "no nominal input")
+        raise CalibrationError(f"{name}: no nominal step could be scored ({reason})")
     monitor.fit_bands(scores[np.isfinite(scores)], signal=signal)
     return monitor
 
