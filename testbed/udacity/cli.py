@@ -36,8 +36,17 @@ def _spec(name_or_path: str) -> Any:
     from deepguard.specs import SHIPPED_SPECS, load_spec, shipped_spec_path
 
     if name_or_path in SHIPPED_SPECS:
-        return load_spec(shipped_spec_path(name_or_path))
-    return load_spec(Path(name_or_path))
+        spec = load_spec(shipped_spec_path(name_or_path))
+    else:
+        spec = load_spec(Path(name_or_path))
+    extra = [s for s in getattr(spec, "signals", {}) or {} if s != "novelty"]
+    if extra:
+        raise TestbedError(
+            f"--spec {name_or_path}: the bridge feeds one camera monitor (signal `novelty`); "
+            f"this guard also reads {', '.join(extra)}, which the bridge does not feed (not "
+            "built yet)"
+        )
+    return spec
 
 
 def _log_files(args: argparse.Namespace) -> tuple[Path, Path]:
