@@ -125,20 +125,14 @@ def _train(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- drive
-def _load_shipped(name: str) -> Any:
-    from deepguard.specs import load_spec, shipped_spec_path
-
-    return load_spec(shipped_spec_path(name))
-
-
 def _drive_config(args: argparse.Namespace) -> Any:
-    from deepguard.specs import shipped_spec_path
+    from deepguard.specs import load_spec, shipped_spec_path
 
     from .anomalies import AnomalyConfig, Ramp
     from .loop import DriveConfig
 
-    shipped_spec_path(args.spec)  # an unknown spec: SpecError naming the shipped ones
-    if args.guarded and getattr(_load_shipped(args.spec), "spec_version", 1) == 2:
+    spec = load_spec(shipped_spec_path(args.spec))  # unknown: SpecError naming the shipped ones
+    if args.guarded and getattr(spec, "spec_version", 1) == 2:
         raise TestbedError(
             f"drive --guarded --spec {args.spec}: a v2 guard reads several signals; drive takes "
             "one saved monitor (a v1 spec). Evaluate it with `deepguard evaluate --campaign C "
