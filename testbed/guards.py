@@ -210,9 +210,40 @@ def uncertainty_stage(driver: Any) -> Any:
     return MCDropout(model, preprocess, passes=UNCERTAINTY_PASSES, seed=0)
 
 
+def restarted_before(log: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Per step: whether the car was restarted right before it (the previous step's
+    misbehaviour restarted the run, :func:`~.loop.drive`).
+
+    >>> restarted_before({"restart": np.array([0, 1, 0])}).tolist()
+    [False, False, True]
+    """
+    restart = np.asarray(log.get("restart", ()), dtype=bool)
+    return np.concatenate([[False], restart[:-1]]) if len(restart) else restart
+
+
+def guard_view(log: Mapping[str, np.ndarray], column: str) -> np.ndarray:
+    """A state column as the guard read it at each step of a recorded run: the state after the
+    previous step (step 0: its own) — and after a restart the restarted car, at rest on the
+    centreline (0 for ``cte``, ``heading_error`` and ``speed``; the log keeps the state before
+    the restart, which no guard saw).
+
+    >>> log = {"cte": np.array([0.1, 3.1, 0.2]), "restart": np.array([0, 1, 0])}
+    >>> guard_view(log, "cte").tolist()
+    [0.1, 0.1, 0.0]
+    """
+    values = np.asarray(log[column], dtype=np.float64)
+    if not len(values):
+        return values
+    seen = np.concatenate([values[:1], values[:-1]])
+    restarted = restarted_before(log)
+    if len(restarted) == len(seen):
+        seen[restarted] = 0.0
+    return seen
+
+
 def readings_of(log: Mapping[str, np.ndarray]) -> list[Any]:
     """The vehicle readings a guard saw along a recorded run: at step i the state the frame was
-    taken in (the state after step i-1; step 0: its own) with the command issued at step i.
+    taken in (:func:`guard_view`) with the command issued at step i.
 
     >>> log = {"cte": np.array([0.1, 0.2]), "heading_error": np.array([0.0, 0.01]),
     ...        "speed": np.array([5.0, 6.0]), "steering": np.array([0.0, 0.1])}
@@ -223,11 +254,8 @@ def readings_of(log: Mapping[str, np.ndarray]) -> list[Any]:
 
     from .sim import FPS, ROAD_HALF_WIDTH
 
-    def shifted(column: str) -> np.ndarray:
-        values = np.asarray(log[column], dtype=np.float64)
-        return np.concatenate([values[:1], values[:-1]]) if len(values) else values
-
-    cte, heading, speed = shifted("cte"), shifted("heading_error"), shifted("speed")
+    cte, heading = guard_view(log, "cte"), guard_view(log, "heading_error")
+    speed = guard_view(log, "speed")
     steering = np.asarray(log["steering"], dtype=np.float64)
     return [
         VehicleReading(float(c), float(h), float(v), float(s), 1.0 / FPS, ROAD_HALF_WIDTH)

@@ -70,6 +70,8 @@ SURVIVAL_COLUMNS = (
     "precision",
     "tpr",
     "fpr",
+    "first_onset_auc_prc",
+    "first_onset_tpr",
     "failing_runs",
     "survivor_runs",
     "nominal_runs",

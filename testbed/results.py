@@ -94,7 +94,9 @@ class SurvivalRow(_Row):
     """Survival-aware prediction: one approach on one ADS × detector (``""``: none) and one
     anomaly (``"all"`` or a label such as ``"fog@1"``). Positives: the anomaly windows before
     the misbehaviours of the failing runs; negatives: the normal windows of the nominal runs
-    *and* of the anomalous runs the ADS survived."""
+    *and* of the anomalous runs the ADS survived. ``first_onset_*``: the same with only the
+    first misbehaviour of each failing run as a positive (a run restarts after a misbehaviour
+    and may fail again, and repeated failures would otherwise dominate)."""
 
     approach: Approach
     ads: ModelName
@@ -112,6 +114,8 @@ class SurvivalRow(_Row):
     failing_runs: int
     survivor_runs: int
     nominal_runs: int
+    first_onset_auc_prc: Rate = None
+    first_onset_tpr: Rate = None
 
 
 class SurvivorRow(_Row):

@@ -31,7 +31,9 @@ from .guards import (
     VEHICLE_STAGES,
     GuardPlan,
     calibrate_signal_monitor,
+    guard_view,
     readings_of,
+    restarted_before,
     signal_scores,
     uncertainty_stage,
     vehicle_stage,
@@ -79,10 +81,6 @@ def run_signal_scores(
     return signal_scores(monitor, list(frames))
 
 
-def _previous(values: np.ndarray) -> np.ndarray:
-    return np.concatenate([values[:1], values[:-1]]) if len(values) else values
-
-
 def replay_levels(
     plan: GuardPlan,
     enforcer: Any,
@@ -92,16 +90,23 @@ def replay_levels(
     """The level ``plan``'s ``enforcer`` (reset first; banded as in the guarded runs, e.g.
     :func:`~.guards.guard_parts`) takes at every step of a recorded (unguarded) run, stepped
     open loop with the signals' per-step ``scores`` (``novelty`` alone for a v1 guard), the
-    run's commands and the speed the frame was taken at. A NaN score is a fault (fail-safe)."""
+    run's commands and the speed the frame was taken at. A NaN score is a fault (fail-safe).
+    Each restart of the unguarded run (the car put back on the centreline after a
+    misbehaviour) starts a new episode: the enforcer is reset, as the hand-over and the
+    re-engagement leave it in closed loop, so that a stop latched at one misbehaviour does not
+    count as the prediction of the next."""
     enforcer.reset()
     names = tuple(plan.spec.signals) if plan.version == 2 else ("novelty",)
     columns = [np.asarray(scores[n], dtype=np.float64) for n in names]
     steer, throttle, brake = (
         np.asarray(log[c], dtype=np.float64) for c in ("steering", "throttle", "brake")
     )
-    speed = _previous(np.asarray(log["speed"], dtype=np.float64))
+    speed = guard_view(log, "speed")
+    restarted = restarted_before(log)
     levels = np.zeros(len(steer), dtype=np.float64)
     for i in range(len(steer)):
+        if i < len(restarted) and restarted[i]:
+            enforcer.reset()
         values = [float(c[i]) for c in columns]
         verdict: Any = values[0] if plan.version == 1 else dict(zip(names, values))
         command = (float(steer[i]), float(throttle[i]), float(brake[i]))

@@ -178,14 +178,30 @@ def survival_rows(
         failing = traces([r for r in anomalous if _failed(flags[r.key])])
         survivors = traces([r for r in anomalous if not _failed(flags[r.key])])
         m = evaluate(failing, survivors + traces(nominal), threshold, protocol)
+        first = evaluate(
+            [_first_episode(t) for t in failing], survivors + traces(nominal), threshold, protocol
+        )
         rows.append(
             SurvivalRow(
                 **who, anomaly=anomaly, auc_prc=m.auc_prc, precision=m.precision, tpr=m.tpr,
                 fpr=m.fpr, tp=m.tp, fp=m.fp, tn=m.tn, fn=m.fn, failing_runs=len(failing),
                 survivor_runs=len(survivors), nominal_runs=len(nominal),
+                first_onset_auc_prc=first.auc_prc, first_onset_tpr=first.tpr,
             )
         )  # fmt: skip
     return rows
+
+
+def _first_episode(trace: RunTrace) -> RunTrace:
+    """A failing run up to and including its first misbehaviour (one positive window).
+
+    >>> t = _first_episode(RunTrace(np.arange(6.0), np.array([0, 0, 1, 0, 1, 0], bool)))
+    >>> t.scores.tolist(), t.misbehaviour.tolist()
+    ([0.0, 1.0, 2.0], [False, False, True])
+    """
+    onsets = np.flatnonzero(np.asarray(trace.misbehaviour, bool))
+    end = int(onsets[0]) + 1 if len(onsets) else len(trace.scores)
+    return RunTrace(trace.scores[:end], np.asarray(trace.misbehaviour, bool)[:end])
 
 
 def survivor_rows(

@@ -326,3 +326,24 @@ def test_an_edit_under_an_all_nominal_v2_verdict_is_an_edit_without_cause():
     latched = {**log("novelty=N cte=N"), "state": np.array(["stop"] * 3)}
     latched["band"] = np.array(["novelty=N cte=B2", "novelty=N cte=N", "novelty=N cte=N"])
     assert edits_without_cause(latched, 25, latched_states=("stop", "DISENGAGED")) == 0
+
+
+def test_first_onset_figures_take_one_positive_per_failing_run():
+    from deepguard.testbed.config import AnomalySetting
+    from deepguard.testbed.metrics import WindowProtocol
+    from deepguard.testbed.runs import RecordedRun
+    from deepguard.testbed.tables import survival_rows
+
+    fog = AnomalySetting(kind="fog")
+    runs = [RecordedRun(fog, 1, "fails"), RecordedRun(None, 1, "nominal")]
+    flags = np.zeros(100, bool)
+    flags[[30, 60, 90]] = True  # three misbehaviours, restarted after each
+    scores = np.zeros(100)
+    scores[40:90] = 1.0  # only the repeats after the first one are announced
+    p = WindowProtocol(fps=10, reaction_seconds=0.5, anomaly_seconds=1, normal_seconds=1)
+    row = survival_rows(
+        "x", "dave2", "", runs, {"fails": scores, "nominal": np.zeros(100)},
+        {"fails": flags, "nominal": np.zeros(100, bool)}, 0.5, p,
+    )[0]  # fmt: skip
+    assert row.tpr == pytest.approx(2 / 3)
+    assert row.first_onset_tpr == 0.0

@@ -219,3 +219,33 @@ def test_guards_declaring_one_signal_with_other_cut_points_each_get_their_own(tm
     assert set(out) == {AWARE, "tighter", "again"}
     assert out["tighter"]["cte"].bands.cuts[0] < out[AWARE]["cte"].bands.cuts[0]
     assert out["again"]["cte"] is out[AWARE]["cte"]  # same cut points: one calibration
+
+
+def test_after_a_restart_the_guard_reads_the_restarted_car_not_the_crash():
+    log = {
+        "cte": np.array([0.5, 3.2, 0.1, 0.2]),
+        "heading_error": np.array([0.0, 0.4, 0.0, 0.0]),
+        "speed": np.array([15.0, 19.0, 0.3, 1.0]),
+        "steering": np.zeros(4),
+        "restart": np.array([0, 1, 0, 0]),
+    }
+    r = readings_of(log)
+    assert (r[1].cte, r[1].speed) == (0.5, 15.0)  # the state before the crash step
+    assert (r[2].cte, r[2].heading_error, r[2].speed) == (0.0, 0.0, 0.0)  # at rest, centreline
+    assert r[3].cte == 0.1
+
+
+def test_a_stop_latched_at_one_misbehaviour_does_not_predict_the_next_after_the_restart():
+    plan = load_guard("deepguard")
+    enforcer = Enforcer(plan.automaton, bands=plan.spec.bands.resolve())
+    n = 6
+    log = {
+        "steering": np.zeros(n),
+        "throttle": np.full(n, 0.5),
+        "brake": np.zeros(n),
+        "speed": np.full(n, 10.0),
+        "restart": np.array([0, 1, 0, 0, 0, 0]),
+    }
+    novelty = np.array([0.5, 0.5, 0.0, 0.0, 0.0, 0.0])  # B3, then calm after the restart
+    levels = replay_levels(plan, enforcer, {"novelty": novelty}, log)
+    assert levels[:2].tolist() == [3.0, 3.0] and levels[2:].max() == 0.0
