@@ -177,6 +177,26 @@ def ensure_nominal_drives(
     return logs, frames
 
 
+def ads_signals(
+    plans: dict[str, GuardPlan],
+    ads: str,
+    driver: Any,
+    cfg: CampaignConfig,
+    cache: Path,
+    progress: bool = False,
+) -> dict[str, dict[str, Any]]:
+    """The calibrated signal monitors the guards read for ``ads``, by guard then signal (empty
+    when they read only ``novelty``), from its cached nominal drives (driven first when
+    missing)."""
+    from .guards import calibrated_signals, reads_other_signals
+
+    if not reads_other_signals(plans):
+        return {}
+
+    logs, frames = ensure_nominal_drives(ads, driver, cfg, cache, progress)
+    return calibrated_signals(plans, logs, frames, driver)
+
+
 @dataclass(frozen=True)
 class CampaignArtifacts:
     """What the cells of a campaign are driven and scored with, built (or loaded) once in the
@@ -213,7 +233,7 @@ def campaign_artifacts(
     the trained ones, and each ADS's nominal drives on the calibration tracks with the signal
     monitors calibrated on them."""
     from .deeproad import DeepRoadValidator
-    from .guards import ads_signals
+    from .guards import calibrated_signals, reads_other_signals
     from .survival import alone_monitors
 
     data = ensure_dataset(cfg, cache, progress)
@@ -224,13 +244,13 @@ def campaign_artifacts(
     )
     drivers = {ads: ensure_ads(ads, data, cfg, cache, progress) for ads in cfg.ads}
     monitors = {d: ensure_monitor(d, data, cfg, cache, progress) for d in cfg.detectors}
-    signals = {ads: ads_signals(guards, ads, d, cfg, cache, progress) for ads, d in drivers.items()}
+    signals: dict[str, dict[str, Any]] = {}
     alone: dict[str, dict[str, Any]] = {}
-    for ads, driver in drivers.items():
+    for ads, driver in drivers.items():  # the nominal drives are read once per ADS
+        needed = cfg.survival_signals or reads_other_signals(guards)
         logs, frames = (
-            ensure_nominal_drives(ads, driver, cfg, cache, progress)
-            if cfg.survival_signals
-            else ([], [])
+            ensure_nominal_drives(ads, driver, cfg, cache, progress) if needed else ([], [])
         )
+        signals[ads] = calibrated_signals(guards, logs, frames, driver) if logs else {}
         alone[ads] = alone_monitors(cfg.survival_signals, cfg.threshold_far, logs, frames, driver)
     return CampaignArtifacts(data, validator, drivers, monitors, signals, alone)

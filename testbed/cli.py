@@ -233,9 +233,8 @@ def _evaluate(cfg: Any, args: argparse.Namespace) -> int:
     from .executors import make_executor
 
     if getattr(args, "guard", None):  # the guards of --guard beside the campaign's own
-        extra = tuple(g for g in dict.fromkeys(args.guard) if g not in cfg.guard_refs)
-        cfg = cfg.model_copy(update={"guards": (*cfg.guard_refs, *extra)})
-        cfg = type(cfg).model_validate(cfg.model_dump())
+        guards = tuple(dict.fromkeys((*cfg.guard_refs, *args.guard)))
+        cfg = type(cfg).model_validate({**cfg.model_dump(), "guards": guards})
 
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     folder = writable_folder(args.out or Path("runs") / cfg.name, "--out")

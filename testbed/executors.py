@@ -127,8 +127,8 @@ def worker_runner(context: WorkerContext) -> CellRunner:
     torch.set_num_threads(1)
     if _RUNNER is not None and _RUNNER[0] == context:
         return _RUNNER[1]
-    from .artifacts import load_ads, load_monitor
-    from .guards import ads_signals, load_guards
+    from .artifacts import ads_signals, load_ads, load_monitor
+    from .guards import load_guards
 
     cfg, cache = context.cfg, context.cache
     drivers = {ads: load_ads(ads, cfg, cache) for ads in cfg.ads}

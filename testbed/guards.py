@@ -25,7 +25,6 @@ is scored on (the campaign's leave-one-anomaly-out rule holds by construction).
 from __future__ import annotations
 
 import copy
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,18 +108,17 @@ class GuardPlan:
     def stop_level(self) -> int:
         """The lowest level whose actions stop the car (emergency brake or hand-over): a guard
         *stop* is a decision at or above it."""
-        for i, level in enumerate(_levels(self.spec), start=1):
+        levels = _levels(self.spec)
+        for i, level in enumerate(levels, start=1):
             if set(level) & STOPPING_ACTIONS:
                 return i
-        return len(_levels(self.spec)) + 1
+        return len(levels) + 1
 
 
 def _levels(spec: Any) -> list[tuple[str, ...]]:
     """Each level's action names, lowest first (v1 and v2)."""
     levels = spec.levels
-    if isinstance(levels, Mapping):
-        levels = list(levels.values())
-    elif not isinstance(levels, Sequence):  # v1: the model of L1, L2, L3
+    if not isinstance(levels, Sequence):  # v1: the model of L1, L2, L3
         levels = [levels.L1, levels.L2, levels.L3]
     return [tuple(getattr(level, "actions", ())) for level in levels]
 
@@ -269,6 +267,19 @@ def signal_scores(monitor: Any, inputs: Sequence[Any]) -> np.ndarray:
     return np.asarray(monitor.score_batch(inputs).scores, dtype=np.float64)
 
 
+def stage_and_inputs(
+    name: str,
+    nominal_logs: Sequence[Mapping[str, np.ndarray]],
+    nominal_frames: Sequence[np.ndarray],
+    driver: Any,
+) -> tuple[Any, list[list[Any]]]:
+    """A fresh stage of signal ``name`` (not ``novelty``) and its nominal inputs, one sequence
+    per drive: the vehicle readings of the logs, or the frames for ``uncertainty``."""
+    if name in VEHICLE_STAGES:
+        return vehicle_stage(name), [readings_of(log) for log in nominal_logs]
+    return uncertainty_stage(driver), [list(frames) for frames in nominal_frames]
+
+
 def calibrate_signal_monitor(
     name: str, stage: Any, nominal_inputs: Sequence[Sequence[Any]], signal: Any
 ) -> Any:
@@ -361,41 +372,14 @@ def calibrated_signals(
             signal = plan.spec.signals[name]
             key = (name, signal.model_dump_json())
             if key not in done:
-                if name in VEHICLE_STAGES:
-                    stage, inputs = vehicle_stage(name), [readings_of(lg) for lg in nominal_logs]
-                else:
-                    stage = uncertainty_stage(driver)
-                    inputs = [list(frames) for frames in nominal_frames]
+                stage, inputs = stage_and_inputs(name, nominal_logs, nominal_frames, driver)
                 done[key] = calibrate_signal_monitor(name, stage, inputs, signal)
             mine[name] = done[key]
     return out
 
 
-def ads_signals(
-    plans: Mapping[str, GuardPlan],
-    ads: str,
-    driver: Any,
-    cfg: Any,
-    cache: Path,
-    progress: bool = False,
-) -> dict[str, dict[str, Any]]:
-    """The calibrated signal monitors the guards read for ``ads``, by guard then signal (empty
-    when they read only ``novelty``), from its cached nominal drives (driven first when
-    missing)."""
-    if not any(
-        name != "novelty" for p in plans.values() for name in (*p.frame_signals, *p.vehicle_signals)
-    ):
-        return {}
-    from .artifacts import ensure_nominal_drives
-
-    logs, frames = ensure_nominal_drives(ads, driver, cfg, cache, progress)
-    return calibrated_signals(plans, logs, frames, driver)
-
-
-def guard_path_for_docs(path: str | os.PathLike[str]) -> str:
-    """A spec path as the report shows it (relative to the working directory when inside it)."""
-    p = Path(path).resolve()
-    try:
-        return p.relative_to(Path.cwd()).as_posix()
-    except ValueError:
-        return p.as_posix()
+def reads_other_signals(plans: Mapping[str, GuardPlan]) -> bool:
+    """Whether some guard reads a signal other than ``novelty`` (one calibrated on drives)."""
+    return any(
+        n != "novelty" for p in plans.values() for n in (*p.frame_signals, *p.vehicle_signals)
+    )

@@ -35,8 +35,7 @@ from .guards import (
     readings_of,
     restarted_before,
     signal_scores,
-    uncertainty_stage,
-    vehicle_stage,
+    stage_and_inputs,
 )
 
 if TYPE_CHECKING:
@@ -60,25 +59,12 @@ def alone_monitors(
     one_cut = Signal(scale="far", cuts={"B1": far})
     monitors = {}
     for name in names:
-        if name in VEHICLE_STAGES:
-            stage, inputs = vehicle_stage(name), [readings_of(log) for log in nominal_logs]
-        else:
-            stage, inputs = uncertainty_stage(driver), [list(f) for f in nominal_frames]
+        stage, inputs = stage_and_inputs(name, nominal_logs, nominal_frames, driver)
         try:
             monitors[name] = calibrate_signal_monitor(name, stage, inputs, one_cut)
         except CalibrationError as exc:  # e.g. a constant signal: it cannot be scored alone
             warnings.warn(f"signal {name} left out of the survival table: {exc}", stacklevel=2)
     return monitors
-
-
-def run_signal_scores(
-    name: str, monitor: Any, log: Mapping[str, np.ndarray], frames: Any = None
-) -> np.ndarray:
-    """Per-step scores of signal ``name`` along one recorded run (``frames`` for a frame
-    signal)."""
-    if name in VEHICLE_STAGES:
-        return signal_scores(monitor, readings_of(log))
-    return signal_scores(monitor, list(frames))
 
 
 def replay_levels(
@@ -128,11 +114,11 @@ def score_signals(
     scores: dict[str, dict[str, np.ndarray]] = {}
     for name, mon in monitors.items():
         if name in VEHICLE_STAGES:
-            scores[name] = {r.key: run_signal_scores(name, mon, logs[r.key]) for r in runs}
+            scores[name] = {r.key: signal_scores(mon, readings_of(logs[r.key])) for r in runs}
             continue
 
-        def scorer(frames: Any, mon: Any = mon, name: str = name) -> np.ndarray:
-            return run_signal_scores(name, mon, {}, frames)
+        def scorer(frames: Any, mon: Any = mon) -> np.ndarray:
+            return signal_scores(mon, list(frames))
 
         scores[name] = {
             r.key: errors_cell(store, f"errors/{ads}/{name}/{r.key}", r, scorer) for r in runs

@@ -5,6 +5,7 @@ novelty alone never stops the car."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -213,8 +214,7 @@ def test_guards_declaring_one_signal_with_other_cut_points_each_get_their_own(tm
         }
         for _ in range(2)
     ]
-    plans = {**plans, "again": load_guard(AWARE)}  # the same cut points, another name
-    plans["again"] = plans["again"].__class__(**{**plans["again"].__dict__, "name": "again"})
+    plans = {**plans, "again": replace(load_guard(AWARE), name="again")}  # same cuts, new name
     out = calibrated_signals(plans, logs, [], driver=None)
     assert set(out) == {AWARE, "tighter", "again"}
     assert out["tighter"]["cte"].bands.cuts[0] < out[AWARE]["cte"].bands.cuts[0]
