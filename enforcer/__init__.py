@@ -7,7 +7,7 @@ is imported (with gymnasium) on the first access to ``deepguard.enforcer.Guarded
 >>> from deepguard.enforcer import Enforcer, compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> spec = load_spec(shipped_spec_path())
->>> Enforcer(compile_spec(spec), bands=spec.bands.resolve()).state
+>>> Enforcer(compile_spec(spec)).state
 'NOMINAL'
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 from .adapters import INFO_KEY, Guard, GuardStep
 from .audit import AuditLog, JsonlSink
 from .automaton import Automaton, StateInfo, Symbol, Table, make_alphabet, symbol_index
-from .compiler import compile_spec, level_edit, zone_levels
+from .compiler import compile_spec, demanded_levels, level_edit
 from .edits import IDENTITY, Command, Edit
 from .runtime import FAIL_SAFE_COMMAND, Decision, Enforcer
 
@@ -38,10 +38,10 @@ __all__ = [
     "Symbol",
     "Table",
     "compile_spec",
+    "demanded_levels",
     "level_edit",
     "make_alphabet",
     "symbol_index",
-    "zone_levels",
 ]
 
 

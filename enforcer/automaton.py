@@ -1,14 +1,16 @@
 """The compiled enforcer: a deterministic, input-complete Mealy machine.
 
-The automaton is held twice: as a networkx ``MultiDiGraph`` (one edge per state × input symbol,
-keyed by the symbol index; the data structure of the prover and of the exports) and as a flat
-table of integers that the runtime :class:`~deepguard.enforcer.Enforcer` indexes in O(1).
+Its input alphabet is the product of every signal's value (one of its bands, or *fault*), the
+speed zone (zone 0 = stopped) and the human event. The automaton is held twice: as a networkx
+``MultiDiGraph`` (one edge per state × input symbol, keyed by the symbol index; the data
+structure of the prover and of the exports) and as a flat table of integers that the runtime
+:class:`~deepguard.enforcer.Enforcer` indexes in O(1).
 
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> automaton = compile_spec(load_spec(shipped_spec_path()))
->>> automaton.initial, len(automaton.alphabet)
-('NOMINAL', 60)
+>>> automaton.initial, len(automaton.alphabet), automaton.describe_symbol(0)
+('NOMINAL', 36, 'novelty=N speed<=0.5')
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
-from deepguard.specs import HUMAN_EVENTS, EnforcerError, Spec
+from deepguard.specs import HUMAN_EVENTS, EnforcerError, GuardSpec
 
 from .edits import IDENTITY, Edit
 
@@ -30,40 +32,66 @@ Mode = Literal["auto", "disengaged", "manual"]
 
 
 class Symbol(NamedTuple):
-    """One input letter: the verdict band (zone index), vehicle stopped, human event, fault."""
+    """One input letter: per-signal band and fault, speed zone, human event.
 
-    zone: int
-    stopped: bool
+    A faulted signal carries band 0 (its band is unknown; the machine reads its fault band).
+    """
+
+    bands: tuple[int, ...]
+    faults: tuple[bool, ...]
+    speed: int
     human: str
-    fault: bool
+
+    @property
+    def stopped(self) -> bool:
+        """The lowest speed zone (``speed <= vehicle.stop_speed``)."""
+        return self.speed == 0
+
+    @property
+    def fault(self) -> bool:
+        """Some signal is faulted."""
+        return any(self.faults)
 
 
 class StateInfo(NamedTuple):
-    """A state: its name, the guard level it enforces (0-3) and the driving mode."""
+    """A state: its name, the guard level it enforces (0 = none) and the driving mode."""
 
     name: str
     level: int
     mode: Mode
 
 
-def symbol_index(zone: int, stopped: bool, human: int, fault: bool) -> int:
-    """Position of a symbol in the alphabet (the order :func:`make_alphabet` produces).
+def make_alphabet(n_bands: tuple[int, ...], n_speeds: int) -> tuple[Symbol, ...]:
+    """Every symbol, in the mixed-radix order of :func:`symbol_index`.
 
-    >>> symbol_index(0, False, 0, False), symbol_index(1, False, 0, False)
-    (0, 12)
+    >>> len(make_alphabet((3, 2), 2))  # (3 + fault) x (2 + fault) x 2 speeds x 3 events
+    72
     """
-    return ((zone * 2 + stopped) * 3 + human) * 2 + fault
-
-
-def make_alphabet(n_zones: int) -> tuple[Symbol, ...]:
-    """All input symbols for ``n_zones`` bands, in :func:`symbol_index` order."""
+    values: list[tuple[tuple[int, ...], tuple[bool, ...]]] = [((), ())]
+    for n in n_bands:
+        values = [
+            (b + (v if v < n else 0,), f + (v == n,)) for b, f in values for v in range(n + 1)
+        ]
     return tuple(
-        Symbol(zone, stopped, human, fault)
-        for zone in range(n_zones)
-        for stopped in (False, True)
+        Symbol(bands, faults, speed, human)
+        for bands, faults in values
+        for speed in range(n_speeds)
         for human in HUMAN_EVENTS
-        for fault in (False, True)
     )
+
+
+def symbol_index(
+    values: tuple[int, ...], radix: tuple[int, ...], speed: int, n_speeds: int, human: int
+) -> int:
+    """Index of a symbol: ``values[i]`` is signal i's band, or ``radix[i] - 1`` for a fault.
+
+    >>> symbol_index((0, 0), (4, 3), 0, 2, 0), symbol_index((0, 1), (4, 3), 0, 2, 0)
+    (0, 6)
+    """
+    index = 0
+    for value, base in zip(values, radix):
+        index = index * base + value
+    return (index * n_speeds + speed) * 3 + human
 
 
 @dataclass(frozen=True)
@@ -86,13 +114,15 @@ class Automaton:
     partial, which the prover reports (and :attr:`table` refuses).
     """
 
-    spec: Spec
-    zones: tuple[str, ...]
-    zone_level: tuple[int, ...]
-    fault_zone: int
+    spec: GuardSpec
     states: tuple[StateInfo, ...]
     alphabet: tuple[Symbol, ...]
     edges: tuple[tuple[str, int, str, Edit, str], ...]
+    signals: tuple[str, ...]
+    signal_zones: tuple[tuple[str, ...], ...]
+    speed_cuts: tuple[float, ...]
+    level_names: tuple[str, ...]
+    demand: tuple[int, ...]
     initial: str = "NOMINAL"
     _index: dict[str, int] = field(default_factory=dict, compare=False, repr=False)
 
@@ -112,21 +142,28 @@ class Automaton:
         self.state(name)
         return self._index[name]
 
-    def effective_zone(self, symbol: Symbol) -> int:
-        """The band the machine reacts to: a fault raises the band to the spec's fail-safe band."""
-        return max(symbol.zone, self.fault_zone) if symbol.fault else symbol.zone
-
     def describe_symbol(self, index: int) -> str:
-        """Compact text for symbol ``index``: ``B2``, ``N+stopped+reengage``, ``N+fault``."""
+        """``novelty=B2 uncertainty=fault speed>15 takeover``."""
         sym = self.alphabet[index]
-        text = self.zones[sym.zone]
-        if sym.stopped:
-            text += "+stopped"
+        parts = [
+            f"{name}={'fault' if fault else zones[band]}"
+            for name, zones, band, fault in zip(
+                self.signals, self.signal_zones, sym.bands, sym.faults
+            )
+        ]
+        parts.append(self.describe_speed(sym.speed))
         if sym.human != "none":
-            text += f"+{sym.human}"
-        if sym.fault:
-            text += "+fault"
-        return text
+            parts.append(sym.human)
+        return " ".join(parts)
+
+    def describe_speed(self, zone: int) -> str:
+        """``speed<=0.5``, ``speed=0.5..15``, ``speed>15``."""
+        cuts = self.speed_cuts
+        if zone == 0:
+            return f"speed<={cuts[0]:g}"
+        if zone == len(cuts):
+            return f"speed>{cuts[zone - 1]:g}"
+        return f"speed={cuts[zone - 1]:g}..{cuts[zone]:g}"
 
     @cached_property
     def graph(self) -> nx.MultiDiGraph:
@@ -200,11 +237,20 @@ class Automaton:
             "spec": self.spec.name,
             **({"spec_sha256": self.spec.sha256()} if full else {}),
             "initial": self.initial,
-            "zones": list(self.zones),
-            "zone_level": list(self.zone_level),
-            "fault_zone": self.zones[self.fault_zone],
+            "signals": {n: list(z) for n, z in zip(self.signals, self.signal_zones)},
+            "speed_cuts": list(self.speed_cuts),
+            "levels": list(self.level_names),
             "states": [s._asdict() for s in self.states],
-            "alphabet": [s._asdict() for s in self.alphabet],
+            "alphabet": [
+                {
+                    "bands": list(s.bands),
+                    "faults": list(s.faults),
+                    "speed": s.speed,
+                    "human": s.human,
+                }
+                for s in self.alphabet
+            ],
+            "demand": list(self.demand),
             "transitions": self._transitions(with_reasons=full),
         }
 

@@ -1,19 +1,26 @@
-"""Compile a guard spec into an explicit enforcer automaton.
+"""Compile a guard spec into its explicit enforcer automaton.
 
-States:
+The input alphabet is the product: the value of every signal (one of its bands, or *fault*) ×
+the speed zone (zone 0 = stopped) × the human event. For each symbol the compiler computes
+the *demanded level*: the highest level whose trigger holds, a faulted signal read as its
+``fault_band``, and any fault demanding at least ``fault_level``. States:
 
 * ``NOMINAL`` — no guard active, the ADS command passes unchanged;
-* ``L1.heal1 … L1.healW`` — self-healing: a B1 transient is tolerated for
-  ``timing.warning_after`` steps without any actuation change (only while the score stays
-  below ``bands.warn``);
-* ``L1.r0 … L1.r(R-1)``, ``L2.r0 …`` — the level is active; ``rk`` counts consecutive nominal
-  steps towards ``timing.recover_after`` (self-healing levels de-escalate to NOMINAL after R);
-* ``L3`` — emergency braking (latched: no self-healing back into driving);
-* ``DISENGAGED`` — stopped, brake held, hand-over requested; left only by a human event;
+* ``<first>.heal1 …`` — self-healing of the first level (when it lists ``self_healing`` and
+  ``timing.warning_after > 0``): its trigger is tolerated that many steps without any edit,
+  unless the level's ``heal_unless`` holds;
+* ``<level>.r0 … .r(R-1)`` for every level but the top one (``R = recover_after``;
+  ``latched: true`` gives one state ``<level>`` left only by a human event or escalation); a
+  symbol that demands a higher level escalates at once, one that demands a level ≥ 1 keeps the
+  level and resets its counter, a calm symbol counts towards recovery;
+* ``<top>`` — the top level (latched: no self-healing back into driving);
+* ``DISENGAGED`` (when the top level lists ``safe_disengagement``) — stopped, brake held,
+  hand-over requested; left only by a human event;
 * ``MANUAL`` — the human drives; the enforcer passes the command through until re-engaged.
 
-The output of every transition is the edit of its target state, so a band is reacted to in the
-same step it is read. ``overrides`` in the spec replace individual transitions afterwards.
+The output on a transition is the edit of its target state *in the symbol's speed zone* (a
+``speed_limit`` brakes above its target and caps throttle at or below it), so a band is reacted
+to in the step it is read. ``overrides`` replace single transitions afterwards.
 
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> automaton = compile_spec(load_spec(shipped_spec_path()))
@@ -23,188 +30,201 @@ same step it is read. ``overrides`` in the spec replace individual transitions a
 
 from __future__ import annotations
 
-from deepguard.specs import WARN_ZONE, Level, Spec, SpecError, SpecV2
+from typing import Any
 
-from .automaton import Automaton, StateInfo, make_alphabet
+from deepguard.specs import GuardSpec, SpecError, action_restriction, holds
+
+from .automaton import Automaton, StateInfo, Symbol, make_alphabet
 from .edits import IDENTITY, Edit
 
-_BAND_NUMBER = {"N": 0, "B1": 1, WARN_ZONE: 1, "B2": 2, "B3": 3}
+
+def read_bands(spec: GuardSpec, symbol: Symbol) -> tuple[int, ...]:
+    """The band every signal is read as on ``symbol``: a faulted signal as its fault band."""
+    return tuple(
+        s.fault_zone if f else b for b, f, s in zip(symbol.bands, symbol.faults, spec.signals.values())
+    )
 
 
-def level_edit(spec: Spec, level: Level) -> Edit:
-    """The edit a level applies once all of its actions are active.
+def demanded_levels(spec: GuardSpec, alphabet: tuple[Symbol, ...]) -> tuple[int, ...]:
+    """The level every symbol demands (0 = none): the highest trigger that holds (faulted
+    signals read as their fault band), any fault raising it to at least ``fault_level``.
 
     >>> from deepguard.specs import load_spec, shipped_spec_path
-    >>> spec = load_spec(shipped_spec_path())
-    >>> level_edit(spec, spec.levels.L2).describe()
-    'throttle<=0.05, warning'
+    >>> a = compile_spec(load_spec(shipped_spec_path()))
+    >>> demanded_levels(a.spec, a.alphabet)[:: 6 * 2 * 3 // 6][:5]
+    (0, 0, 1, 1, 1)
     """
-    edit = IDENTITY
-    if "lane_departure_warning" in level.actions:
-        edit = edit.join(Edit(warning=True))
-    if "speed_reduction" in level.actions:
-        p = spec.actions.speed_reduction
-        edit = edit.join(Edit(max_throttle=p.max_throttle, min_brake=p.min_brake))
-    if "emergency_brake" in level.actions:
-        p = spec.actions.emergency_brake
-        edit = edit.join(Edit(max_throttle=p.max_throttle, min_brake=p.min_brake))
-    return edit
-
-
-def zone_levels(spec: Spec) -> tuple[int, ...]:
-    """The level each zone asks for: the highest level whose trigger is that band, else the
-    level of the band below (a band no level names inherits)."""
-    levels = spec.levels
-    by_band: dict[int, int] = {}
-    for number in (1, 2, 3):
-        band = _BAND_NUMBER[levels.by_number(number).trigger]
-        by_band[band] = max(by_band.get(band, 0), number)
+    triggers = spec.triggers()
+    floor = spec.fault_level_number
     result = []
-    current = 0
-    for band in (0, 1, 2, 3):
-        current = by_band.get(band, current)
-        by_band[band] = current
-    for zone in spec.bands.zones:
-        result.append(by_band[_BAND_NUMBER[zone]])
+    for sym in alphabet:
+        bands = read_bands(spec, sym)
+        level = max((n for n, c in enumerate(triggers, 1) if holds(c, bands, sym.speed)), default=0)
+        result.append(max(level, floor) if sym.fault else level)
     return tuple(result)
 
 
+def level_edit(spec: GuardSpec, number: int, speed: int) -> Edit:
+    """The edit level ``number`` (1-based) applies in speed zone ``speed``.
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> level_edit(load_spec(shipped_spec_path()), 2, 1).describe()
+    'throttle<=0.05, warning'
+    """
+    cap, floor, warning, handover = action_restriction(spec, spec.levels[number - 1].actions, speed)
+    return Edit(cap, floor, warning, handover)
+
+
 class _Builder:
-    def __init__(self, spec: Spec) -> None:
+    def __init__(self, spec: GuardSpec) -> None:
         self.spec = spec
-        self.zones = spec.bands.zones
-        self.zone_level = zone_levels(spec)
-        self.fault_zone = self.zones.index(spec.timing.fault_band)
-        self.warn_zone = self.zones.index(WARN_ZONE) if WARN_ZONE in self.zones else None
-        t = spec.timing
-        self.recover = t.recover_after
-        l1 = spec.levels.L1
-        self.heal_steps = t.warning_after if "self_healing" in l1.actions else 0
-        self.heals = {n: "self_healing" in spec.levels.by_number(n).actions for n in (1, 2)}
-        self.disengages = "safe_disengagement" in spec.levels.L3.actions
-        self.states: list[StateInfo] = [StateInfo("NOMINAL", 0, "auto")]
-        self.states += [StateInfo(f"L1.heal{k}", 1, "auto") for k in range(1, self.heal_steps + 1)]
-        for n in (1, 2):
-            self.states += [StateInfo(f"L{n}.r{k}", n, "auto") for k in range(self.recover)]
-        self.states.append(StateInfo("L3", 3, "auto"))
+        self.top = len(spec.levels)
+        self.names = tuple(lv.name for lv in spec.levels)
+        self.heal = spec.heal_steps()
+        self.heal_unless = spec.heal_unless()
+        self.disengages = "safe_disengagement" in spec.levels[-1].actions
+        self.recover = {n: spec.recover_bound(n) for n in range(1, self.top)}
+        first = self.names[0]
+        states = [StateInfo("NOMINAL", 0, "auto")]
+        states += [StateInfo(f"{first}.heal{k}", 1, "auto") for k in range(1, self.heal + 1)]
+        for n, bound in self.recover.items():
+            name = self.names[n - 1]
+            if bound is None:
+                states.append(StateInfo(name, n, "auto"))
+            else:
+                states += [StateInfo(f"{name}.r{k}", n, "auto") for k in range(bound)]
+        states.append(StateInfo(self.names[-1], self.top, "auto"))
         if self.disengages:
-            self.states.append(StateInfo("DISENGAGED", 3, "disengaged"))
-        self.states.append(StateInfo("MANUAL", 0, "manual"))
-        self.names = {s.name for s in self.states}
-        levels = spec.levels
-        self.edits = {
-            "NOMINAL": IDENTITY,
-            "MANUAL": IDENTITY,
-            "L3": level_edit(spec, levels.L3),
-            "DISENGAGED": level_edit(spec, levels.L3).join(Edit(handover=True)),
-        }
-        for k in range(1, self.heal_steps + 1):
-            self.edits[f"L1.heal{k}"] = IDENTITY
-        for n in (1, 2):
-            for k in range(self.recover):
-                self.edits[f"L{n}.r{k}"] = level_edit(spec, levels.by_number(n))
+            states.append(StateInfo("DISENGAGED", self.top, "disengaged"))
+        states.append(StateInfo("MANUAL", 0, "manual"))
+        self.states = states
+        self.heal_states = {s.name: k for k, s in enumerate(states[1 : self.heal + 1], 1)}
 
-    def target(self, state: StateInfo, zone: int, stopped: bool, human: str) -> str:
+    def entry(self, n: int) -> str:
+        """The state a level is entered in."""
+        if n == self.top or self.recover[n] is None:
+            return self.names[n - 1]
+        return f"{self.names[n - 1]}.r0"
+
+    def skips_healing(self, sym: Symbol) -> bool:
+        cond = self.heal_unless
+        return cond is not None and holds(cond, read_bands(self.spec, sym), sym.speed)
+
+    def target(self, state: StateInfo, demand: int, sym: Symbol) -> str:
         name = state.name
-        if human == "takeover":
+        if sym.human == "takeover":
             return "MANUAL"
-        if state.mode in ("manual", "disengaged"):
-            return "NOMINAL" if human == "reengage" and zone == 0 else name
-        if name == "L3":
-            return "DISENGAGED" if stopped and self.disengages else "L3"
-        wanted = self.zone_level[zone]
-        if wanted == 3:
-            return "L3"
-        if wanted == 2 or state.level == 2 and wanted == 1:
-            return "L2.r0"
-        if wanted == 1:
-            healable = zone != self.warn_zone and self.heal_steps > 0
-            if name == "NOMINAL":
-                return "L1.heal1" if healable else "L1.r0"
-            if name.startswith("L1.heal"):
-                k = int(name.removeprefix("L1.heal"))
-                return f"L1.heal{k + 1}" if healable and k < self.heal_steps else "L1.r0"
-            return "L1.r0"
-        # nominal band: stay, heal back, or count towards recovery
-        if name == "NOMINAL" or name.startswith("L1.heal"):
+        if state.mode != "auto":
+            return "NOMINAL" if sym.human == "reengage" and demand == 0 else name
+        if state.level == self.top:
+            return "DISENGAGED" if sym.stopped and self.disengages else name
+        healing = name in self.heal_states
+        if demand >= 1:
+            n = max(demand, state.level)
+            if n > 1 or not (healing or name == "NOMINAL") or self.heal == 0:
+                return self.entry(n)
+            if self.skips_healing(sym):
+                return self.entry(1)
+            k = self.heal_states.get(name, 0)
+            return f"{self.names[0]}.heal{k + 1}" if k < self.heal else self.entry(1)
+        if name == "NOMINAL" or healing:
             return "NOMINAL"
-        level, counter = name.split(".r")
-        if not self.heals[state.level]:
-            return f"{level}.r0"
-        k = int(counter) + 1
-        return "NOMINAL" if k >= self.recover else f"{level}.r{k}"
+        bound = self.recover[state.level]
+        if bound is None:
+            return name
+        k = int(name.rsplit(".r", 1)[1]) + 1
+        return "NOMINAL" if k >= bound else f"{self.names[state.level - 1]}.r{k}"
 
-    def resolve_state(self, name: str, loc: tuple[str | int, ...]) -> list[str]:
-        if name in ("L1", "L2"):
-            matches = [s.name for s in self.states if s.name.startswith(f"{name}.")]
-        else:
-            matches = [name] if name in self.names else []
-        if not matches:
-            raise SpecError(
-                f"no state {name!r} in the compiled automaton "
-                f"(states: {', '.join(sorted(self.names))})",
-                loc=loc,
-            )
-        return matches
+    def edit(self, state: StateInfo, speed: int) -> Edit:
+        if state.level == 0 or state.name in self.heal_states:
+            return IDENTITY
+        edit = level_edit(self.spec, state.level, speed)
+        return edit._replace(handover=edit.handover or state.mode == "disengaged")
 
     def build(self) -> Automaton:
-        alphabet = make_alphabet(len(self.zones))
-        targets: dict[tuple[str, int], str] = {}
-        for state in self.states:
-            for index, sym in enumerate(alphabet):
-                zone = max(sym.zone, self.fault_zone) if sym.fault else sym.zone
-                targets[state.name, index] = self.target(state, zone, sym.stopped, sym.human)
-        for i, override in enumerate(self.spec.overrides):
-            sources = self.resolve_state(override.from_, ("overrides", i, "from"))
-            to = override.to
-            if to in ("L1", "L2"):
-                to = f"{to}.r0"
-            self.resolve_state(to, ("overrides", i, "to"))
-            band = self.zones.index(override.band)
-            for index, sym in enumerate(alphabet):
-                if (
-                    sym.zone == band
-                    and sym.human == override.human
-                    and override.fault in (None, sym.fault)
-                    and override.stopped in (None, sym.stopped)
-                ):
-                    for src in sources:
-                        targets[src, index] = to
+        spec = self.spec
+        n_speeds = len(spec.speed_cuts) + 1
+        alphabet = make_alphabet(tuple(len(s.cuts) + 1 for s in spec.signals.values()), n_speeds)
+        demand = demanded_levels(spec, alphabet)
+        targets = {
+            (state.name, index): self.target(state, demand[index], sym)
+            for state in self.states
+            for index, sym in enumerate(alphabet)
+        }
+        overridden = _apply_overrides(spec, self, alphabet, targets)
+        info = {s.name: s for s in self.states}
         edges = []
         for (src, index), dst in targets.items():
-            sym = alphabet[index]
-            edit = self.edits[dst]
-            edges.append((src, index, dst, edit, self.reason(src, sym, dst, edit)))
+            edit = self.edit(info[dst], alphabet[index].speed)
+            asked = self.names[demand[index] - 1] if demand[index] else "none"
+            why = f"demand {asked}: {src} -> {dst}: {edit.describe()}"
+            if (src, index) in overridden:
+                why += f" (override {overridden[src, index]})"
+            edges.append((src, index, dst, edit, why))
         return Automaton(
-            spec=self.spec,
-            zones=self.zones,
-            zone_level=self.zone_level,
-            fault_zone=self.fault_zone,
+            spec=spec,
             states=tuple(self.states),
             alphabet=alphabet,
             edges=tuple(edges),
+            signals=spec.signal_names,
+            signal_zones=tuple(s.zones for s in spec.signals.values()),
+            speed_cuts=spec.speed_cuts,
+            level_names=self.names,
+            demand=demand,
         )
 
-    def reason(self, src: str, sym: object, dst: str, edit: Edit) -> str:
-        zone, stopped, human, fault = sym  # type: ignore[misc]
-        band = self.zones[zone]
-        if fault:
-            band += f" (monitor fault -> {self.spec.timing.fault_band})"
-        extra = "" if human == "none" else f", human {human}"
-        extra += ", stopped" if stopped else ""
-        return f"{band}{extra}: {src} -> {dst}: {edit.describe()}"
+
+def _resolve(builder: _Builder, name: str, loc: tuple[str | int, ...], entry: bool) -> list[str]:
+    """The states an override's ``from`` (``entry=False``) or ``to`` names."""
+    names = {s.name for s in builder.states}
+    if name in builder.names and name not in names or (name in builder.names and entry):
+        n = builder.names.index(name) + 1
+        if entry:
+            return [builder.entry(n)]
+        return [s.name for s in builder.states if s.level == n and s.mode == "auto"]
+    if name in names:
+        return [name]
+    raise SpecError(
+        f"no state {name!r} in the compiled automaton (states: {', '.join(sorted(names))})",
+        loc=loc,
+    )
 
 
-def compile_spec(spec: Spec | SpecV2) -> Automaton:
-    """Compile a validated spec into its enforcer :class:`Automaton`.
+def _matches(spec: GuardSpec, override: Any, sym: Symbol) -> bool:
+    if sym.human != override.human:
+        return False
+    if override.stopped is not None and sym.stopped != override.stopped:
+        return False
+    for i, signal in enumerate(spec.signal_names):
+        band = override.bands.get(signal)
+        if band is None:
+            continue
+        if band == "fault":
+            if not sym.faults[i]:
+                return False
+        elif sym.faults[i] or spec.signals[signal].zones[sym.bands[i]] != band:
+            return False
+    return True
 
-    A v2 spec goes to :func:`~deepguard.enforcer.compiler_v2.compile_v2` (an
-    :class:`~deepguard.enforcer.compiler_v2.AutomatonV2`); a v1 spec is compiled here, exactly
-    as before v2 existed. Raises :class:`~deepguard.specs.SpecError` when an override names a
-    state the machine does not have.
-    """
-    if isinstance(spec, SpecV2):
-        from .compiler_v2 import compile_v2
 
-        return compile_v2(spec)
+def _apply_overrides(
+    spec: GuardSpec, builder: _Builder, alphabet: tuple[Symbol, ...], targets: dict
+) -> dict[tuple[str, int], int]:
+    """Replace the targets the spec's overrides name; returns which override set each one."""
+    overridden: dict[tuple[str, int], int] = {}
+    for i, override in enumerate(spec.overrides):
+        sources = _resolve(builder, override.from_, ("overrides", i, "from"), entry=False)
+        (to,) = _resolve(builder, override.to, ("overrides", i, "to"), entry=True)
+        for index, sym in enumerate(alphabet):
+            if _matches(spec, override, sym):
+                for src in sources:
+                    targets[src, index] = to
+                    overridden[src, index] = i
+    return overridden
+
+
+def compile_spec(spec: GuardSpec) -> Automaton:
+    """Compile a validated spec (v1 or v2: both load as the one model) into its
+    :class:`Automaton`. Raises :class:`~deepguard.specs.SpecError` when an override names a
+    state the machine does not have."""
     return _Builder(spec).build()

@@ -1,7 +1,7 @@
 """Write an automaton out as Graphviz DOT, Mermaid or JSON.
 
 Edges between the same two states are merged and labelled with a compact description of
-their input symbols, e.g. ``B2|B3`` or ``N; reengage``.
+their input symbols, e.g. ``B2|B3`` or ``N; reengage; speed<=0.5``.
 
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -29,7 +29,9 @@ def _dimension_text(values: set, every: set, names: dict) -> str | None:
 
 
 def describe_symbols(automaton: Automaton, symbols: list[int]) -> str:
-    """Compact text for a set of input symbols.
+    """Compact text for a set of input symbols: for a one-signal guard by band, speed and human
+    event; for several signals by the demanded levels (a product alphabet is too large to spell
+    on an edge; the JSON export lists every symbol).
 
     >>> from deepguard.enforcer import compile_spec
     >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -37,54 +39,47 @@ def describe_symbols(automaton: Automaton, symbols: list[int]) -> str:
     >>> describe_symbols(a, [i for i, s in enumerate(a.alphabet) if s.human == "takeover"])
     'takeover'
     """
-    alphabet = automaton.alphabet
-    if getattr(automaton, "signals", ()):
-        return _describe_v2(automaton, symbols)
+    if len(automaton.signals) != 1:
+        return _describe_by_demand(automaton, symbols)
+    zones = automaton.signal_zones[0]
+    value_names = {v: zones[v] for v in range(len(zones))} | {len(zones): "fault"}
+    speeds = set(range(len(automaton.speed_cuts) + 1))
     by_rest: dict[tuple, set[int]] = defaultdict(set)
     for i in symbols:
-        sym = alphabet[i]
-        by_rest[(sym.stopped, sym.human, sym.fault)].add(sym.zone)
+        sym = automaton.alphabet[i]
+        by_rest[(sym.speed, sym.human)].add(len(zones) if sym.fault else sym.bands[0])
     groups: dict[frozenset[int], list[tuple]] = defaultdict(list)
-    for rest, zones in by_rest.items():
-        groups[frozenset(zones)].append(rest)
+    for rest, values in by_rest.items():
+        groups[frozenset(values)].append(rest)
     parts = []
-    all_zones = set(range(len(automaton.zones)))
-    for zones, rests in groups.items():
-        stopped = {r[0] for r in rests}
+    for values, rests in groups.items():
+        speed = {r[0] for r in rests}
         human = {r[1] for r in rests}
-        fault = {r[2] for r in rests}
-        product = len(stopped) * len(human) * len(fault) == len(rests)
-        zone_text = _dimension_text(
-            set(zones), all_zones, {z: automaton.zones[z] for z in all_zones}
-        )
-        if product:
+        value_text = _dimension_text(set(values), set(value_names), value_names)
+        speed_names = {z: automaton.describe_speed(z) for z in speeds}
+        if len(speed) * len(human) == len(rests):
             items = [
-                zone_text,
+                value_text,
                 _dimension_text(
                     human,
                     {"none", "takeover", "reengage"},
                     {"none": "no human event", "takeover": "takeover", "reengage": "reengage"},
                 ),
-                _dimension_text(stopped, {False, True}, {False: "moving", True: "stopped"}),
-                _dimension_text(fault, {False, True}, {False: "no fault", True: "fault"}),
+                _dimension_text(speed, speeds, speed_names),
             ]
             parts.append("; ".join(i for i in items if i) or "any")
         else:
-            for r in sorted(rests, key=str):
-                flags = [
-                    f
-                    for f, on in (("stopped", r[0]), (r[1], r[1] != "none"), ("fault", r[2]))
-                    if on
-                ]
-                parts.append("; ".join(([zone_text] if zone_text else []) + flags) or "any")
+            for zone, event in sorted(rests, key=str):
+                flags = [speed_names[zone]] + ([event] if event != "none" else [])
+                parts.append("; ".join(([value_text] if value_text else []) + flags))
     return " / ".join(sorted(parts))
 
 
-def _describe_v2(automaton: Automaton, symbols: list[int]) -> str:
-    """A v2 edge label: the demanded levels and human events it covers, and how many symbols
+def _describe_by_demand(automaton: Automaton, symbols: list[int]) -> str:
+    """A multi-signal edge label: the demanded levels and human events it covers, and how many symbols
     (the JSON export lists every symbol; a product alphabet is too large to spell on an edge)."""
-    demand = automaton.demand  # type: ignore[attr-defined]
-    names = ("none", *automaton.level_names)  # type: ignore[attr-defined]
+    demand = automaton.demand
+    names = ("none", *automaton.level_names)
     if len(symbols) == len(automaton.alphabet):
         return "any"
     asked = sorted({demand[i] for i in symbols})

@@ -1,40 +1,47 @@
 """The runtime enforcer: steps the compiled automaton and edits O into O′.
 
-The step is a table lookup: the verdict is abstracted to its band by a monotone map, combined
-with the vehicle's stopped flag, the human event and the fault flag into one symbol index, and
-the flat table gives the next state and the edit. No graph is walked, nothing heavy is imported.
+The step is a table lookup: every signal's verdict is abstracted to its band by a monotone map,
+the speed to its zone, and with the human event they make one mixed-radix symbol index; the
+flat table gives the next state and the edit. No graph is walked, nothing heavy is imported.
 
 >>> from deepguard.enforcer import Enforcer, compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
->>> spec = load_spec(shipped_spec_path())
->>> enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+>>> enforcer = Enforcer(compile_spec(load_spec(shipped_spec_path())))
 >>> enforcer.step(0.01, (0.1, 0.7, 0.0), speed=8.0).command
 Command(steer=0.1, throttle=0.7, brake=0.0)
 >>> d = enforcer.step(0.08, (0.1, 0.7, 0.0), speed=8.0)
->>> d.state, d.command
-('L3', Command(steer=0.1, throttle=0.0, brake=0.8))
+>>> d.state, d.band, d.command
+('L3', 'novelty=B3', Command(steer=0.1, throttle=0.0, brake=0.8))
 
-**Bad input never raises.** Whatever the verdict, command, speed or human event, ``step``
-returns a :class:`Decision`; an input it cannot use is a *fault*: the machine reads the spec's
-fail-safe band (``timing.fault_band``), the decision has ``fault=True``, its ``reason`` names
-what was wrong (bounded to :data:`MAX_NOTE_CHARS`), and it is recorded in the audit log.
+A multi-signal guard takes a mapping signal name -> verdict; a one-signal guard also takes the
+verdict alone.
+
+>>> from pathlib import Path
+>>> two = Enforcer(compile_spec(load_spec(Path("examples/specs/v2-two-signals.yaml"))))
+>>> d = two.step({"novelty": 0.06, "uncertainty": 0.4}, (0.1, 0.7, 0.0), 8.0)
+>>> d.state, d.band, d.command
+('agree.r0', 'novelty=B2 uncertainty=B2', Command(steer=0.1, throttle=0.0, brake=0.3))
+
+**Bad input never raises.** Whatever the verdicts, command, speed or human event, ``step``
+returns a :class:`Decision`; an input it cannot use is a *fault*: the decision has
+``fault=True``, its ``reason`` names what was wrong (bounded to :data:`MAX_NOTE_CHARS`), and it
+is recorded in the audit log.
 
 ================================  ==============================================================
 input                             what the step does
 ================================  ==============================================================
-verdict: NaN / ±inf score         fault
-verdict: zone index out of range  fault (``bool`` is not an index)
-verdict: unknown band name        fault
-verdict: ``None``, an array,      fault (scalars are ``numbers.Real``: Python and numpy scalars;
-other objects                     an ``ndarray`` such as ``np.array(0.06)`` is refused)
-verdict: ``Verdict.fault``        fault, the monitor's reason
-command: not three real numbers   fault; O′ = :data:`FAIL_SAFE_COMMAND` (steer 0, throttle 0,
-or any non-finite item            brake 1), then the fail-safe edit; bools and strings are not
-                                  numbers, huge ints overflow and are refused
-speed: not a real number          fault, the vehicle counts as *moving* (no hand-over is asked
-(``None``, str), NaN, ±inf,       on an unknown speed; the fail-safe band brakes it to a stop)
-negative
-human event: not one of           fault, the event is ignored (read as ``"none"``)
+a signal's verdict: NaN / ±inf,   a fault *of that signal*: the machine reads the signal's
+out-of-range index, unknown band  ``fault_band`` (default its top band) and ``fault_level``
+name, ``None``, an array, an      applies (``bool`` is not an index; scalars are
+object, ``Verdict.fault``,        ``numbers.Real``: an ``ndarray`` such as ``np.array(0.06)``
+missing from the mapping          is refused)
+an unknown signal name; a         a fault of the *whole step*: every signal is read as the
+command that is not three real    more restrictive of its band and its fault band; a bad
+numbers (bools and strings are    command becomes :data:`FAIL_SAFE_COMMAND` (steer 0, throttle
+not numbers, huge ints overflow)  0, brake 1) before the edit
+speed: not a real number, NaN,    a whole-step fault, the vehicle counts as *moving* (no
+±inf, negative                    hand-over is asked on an unknown speed)
+human event: not one of           a whole-step fault, the event is ignored (read as ``"none"``)
 ``none``/``takeover``/``reengage``
 the audit sink fails              the decision is returned unchanged; the failure is counted in
                                   ``audit.sink_failures`` and passed to ``on_sink_error``
@@ -47,104 +54,32 @@ never has more throttle or less brake than O and the identity passes O bit for b
 from __future__ import annotations
 
 import math
-import numbers
-import reprlib
-from bisect import bisect_right
-from collections.abc import Mapping, Sequence, Set
-from itertools import islice
+from bisect import bisect_left, bisect_right
+from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
-from deepguard.specs import EnforcerError, ResolvedBands, Verdict
+from deepguard.specs import EnforcerError, ResolvedBands
 
 from .audit import AuditLog
 from .automaton import Automaton
 from .edits import Command, Edit
+from .readers import (
+    FAIL_SAFE_COMMAND,
+    MAX_NOTE_CHARS,
+    MISSING,
+    describe_value,
+    join_notes,
+    read_command,
+    read_speed_zone,
+    read_verdict,
+)
+
+__all__ = ["FAIL_SAFE_COMMAND", "MAX_NOTE_CHARS", "Decision", "Enforcer", "signal_bands"]
 
 _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
-_NOT_SEQUENCES = (str, bytes, bytearray, Set, Mapping)  # iterable, but not a command
 _FAST_SEQUENCES = frozenset({tuple, list, Command})  # read in the step itself
 _INF = math.inf
-
-#: O′ for a command the enforcer cannot read (before the fail-safe band's edit, which keeps it).
-FAIL_SAFE_COMMAND = Command(0.0, 0.0, 1.0)
-
-#: Longest fault note appended to a decision's reason (the audit log bounds reasons again).
-MAX_NOTE_CHARS = 240
-
-_REPR = reprlib.Repr()
-_REPR.maxstring = _REPR.maxother = 48
-_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 4
-
-
-def describe_value(value: object) -> str:
-    """A short, bounded ``repr`` that never raises (for fault notes).
-
-    >>> describe_value(list(range(200_000)))
-    '[0, 1, 2, 3, ...]'
-    >>> describe_value("x" * 1000)[:12]
-    "'xxxxxxxxxxx"
-    """
-    try:
-        text = _REPR.repr(value)
-    except Exception:  # noqa: BLE001 - a __repr__ that raises
-        text = f"<{type(value).__name__} object>"
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def _join(note: str, more: str) -> str:
-    return f"{note}; {more}" if note else more
-
-
-def _real(value: object) -> float:
-    """``value`` as a finite float; raises ``ValueError``/``TypeError``/... when it is not one."""
-    if type(value) is not float:
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise TypeError(f"{type(value).__name__} is not a real number")
-        value = float(value)  # may raise (OverflowError for a huge int, a failing __float__)
-    if value - value != 0.0:  # NaN or inf
-        raise ValueError("not finite")
-    return value  # type: ignore[return-value]
-
-
-def read_command(command: object) -> tuple[float, float, float, str]:
-    """(steer, throttle, brake, note): the command as finite floats, or the fail-safe and why.
-
-    Never raises. A command is a sequence of exactly three real numbers (tuple, list,
-    :class:`Command`, a numpy array of shape (3,)); not a string, set or mapping, and ``bool``
-    and ``str`` items are not numbers.
-
-    >>> read_command((0.1, 0.5, 0))
-    (0.1, 0.5, 0.0, '')
-    >>> read_command((0.1, float("nan"), 0.0))[:3]
-    (0.0, 0.0, 1.0)
-    """
-    try:
-        items = tuple(islice(iter(command), 4))  # type: ignore[call-overload]
-        if isinstance(command, _NOT_SEQUENCES) or len(items) != 3:
-            raise ValueError("not three items")
-        steer, throttle, brake = (_real(x) for x in items)
-    except Exception as exc:  # noqa: BLE001 - anything unusable is a fault, never an exception
-        kind = "non-finite" if isinstance(exc, ValueError) and str(exc) == "not finite" else ""
-        note = f"{kind or 'malformed'} command {describe_value(command)}"
-        return FAIL_SAFE_COMMAND + (note,)
-    return steer, throttle, brake, ""
-
-
-def read_speed(speed: object, stop_speed: float) -> tuple[bool, str]:
-    """(stopped, note): whether the vehicle counts as stopped, and a fault note if unusable.
-
-    Never raises. An unusable speed (not a real number, NaN, inf, negative) counts as *moving*.
-
-    >>> read_speed(0.05, 0.1), read_speed(-1.0, 0.1)[0], read_speed(None, 0.1)[0]
-    ((True, ''), False, False)
-    """
-    try:
-        value = _real(speed)
-    except Exception:  # noqa: BLE001
-        return False, f"unusable speed {describe_value(speed)} (counted as moving)"
-    if value < 0.0:
-        return False, f"negative speed {value!r} (speed is a magnitude; counted as moving)"
-    return value <= stop_speed, ""
+_new = tuple.__new__  # builds NamedTuples from a tuple without argument parsing
 
 
 class Decision(NamedTuple):
@@ -179,76 +114,95 @@ class Decision(NamedTuple):
         return record
 
 
-_new = tuple.__new__  # builds NamedTuples from a tuple without argument parsing
+def signal_bands(
+    automaton: Automaton, bands: Mapping[str, ResolvedBands] | ResolvedBands | None
+) -> tuple[tuple[float, ...] | None, ...]:
+    """Every signal's cut points in score units (``None``: band names and indices only).
+
+    ``bands`` maps signal names to resolved cut points (a single :class:`ResolvedBands` for a
+    one-signal guard); a signal on the ``error`` scale resolves itself. Raises
+    :class:`EnforcerError` for bands of an unknown signal or with other zones than the spec's.
+
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> signal_bands(compile_spec(load_spec(shipped_spec_path())), None)
+    ((0.05, 0.055, 0.059, 0.069),)
+    """
+    spec = automaton.spec
+    names = spec.signal_names
+    if isinstance(bands, ResolvedBands):
+        if len(names) != 1:
+            raise EnforcerError(f"one set of bands given for {len(names)} signals {names}")
+        bands = {names[0]: bands}
+    given = dict(bands or {})
+    unknown = [n for n in given if n not in names]
+    if unknown:
+        raise EnforcerError(f"bands for unknown signal(s) {unknown}; the spec reads {names}")
+    cuts: list[tuple[float, ...] | None] = []
+    for name, signal in spec.signals.items():
+        if name in given:
+            if tuple(given[name].zones) != signal.zones:
+                raise EnforcerError(
+                    f"bands {tuple(given[name].zones)} do not match the zones {signal.zones} "
+                    f"of signal {name!r}"
+                )
+            cuts.append(tuple(given[name].cuts))
+        else:
+            cuts.append(tuple(signal.resolve().cuts) if signal.scale == "error" else None)
+    return tuple(cuts)
 
 
 class Enforcer:
     """Runs a compiled guard in a control loop.
 
-    ``step(verdict, command, speed, human)`` takes the monitor's verdict (a
-    :class:`~deepguard.specs.Verdict`, a band name (``"B2"``) or zone index (``int``), or a raw
-    score (``float``; needs ``bands``)), the ADS command (steer, throttle, brake) and the speed
-    (m/s, ≥ 0), and returns a :class:`Decision` whose ``command`` is O′. It never raises: bad
-    input is a fault (the spec's fail-safe band, see the module's table) recorded in
-    :attr:`audit`. ``audit_errors`` counts exceptions raised by a custom ``audit`` object (an
+    ``step(verdicts, command, speed, human)`` takes every signal's verdict (a mapping signal
+    name -> verdict; a one-signal guard also takes the verdict alone): a
+    :class:`~deepguard.specs.Verdict`, a band name (``"B2"``), a band index (``int``) or a raw
+    score (``float``; needs resolved cut points), the ADS command (steer, throttle, brake) and
+    the speed (m/s, ≥ 0), and returns a :class:`Decision` whose ``command`` is O′. It never
+    raises: bad input is a fault (see the module's table) recorded in :attr:`audit`.
+    ``audit_errors`` counts exceptions raised by a custom ``audit`` object (an
     :class:`AuditLog` never raises).
     """
-
-    def __new__(cls, automaton: Automaton, *args: Any, **kwargs: Any) -> Enforcer:
-        """A v2 automaton gets the multi-signal step (:mod:`deepguard.enforcer.runtime_v2`)."""
-        if cls is Enforcer and getattr(automaton, "signals", ()):
-            from .runtime_v2 import MultiSignalEnforcer
-
-            return super().__new__(MultiSignalEnforcer)
-        return super().__new__(cls)
 
     def __init__(
         self,
         automaton: Automaton,
-        bands: ResolvedBands | None = None,
+        bands: Mapping[str, ResolvedBands] | ResolvedBands | None = None,
         audit: AuditLog | None = None,
     ) -> None:
         table = automaton.table
-        if bands is not None and tuple(bands.zones) != automaton.zones:
-            raise EnforcerError(
-                f"bands {bands.zones} do not match the automaton's zones {automaton.zones}"
-            )
+        spec = automaton.spec
         self.automaton = automaton
-        self.bands = bands
         self.audit = audit if audit is not None else AuditLog()
         self.audit_errors = 0
         self._names = tuple(s.name for s in automaton.states)
         self._levels = tuple(s.level for s in automaton.states)
         self._modes = tuple(s.mode for s in automaton.states)
-        self._zones = automaton.zones
-        self._n_zones = len(automaton.zones)
-        self._cuts = tuple(bands.cuts) if bands is not None else None
-        # one cell per (state, symbol): next state, edit, intervened?, reason, the next state's
-        # name/level/mode, and the throttle cap / brake floor to apply
-        self._cells = tuple(
-            tuple(
-                (
-                    nxt,
-                    table.edits[out],
-                    not table.edits[out].is_identity,
-                    why,
-                    automaton.states[nxt].name,
-                    automaton.states[nxt].level,
-                    automaton.states[nxt].mode,
-                    # neutral bounds become infinite so that O passes exactly (even out of range)
-                    table.edits[out].max_throttle
-                    if table.edits[out].max_throttle < 1
-                    else math.inf,
-                    table.edits[out].min_brake if table.edits[out].min_brake > 0 else -math.inf,
-                )
-                for nxt, out, why in zip(nxt_row, out_row, why_row)
-            )
-            for nxt_row, out_row, why_row in zip(table.next_state, table.output, table.reasons)
-        )
-        self._stop_speed = getattr(automaton.spec.timing, "stop_speed", 0.0)  # v2: speed zones
+        self._signals = spec.signal_names
+        self._signal_cuts = signal_bands(automaton, bands)
+        self._signal_zones = automaton.signal_zones
+        self._fault_zones = tuple(s.fault_zone for s in spec.signals.values())
+        self._radix = tuple(len(z) + 1 for z in self._signal_zones)
+        self._speed_cuts = automaton.speed_cuts
+        self._n_speeds = len(self._speed_cuts) + 1
+        self._fast = tuple(zip(self._signals, self._signal_cuts, self._radix))
+        self._single = len(self._signals) == 1
+        self._single_cuts = self._signal_cuts[0] if self._single else None
+        self._labels = _band_labels(self._signals, self._signal_zones)
+        self._cells = _cells(automaton, table)
         self._initial = automaton.state_index(automaton.initial)
         self._state = self._initial
         self._step = 0
+
+    @property
+    def bands(self) -> dict[str, ResolvedBands]:
+        """The resolved cut points of every signal that has them."""
+        return {
+            name: ResolvedBands(cuts=cuts, zones=zones)
+            for name, cuts, zones in zip(self._signals, self._signal_cuts, self._signal_zones)
+            if cuts is not None
+        }
 
     @property
     def state(self) -> str:
@@ -270,70 +224,71 @@ class Enforcer:
         self._state = self._initial
         self._step = 0
 
-    def _zone(self, verdict: Any) -> tuple[int, bool, str]:
-        """Zone index, fault flag and a fault note for any verdict; never raises."""
-        try:
-            if isinstance(verdict, Verdict):
-                if verdict.fault:
-                    return 0, True, str(verdict.reason)[:MAX_NOTE_CHARS] or "monitor fault"
-                return self._zone_of(verdict.zone, scores=False)
-            if verdict is None:
-                return 0, True, "no verdict"
-            zone = getattr(verdict, "zone", None)
-            if zone is not None and not isinstance(verdict, (str, numbers.Number)):
-                # a verdict-like object from another monitor implementation
-                if getattr(verdict, "fault", False):
-                    reason = str(getattr(verdict, "reason", ""))[:MAX_NOTE_CHARS]
-                    return 0, True, reason or "monitor fault"
-                return self._zone_of(zone, scores=False)
-            return self._zone_of(verdict, scores=True)
-        except Exception as exc:  # noqa: BLE001 - a verdict whose fields misbehave
-            return 0, True, f"unusable verdict {describe_value(verdict)} ({type(exc).__name__})"
+    def _read(self, verdicts: Any) -> tuple[list[int], list[bool], str, bool]:
+        """(bands, faulted, note, whole-step fault) of every signal; never raises."""
+        signals = self._signals
+        if not isinstance(verdicts, Mapping):
+            if not self._single:
+                note = f"expected a mapping of {len(signals)} signals, got {describe_value(verdicts)}"
+                return [0] * len(signals), [True] * len(signals), note, True
+            verdicts = {signals[0]: verdicts}
+        bands, faulted, note = [], [], ""
+        for i, name in enumerate(signals):
+            band, why = read_verdict(verdicts.get(name, MISSING), self._signal_zones[i],
+                                     self._signal_cuts[i])
+            bands.append(band)
+            faulted.append(bool(why))
+            if why:
+                note = join_notes(note, f"{name}: {why}")
+        unknown = [k for k in verdicts if k not in signals]
+        if unknown:
+            return bands, faulted, join_notes(note, f"unknown signal(s) {describe_value(unknown)}"), True
+        return bands, faulted, note, False
 
-    def _zone_of(self, value: Any, scores: bool) -> tuple[int, bool, str]:
-        """A zone index (``int``), band name (``str``) or, with ``scores``, a score."""
-        if isinstance(value, str):
-            if value in self._zones:
-                return self._zones.index(value), False, ""
-            return 0, True, f"unknown band {describe_value(value)}"
-        if isinstance(value, bool):
-            return 0, True, f"a bool ({value}) is not a verdict"
-        if isinstance(value, numbers.Integral):  # numpy integers included
-            index = int(value)
-            if 0 <= index < self._n_zones:
-                return index, False, ""
-            return 0, True, f"band index {describe_value(index)} out of range"
-        if scores and isinstance(value, numbers.Real):  # numpy floats included
-            if self._cuts is None:
-                return 0, True, "a score was given but the enforcer has no band thresholds"
-            score = float(value)
-            if score - score != 0.0:
-                return 0, True, f"non-finite score {score}"
-            return bisect_right(self._cuts, score), False, ""
-        return 0, True, f"unusable verdict of type {type(value).__name__}: {describe_value(value)}"
+    def _values(self, verdicts: Any, whole_step_fault: bool) -> tuple[int, str, bool]:
+        """(mixed-radix index of the signal values, note, whole-step fault)."""
+        bands, faulted, note, everything = self._read(verdicts)
+        everything = everything or whole_step_fault
+        index = 0
+        for i, base in enumerate(self._radix):
+            # a whole-step fault reads each signal as the more restrictive of band and fault band
+            if faulted[i] or (everything and bands[i] <= self._fault_zones[i]):
+                index = index * base + base - 1
+            else:
+                index = index * base + bands[i]
+        return index, note, everything
+
+    def _fast_values(self, verdicts: Any) -> int | None:
+        """The index for well-formed raw scores (the hot path), else ``None``."""
+        if type(verdicts) is float:
+            cuts = self._single_cuts
+            if cuts is not None and verdicts - verdicts == 0.0:
+                return bisect_right(cuts, verdicts)
+            return None
+        if type(verdicts) is dict and len(verdicts) == len(self._signals):
+            index = 0
+            for name, cuts, base in self._fast:
+                value = verdicts.get(name)
+                if type(value) is not float or cuts is None or value - value != 0.0:
+                    return None
+                index = index * base + bisect_right(cuts, value)
+            return index
+        return None
 
     def step(
         self,
-        verdict: Verdict | float | int | str | None,
+        verdicts: Mapping[str, Any] | Any,
         command: Sequence[float],
         speed: float,
         human: str = "none",
     ) -> Decision:
-        """One control step: returns the :class:`Decision` with O′ in ``.command``; never raises."""
-        # fast paths for well-formed input; anything else goes through the never-raising readers
-        if type(verdict) is float and self._cuts is not None and verdict - verdict == 0.0:
-            zone, fault, note = bisect_right(self._cuts, verdict), False, ""
-        else:
-            zone, fault, note = self._zone(verdict)
+        """One control step over every signal: the :class:`Decision` with O′; never raises."""
+        note, everything = "", False
         valid = False
         if type(command) in _FAST_SEQUENCES and len(command) == 3:
             steer, throttle, brake = command
-            if (
-                isinstance(steer, float)  # numpy float64 included
-                and isinstance(throttle, float)
-                and isinstance(brake, float)
-            ):
-                try:
+            if isinstance(steer, float) and isinstance(throttle, float) and isinstance(brake, float):
+                try:  # numpy float64 included
                     steer, throttle, brake = float(steer), float(throttle), float(brake)
                     valid = not ((steer - steer) or (throttle - throttle) or (brake - brake))
                 except Exception:  # noqa: BLE001 - a float subclass whose __float__ raises
@@ -341,49 +296,79 @@ class Enforcer:
         if not valid:
             steer, throttle, brake, more = read_command(command)
             if more:
-                fault, note = True, _join(note, more)
+                note, everything = more, True
         if type(speed) is float and 0.0 <= speed < _INF:
-            stopped = speed <= self._stop_speed
+            zone = bisect_left(self._speed_cuts, speed)
         else:
-            stopped, more = read_speed(speed, self._stop_speed)
+            zone, more = read_speed_zone(speed, self._speed_cuts)
             if more:
-                fault, note = True, _join(note, more)
+                note, everything = join_notes(note, more), True
         h = _HUMAN.get(human) if type(human) is str else None
         if h is None:
-            fault, note, h = True, _join(note, f"unknown human event {describe_value(human)}"), 0
+            note, everything = join_notes(note, f"unknown human event {describe_value(human)}"), True
+            h = 0
+        values = None if everything else self._fast_values(verdicts)
+        if values is None:
+            values, signal_note, everything = self._values(verdicts, everything)
+            note = join_notes(signal_note, note) if note else signal_note
+        return self._apply(values, zone, h, (steer, throttle, brake), note)
+
+    def _apply(
+        self, values: int, zone: int, human: int, command: tuple[float, float, float], note: str
+    ) -> Decision:
         previous = self._state
-        sym = ((zone * 2 + stopped) * 3 + h) * 2 + fault
+        sym = (values * self._n_speeds + zone) * 3 + human
         state, edit, intervened, reason, name, level, mode, cap, floor = self._cells[previous][sym]
         self._state = state
+        steer, throttle, brake = command
         out = _new(
             Command,
-            (
-                steer,
-                throttle if throttle <= cap else cap,
-                brake if brake >= floor else floor,
-            ),
+            (steer, throttle if throttle <= cap else cap, brake if brake >= floor else floor),
         )
         if note:
             reason = f"{reason} [{note[:MAX_NOTE_CHARS]}]"
         decision = _new(
             Decision,
-            (
-                self._step,
-                name,
-                level,
-                mode,
-                self._zones[zone],
-                fault,
-                out,
-                edit,
-                intervened,
-                reason,
-            ),
+            (self._step, name, level, mode, self._labels[values], bool(note), out, edit,
+             intervened, reason),
         )
         self._step += 1
-        if intervened or fault or state != previous:
+        if intervened or note or state != previous:
             try:
                 self.audit.append(decision, escalated=level > self._levels[previous])
             except Exception:  # noqa: BLE001 - a custom audit object; AuditLog never raises
                 self.audit_errors += 1
         return decision
+
+
+def _band_labels(signals: tuple[str, ...], zones: tuple[tuple[str, ...], ...]) -> tuple[str, ...]:
+    """``Decision.band`` per signal-values index: ``novelty=B2 uncertainty=N``."""
+    labels = [""]
+    for name, names in zip(signals, zones):
+        values = [f"{name}={z}" for z in names] + [f"{name}=fault"]
+        labels = [f"{a} {v}".strip() for a in labels for v in values]
+    return tuple(labels)
+
+
+def _cells(automaton: Automaton, table: Any) -> tuple[tuple[tuple[Any, ...], ...], ...]:
+    """One cell per (state, symbol): next state, edit, intervened?, reason, the next state's
+    name/level/mode, and the throttle cap / brake floor to apply (neutral bounds become
+    infinite so that O passes exactly, even out of range)."""
+    states = automaton.states
+    return tuple(
+        tuple(
+            (
+                nxt,
+                table.edits[out],
+                not table.edits[out].is_identity,
+                why,
+                states[nxt].name,
+                states[nxt].level,
+                states[nxt].mode,
+                table.edits[out].max_throttle if table.edits[out].max_throttle < 1 else math.inf,
+                table.edits[out].min_brake if table.edits[out].min_brake > 0 else -math.inf,
+            )
+            for nxt, out, why in zip(nxt_row, out_row, why_row)
+        )
+        for nxt_row, out_row, why_row in zip(table.next_state, table.output, table.reasons)
+    )

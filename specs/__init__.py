@@ -1,10 +1,33 @@
-"""The DeepGuard spec language: requirements, bands, guard levels and timing as YAML.
+"""The DeepGuard spec language: requirements, signals, guard levels and timing as YAML.
+
+Every spec — ``spec_version: 1`` (the paper's one-score guard) or ``2`` — loads as the one
+model :class:`GuardSpec`; a v1 document is translated by the v1 front end
+(:mod:`deepguard.specs.v1_front_end`) into a guard with one signal, ``novelty``.
 
 >>> from deepguard.specs import load_spec, shipped_spec_path
->>> load_spec(shipped_spec_path()).levels.L2.actions
+>>> spec = load_spec(shipped_spec_path())
+>>> spec.levels[1].actions
 ('self_healing', 'lane_departure_warning', 'speed_reduction')
+>>> spec.signals["novelty"].zones
+('N', 'B1', 'B1+', 'B2', 'B3')
 """
 
+from .conditions import All, Any_, Condition, compile_condition, holds
+from .core import (
+    BEHAVIOURS,
+    BUILTIN_ACTIONS,
+    NO_FAULT_FLOOR,
+    ActionDef,
+    GuardSpec,
+    LevelV2,
+    Override,
+    Signal,
+    SpecV2,
+    SpeedLimit,
+    TimingV2,
+    Vehicle,
+    action_restriction,
+)
 from .errors import (
     CalibrationError,
     CertificateError,
@@ -15,28 +38,10 @@ from .errors import (
     SpecError,
 )
 from .loader import SHIPPED_SPECS, load_spec, parse_spec, parse_yaml_model, shipped_spec_path
-from .model import (
-    ACTIONS,
-    HUMAN_EVENTS,
-    LEVEL_NAMES,
-    WARN_ZONE,
-    ActionParams,
-    Bands,
-    EmergencyBrake,
-    LaneKeeping,
-    Level,
-    Levels,
-    NoCollision,
-    Override,
-    Spec,
-    SpeedReduction,
-    Timing,
-)
-from .v2 import ActionDef, LevelV2, Signal, SpecV2, SpeedLimit, TimingV2, Vehicle
+from .model import ACTIONS, HUMAN_EVENTS, LaneKeeping, NoCollision
+from .v1 import LEVEL_NAMES, WARN_ZONE, SpecV1
+from .v1_front_end import V1_SIGNAL, to_guard_spec
 from .verdict import NOMINAL_ZONE, ResolvedBands, Verdict
-
-#: Any guard spec: version 1 (one score, three levels) or version 2 (signals, any levels).
-AnySpec = Spec | SpecV2
 
 
 def json_schema() -> dict:
@@ -44,11 +49,11 @@ def json_schema() -> dict:
 
     >>> schema = json_schema()
     >>> schema["title"], [ref["$ref"].rsplit("/", 1)[-1] for ref in schema["anyOf"]]
-    ('Spec', ['Spec', 'SpecV2'])
+    ('Spec', ['SpecV1', 'GuardSpec'])
     """
     from pydantic import TypeAdapter
 
-    schema = TypeAdapter(AnySpec).json_schema(by_alias=True)
+    schema = TypeAdapter(SpecV1 | GuardSpec).json_schema(by_alias=True)
     schema["title"] = "Spec"
     schema["description"] = "A DeepGuard guard spec: spec_version 1 (default) or 2"
     return schema
@@ -56,42 +61,46 @@ def json_schema() -> dict:
 
 __all__ = [
     "ACTIONS",
-    "ActionDef",
-    "AnySpec",
-    "LevelV2",
-    "Signal",
-    "SpecV2",
-    "SpeedLimit",
-    "TimingV2",
-    "Vehicle",
+    "BEHAVIOURS",
+    "BUILTIN_ACTIONS",
     "HUMAN_EVENTS",
     "LEVEL_NAMES",
     "NOMINAL_ZONE",
+    "NO_FAULT_FLOOR",
     "SHIPPED_SPECS",
+    "V1_SIGNAL",
     "WARN_ZONE",
-    "ActionParams",
-    "Bands",
+    "ActionDef",
+    "All",
+    "Any_",
     "CalibrationError",
     "CertificateError",
+    "Condition",
     "DeepGuardError",
-    "EmergencyBrake",
     "EnforcerError",
+    "GuardSpec",
     "LaneKeeping",
-    "Level",
-    "Levels",
+    "LevelV2",
     "MonitorFault",
     "NoCollision",
     "Override",
     "ProofError",
     "ResolvedBands",
-    "Spec",
+    "Signal",
     "SpecError",
-    "SpeedReduction",
-    "Timing",
+    "SpecV1",
+    "SpecV2",
+    "SpeedLimit",
+    "TimingV2",
+    "Vehicle",
     "Verdict",
+    "action_restriction",
+    "compile_condition",
+    "holds",
     "json_schema",
     "load_spec",
     "parse_spec",
     "parse_yaml_model",
     "shipped_spec_path",
+    "to_guard_spec",
 ]

@@ -45,9 +45,10 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from .core import GuardSpec
 from .errors import SpecError
-from .model import Spec
-from .v2 import SpecV2
+from .v1 import SpecV1
+from .v1_front_end import to_guard_spec
 
 SHIPPED_SPECS = ("deepguard", "deepguard-calibrated", "deepguard-aware")
 #: Largest spec file (and YAML text) accepted, in bytes (characters for text).
@@ -92,10 +93,12 @@ def looks_like_yaml_text(source: str) -> bool:
     )
 
 
-def load_spec(source: str | bytes | os.PathLike[str]) -> Spec:
+def load_spec(source: str | bytes | os.PathLike[str]) -> GuardSpec:
     """Parse and validate a spec from a file path, from YAML text or from UTF-8 bytes.
 
-    A ``str`` is YAML text or a path as :func:`looks_like_yaml_text` says. Raises
+    A ``str`` is YAML text or a path as :func:`looks_like_yaml_text` says, or the name of a
+    shipped spec (``deepguard-aware``) when no file of that name exists. Every spec, v1 or v2,
+    comes back as the one model :class:`~deepguard.specs.core.GuardSpec`. Raises
     :class:`SpecError` carrying the field path and the 1-based line/column of the node that is
     wrong; ``err.errors`` lists every problem found.
     """
@@ -109,6 +112,8 @@ def load_spec(source: str | bytes | os.PathLike[str]) -> Spec:
             text, name = source, "<spec>"
         else:
             path = Path(source.strip())
+            if source.strip() in SHIPPED_SPECS and not path.exists():
+                path = shipped_spec_path(source.strip())
             text, name = read_spec_file(path), str(path)
     else:
         raise SpecError(
@@ -186,16 +191,29 @@ def decode_spec_bytes(data: bytes, source: str = "<spec>") -> str:
         ) from None
 
 
-def parse_spec(text: str | bytes, *, source: str = "<spec>") -> Spec | SpecV2:
-    """Validate YAML text as a :class:`Spec` (v1) or, with ``spec_version: 2``, a
-    :class:`~deepguard.specs.v2.SpecV2` (see :func:`load_spec`)."""
-    return parse_yaml_model(text, Spec, source=source, select=_spec_model)  # type: ignore[return-value]
+def parse_spec(text: str | bytes, *, source: str = "<spec>") -> GuardSpec:
+    """Validate YAML text as a spec document — v1 (:class:`~deepguard.specs.v1.SpecV1`, then
+    translated by the v1 front end) or, with ``spec_version: 2``, the one model itself — and
+    return the :class:`~deepguard.specs.core.GuardSpec` (see :func:`load_spec`)."""
+    document = parse_yaml_model(text, SpecV1, source=source, select=_spec_model)
+    if isinstance(document, GuardSpec):
+        return document
+    try:
+        return to_guard_spec(document)  # type: ignore[arg-type]
+    except ValidationError as exc:  # a v1 document the one model cannot hold
+        first = exc.errors()[0]
+        raise SpecError(
+            f"the v1 spec cannot be translated: {first['msg']}",
+            loc=tuple(first["loc"]),
+            source=source,
+        ) from None
 
 
 def _spec_model(data: dict[str, Any]) -> type[BaseModel]:
-    """The spec model a document asks for: v2 when ``spec_version`` is the integer 2."""
+    """The document model a spec asks for: the one model when ``spec_version`` is the
+    integer 2, the v1 document model otherwise."""
     version = data.get("spec_version")
-    return SpecV2 if type(version) is int and version == 2 else Spec
+    return GuardSpec if type(version) is int and version == 2 else SpecV1
 
 
 def parse_yaml_model(

@@ -15,7 +15,7 @@ import yaml
 from hypothesis import HealthCheck, settings
 
 from deepguard.enforcer import Automaton, compile_spec
-from deepguard.specs import Spec, load_spec, shipped_spec_path
+from deepguard.specs import GuardSpec, load_spec, shipped_spec_path
 
 settings.register_profile(
     "default", max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow]
@@ -27,12 +27,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="session")
-def paper_spec() -> Spec:
+def paper_spec() -> GuardSpec:
     return load_spec(shipped_spec_path("deepguard"))
 
 
 @pytest.fixture(scope="session")
-def paper_automaton(paper_spec: Spec) -> Automaton:
+def paper_automaton(paper_spec: GuardSpec) -> Automaton:
     return compile_spec(paper_spec)
 
 

@@ -1,11 +1,15 @@
-"""Spec language v2: any graded guard over several signals (``spec_version: 2``).
+"""The one guard model: any graded guard over several signals.
 
-A v2 spec declares named ``signals`` (each with its own ordered cut points on an ``error`` or
-``far`` scale), the vehicle's speed cut points (the lowest zone is *stopped*), named actions
-composed from restriction primitives, and any number of ``levels`` (least restrictive first),
-each with a trigger condition over signal bands and speed zones.
+Every spec the toolkit reads becomes a :class:`GuardSpec`: a ``spec_version: 2`` document is
+one as written; a ``spec_version: 1`` document (one score, bands B1-B3, levels L1-L3) is
+translated by the v1 front end (:mod:`deepguard.specs.v1`) into one with a single signal
+``novelty``. A guard declares named ``signals`` (ordered cut points on an ``error`` or ``far``
+scale; a faulted signal is read as its ``fault_band``), the vehicle's speed cut points (the
+lowest zone is *stopped*), named actions composed from restriction primitives, any number of
+``levels`` (least restrictive first) with trigger conditions over signal bands and speed zones,
+and optional hand-written ``overrides`` of single transitions (the prover judges them).
 
->>> spec = SpecV2.model_validate({
+>>> spec = GuardSpec.model_validate({
 ...     "spec_version": 2, "name": "two",
 ...     "requirements": {"SR1": {"kind": "lane_keeping", "max_cross_track_error": 2.0}},
 ...     "signals": {"novelty": {"cuts": {"B1": 0.05, "B2": 0.06}},
@@ -23,14 +27,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, field_validator, model_validator
+from pydantic import Field, StrictBool, field_validator, model_validator
 
+from .conditions import Condition, compile_condition
 from .errors import CalibrationError
-from .model import LocatedValueError, Requirement
+from .model import HumanEvent, LocatedValueError, Requirement, _finite, _Frozen
 from .verdict import ResolvedBands
 
 #: Bounds of the schema: together with :data:`MAX_CELLS` they keep every admissible spec
@@ -39,9 +43,11 @@ MAX_SIGNALS = 4
 MAX_CUTS = 6
 MAX_SPEED_CUTS = 4
 MAX_LEVELS = 8
-MAX_RECOVER_AFTER_V2 = 500
-MAX_HEAL_STEPS = 100
-#: Most states × input symbols of a compiled v2 automaton.
+#: Largest ``recover_after`` (v1's bound: its largest machine has 4,504 states).
+MAX_RECOVER_AFTER = 2000
+#: Largest ``timing.warning_after`` (self-healing steps).
+MAX_HEAL_STEPS = 500
+#: Most states × input symbols of a compiled automaton.
 MAX_CELLS = 250_000
 #: Built-in actions and their restriction primitives (v1 names and v1 default parameters).
 BUILTIN_ACTIONS: dict[str, dict[str, Any]] = {
@@ -52,32 +58,28 @@ BUILTIN_ACTIONS: dict[str, dict[str, Any]] = {
 #: Actions that are behaviours of the automaton rather than command edits.
 BEHAVIOURS = ("self_healing", "safe_disengagement")
 RESERVED_STATES = ("NOMINAL", "DISENGAGED", "MANUAL")
+#: ``fault_level: NOMINAL``: a fault adds no level floor (the faulted signal's band decides).
+NO_FAULT_FLOOR = "NOMINAL"
 _NAME = r"^[A-Za-z][A-Za-z0-9_-]{0,31}$"
-_ATOM = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_-]*)\s*(>=|>|<=)\s*([A-Za-z0-9_.+-]+)\s*$")
-
-
-def _finite(**constraints: float) -> Any:
-    return Field(strict=True, allow_inf_nan=False, **constraints)
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
+_BAND_NAME = r"^[A-Za-z][A-Za-z0-9_-]{0,30}\+?$"
 
 
 class Signal(_Frozen):
     """One named input: ordered cut points (band name -> value); the band below is ``N``.
 
     ``scale: error``: absolute scores, strictly increasing; ``scale: far``: false-alarm rates in
-    (0, 1), strictly decreasing, resolved by this signal's own calibration.
+    (0, 1), strictly decreasing, resolved by this signal's own calibration. A faulted signal is
+    read as ``fault_band`` (default: its top band).
 
     >>> Signal(cuts={"B1": 0.05, "B2": 0.06}).resolve().zones
     ('N', 'B1', 'B2')
     """
 
     scale: Literal["error", "far"] = "error"
-    cuts: dict[Annotated[str, Field(pattern=_NAME)], Annotated[float, _finite(gt=0)]] = Field(
-        min_length=1, max_length=MAX_CUTS
+    cuts: dict[Annotated[str, Field(pattern=_BAND_NAME)], Annotated[float, _finite(gt=0)]] = (
+        Field(min_length=1, max_length=MAX_CUTS)
     )
+    fault_band: str | None = None
     description: str = ""
 
     @field_validator("cuts")
@@ -95,10 +97,25 @@ class Signal(_Frozen):
             raise ValueError(f"cut points must be strictly {order} (scale: {scale}): {cuts}")
         return cuts
 
+    @model_validator(mode="after")
+    def _known_fault_band(self) -> Signal:
+        if self.fault_band is not None and self.fault_band not in self.zones:
+            raise LocatedValueError(
+                f"fault_band {self.fault_band!r} is not a band of this signal "
+                f"({', '.join(self.zones)})",
+                ("fault_band",),
+            )
+        return self
+
     @property
     def zones(self) -> tuple[str, ...]:
         """Band names, lowest first, ``N`` included."""
         return ("N", *self.cuts)
+
+    @property
+    def fault_zone(self) -> int:
+        """Index of the band a fault of this signal is read as."""
+        return self.zones.index(self.fault_band) if self.fault_band else len(self.cuts)
 
     def resolve(self, threshold_at_far: Callable[[float], float] | None = None) -> ResolvedBands:
         """Cut points in score units (``far`` needs ``threshold_at_far``, e.g. a calibration's
@@ -144,32 +161,20 @@ class ActionDef(_Frozen):
     description: str = ""
 
 
-class All(_Frozen):
-    """Every condition holds."""
-
-    all: tuple[Condition, ...] = Field(min_length=1)
-
-
-class Any_(_Frozen):
-    """At least one condition holds."""
-
-    any: tuple[Condition, ...] = Field(min_length=1)
-
-
-Condition = Annotated[str, Field(min_length=1)] | All | Any_
-All.model_rebuild()
-Any_.model_rebuild()
-
-
 class LevelV2(_Frozen):
-    """One guard level (levels are listed least restrictive first)."""
+    """One guard level (levels are listed least restrictive first).
+
+    ``heal_unless`` (first level only): while it holds, self-healing is skipped and the level
+    applies at once (v1's warning cut ``B1+``).
+    """
 
     name: Annotated[str, Field(pattern=_NAME)]
     trigger: Condition
     protects: tuple[str, ...] = Field(min_length=1)
     actions: tuple[str, ...] = Field(min_length=1)
-    recover_after: Annotated[int | None, Field(ge=1, le=MAX_RECOVER_AFTER_V2, strict=True)] = None
+    recover_after: Annotated[int | None, Field(ge=1, le=MAX_RECOVER_AFTER, strict=True)] = None
     latched: StrictBool = False
+    heal_unless: Condition | None = None
     description: str = ""
 
     @field_validator("actions")
@@ -184,82 +189,34 @@ class TimingV2(_Frozen):
     """Default timing, in control steps."""
 
     warning_after: Annotated[int, Field(ge=0, le=MAX_HEAL_STEPS, strict=True)] = 5
-    recover_after: Annotated[int, Field(ge=1, le=MAX_RECOVER_AFTER_V2, strict=True)] = 25
+    recover_after: Annotated[int, Field(ge=1, le=MAX_RECOVER_AFTER, strict=True)] = 25
     fps: Annotated[float, _finite(gt=0)] = 50.0
 
 
-# -- compiled conditions ---------------------------------------------------------------------
-def _parse_atom(text: str, spec: SpecV2, loc: tuple[str | int, ...]) -> tuple[str, int, int]:
-    match = _ATOM.match(text)
-    if not match:
-        raise LocatedValueError(
-            f"cannot read condition {text!r}: write 'SIGNAL >= BAND' or 'speed > M/S' / "
-            "'speed <= M/S'",
-            loc,
-        )
-    left, op, right = match.groups()
-    if left == "speed":
-        try:
-            value = float(right)
-        except ValueError:
-            raise LocatedValueError(f"speed is compared to a number, got {right!r}", loc) from None
-        cuts = spec.speed_cuts
-        if value not in cuts or op == ">=":
-            raise LocatedValueError(
-                f"'speed {op} {right}': use '>' or '<=' with a speed cut point "
-                f"({', '.join(f'{c:g}' for c in cuts)}; declare more in vehicle.speed_cuts)",
-                loc,
-            )
-        # zone j is cut[j-1] < speed <= cut[j]: 'speed > cut[i]' is zone >= i + 1
-        return ("speed>" if op == ">" else "speed<=", 0, cuts.index(value) + 1)
-    if left not in spec.signals:
-        raise LocatedValueError(
-            f"unknown signal {left!r}; declared: {', '.join(spec.signals)}", loc
-        )
-    zones = spec.signals[left].zones
-    if op != ">=" or right not in zones:
-        raise LocatedValueError(
-            f"'{left} {op} {right}': a signal condition is 'SIGNAL >= BAND' with a band of "
-            f"{left} ({', '.join(zones)})",
-            loc,
-        )
-    return ("band", spec.signal_names.index(left), zones.index(right))
+class Override(_Frozen):
+    """A hand-written transition that replaces the compiled one (the prover checks it).
 
-
-def compile_condition(cond: Condition, spec: SpecV2, loc: tuple[str | int, ...]) -> Any:
-    """The condition as nested tuples: atoms, ``("all", ...)`` and ``("any", ...)``."""
-    if isinstance(cond, str):
-        return _parse_atom(cond, spec, loc)
-    if isinstance(cond, All):
-        return (
-            "all",
-            *(compile_condition(c, spec, (*loc, "all", i)) for i, c in enumerate(cond.all)),
-        )
-    return ("any", *(compile_condition(c, spec, (*loc, "any", i)) for i, c in enumerate(cond.any)))
-
-
-def holds(cond: Any, bands: tuple[int, ...], speed: int) -> bool:
-    """Evaluate a compiled condition on signal bands and a speed zone.
-
-    >>> holds(("any", ("band", 0, 2), ("speed>", 0, 2)), (1,), 2)
-    True
+    ``from`` names a state (``slow.r3``) or a level (all of its driving states); ``to`` a state
+    or a level (its entry state). It applies on the symbols whose signals have the ``bands``
+    given (a band name or ``fault``; a signal not named matches any value), whose stopped flag
+    is ``stopped`` (any when unset) and whose human event is ``human``.
     """
-    kind = cond[0]
-    if kind == "band":
-        return bands[cond[1]] >= cond[2]
-    if kind == "speed>":
-        return speed >= cond[2]
-    if kind == "speed<=":
-        return speed < cond[2]
-    if kind == "all":
-        return all(holds(c, bands, speed) for c in cond[1:])
-    return any(holds(c, bands, speed) for c in cond[1:])
+
+    from_: Annotated[str, Field(alias="from", min_length=1)]
+    to: Annotated[str, Field(min_length=1)]
+    bands: dict[str, str] = Field(default_factory=dict)
+    stopped: StrictBool | None = None
+    human: HumanEvent = "none"
 
 
-class SpecV2(_Frozen):
-    """A v2 guard spec: several signals, any number of levels, typed actions."""
+class GuardSpec(_Frozen):
+    """A guard spec: several signals, any number of levels, typed actions.
 
-    spec_version: Literal[2]
+    ``spec_version`` is the language the document was written in (1: translated by the v1
+    front end; 2: as written).
+    """
+
+    spec_version: Literal[1, 2]
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
     requirements: dict[str, Requirement] = Field(min_length=1)
@@ -270,9 +227,12 @@ class SpecV2(_Frozen):
     actions: dict[Annotated[str, Field(pattern=_NAME)], ActionDef] = Field(default_factory=dict)
     levels: tuple[LevelV2, ...] = Field(min_length=1, max_length=MAX_LEVELS)
     fault_level: str | None = Field(
-        default=None, description="level a fault in any signal demands (default: the top level)"
+        default=None,
+        description="level a fault in any signal demands at least (default: the top level; "
+        "NOMINAL: no floor, the faulted signal's fault_band decides)",
     )
     timing: TimingV2 = TimingV2()
+    overrides: tuple[Override, ...] = ()
 
     @field_validator("spec_version", mode="before")
     @classmethod
@@ -294,8 +254,10 @@ class SpecV2(_Frozen):
 
     @property
     def fault_level_number(self) -> int:
-        """1-based number of the level a fault demands."""
+        """1-based number of the level a fault demands at least (0: no floor)."""
         names = [lv.name for lv in self.levels]
+        if self.fault_level == NO_FAULT_FLOOR:
+            return 0
         return names.index(self.fault_level) + 1 if self.fault_level else len(names)
 
     def action(self, name: str) -> ActionDef | None:
@@ -313,69 +275,39 @@ class SpecV2(_Frozen):
             for i, lv in enumerate(self.levels)
         )
 
+    def heal_unless(self) -> Any:
+        """The compiled ``heal_unless`` of the first level, or ``None``."""
+        cond = self.levels[0].heal_unless
+        return None if cond is None else compile_condition(cond, self, ("levels", 0, "heal_unless"))
+
+    def heal_steps(self) -> int:
+        """Self-healing steps of the first level (0: it applies at once)."""
+        first = self.levels[0]
+        return self.timing.warning_after if "self_healing" in first.actions and len(self.levels) > 1 else 0
+
+    def recover_bound(self, number: int) -> int | None:
+        """Calm steps to leave level ``number`` (1-based); ``None`` when it is latched."""
+        if number == len(self.levels):
+            return None
+        level = self.levels[number - 1]
+        return None if level.latched else (level.recover_after or self.timing.recover_after)
+
     def cells(self) -> tuple[int, int]:
         """(states, input symbols) of the compiled automaton."""
         symbols = 3 * (len(self.speed_cuts) + 1)
         for signal in self.signals.values():
             symbols *= len(signal.cuts) + 2  # bands and the fault value
-        top = len(self.levels)
-        states = 2 + ("safe_disengagement" in self.levels[-1].actions)
-        if "self_healing" in self.levels[0].actions and top > 1:
-            states += self.timing.warning_after
-        for lv in self.levels[:-1]:
-            states += 1 if lv.latched else (lv.recover_after or self.timing.recover_after)
+        states = 2 + ("safe_disengagement" in self.levels[-1].actions) + self.heal_steps()
+        for number in range(1, len(self.levels)):
+            states += self.recover_bound(number) or 1
         return states + 1, symbols
 
     @model_validator(mode="after")
-    def _cross_references(self) -> SpecV2:
-        for i, level in enumerate(self.levels):
-            self._check_level(i, level)
-        names = [lv.name for lv in self.levels]
-        if self.fault_level is not None and self.fault_level not in names:
-            raise LocatedValueError(
-                f"no level {self.fault_level!r}; levels: {', '.join(names)}", ("fault_level",)
-            )
-        for name in self.actions:
-            if name in BEHAVIOURS:
-                raise LocatedValueError(f"{name!r} is a behaviour, not an edit", ("actions", name))
-        top = self.levels[-1]
-        edit = _join_actions(self, top.actions, 0)
-        if edit[0] > 0.0 or edit[1] <= 0.0:
-            raise LocatedValueError(
-                f"the top level {top.name!r} must brake (throttle 0, a brake floor > 0): add "
-                "emergency_brake or an action with max_throttle 0 and min_brake > 0",
-                ("levels", len(self.levels) - 1, "actions"),
-            )
-        states, symbols = self.cells()
-        if states * symbols > MAX_CELLS:
-            raise LocatedValueError(
-                f"the automaton would have {states} states x {symbols} symbols = "
-                f"{states * symbols:,} cells, more than the {MAX_CELLS:,} a spec may have "
-                "(fewer signals, cut points, speed cuts or shorter recover_after)",
-                ("levels",),
-            )
-        self.triggers()
-        return self
+    def _cross_references(self) -> GuardSpec:
+        from .core_checks import check_spec
 
-    def _check_level(self, i: int, level: LevelV2) -> None:
-        names = [lv.name for lv in self.levels]
-        if level.name in RESERVED_STATES or names.count(level.name) > 1:
-            raise LocatedValueError(
-                f"level name {level.name!r} is reserved or repeated", ("levels", i, "name")
-            )
-        unknown = [r for r in level.protects if r not in self.requirements]
-        if unknown:
-            raise LocatedValueError(
-                f"names undeclared requirement(s) {unknown}; declared: {sorted(self.requirements)}",
-                ("levels", i, "protects"),
-            )
-        known = set(self.actions) | set(BUILTIN_ACTIONS) | set(BEHAVIOURS)
-        for j, action in enumerate(level.actions):
-            if action not in known:
-                raise LocatedValueError(
-                    f"unknown action {action!r}; known: {', '.join(sorted(known))}",
-                    ("levels", i, "actions", j),
-                )
+        check_spec(self)
+        return self
 
     def canonical_json(self) -> str:
         """Canonical JSON (sorted keys, aliases): the input of :meth:`sha256`."""
@@ -386,10 +318,27 @@ class SpecV2(_Frozen):
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
 
 
-def _join_actions(
-    spec: SpecV2, actions: tuple[str, ...], speed: int
+#: The name the v2 language used for the one model (kept for existing code).
+SpecV2 = GuardSpec
+
+
+def action_restriction(
+    spec: GuardSpec, actions: tuple[str, ...], speed: int
 ) -> tuple[float, float, bool, bool]:
-    """(max_throttle, min_brake, warning, handover) of a set of actions in speed zone ``speed``."""
+    """The restriction a set of actions asks for in speed zone ``speed``:
+    ``(max_throttle, min_brake, warning, handover)``. A speed limit brakes in the zones above
+    its target (``speed > target``) and caps the throttle at or below it.
+
+    >>> spec = GuardSpec.model_validate({"spec_version": 2, "name": "s",
+    ...     "requirements": {"R": {"kind": "no_collision"}}, "signals": {"x": {"cuts": {"B": 1.0}}},
+    ...     "actions": {"to10": {"speed_limit": {"target": 10.0}}},
+    ...     "levels": [{"name": "a", "trigger": "x >= B", "protects": ["R"],
+    ...                 "actions": ["to10", "emergency_brake"]}]})
+    >>> spec.speed_cuts
+    (0.5, 10.0)
+    >>> action_restriction(spec, ("to10",), 2), action_restriction(spec, ("to10",), 1)
+    ((0.0, 0.2, False, False), (0.3, 0.0, False, False))
+    """
     cap, floor, warning, handover = 1.0, 0.0, False, False
     cuts = spec.speed_cuts
     for name in actions:
@@ -405,23 +354,3 @@ def _join_actions(
             else:
                 cap = min(cap, limit.hold_throttle)
     return cap, floor, warning, handover
-
-
-def action_restriction(
-    spec: SpecV2, actions: tuple[str, ...], speed: int
-) -> tuple[float, float, bool, bool]:
-    """Public form of the restriction a set of actions asks for in speed zone ``speed``:
-    ``(max_throttle, min_brake, warning, handover)``. A speed limit brakes in the zones above
-    its target (``speed > target``) and caps the throttle at or below it.
-
-    >>> spec = SpecV2.model_validate({"spec_version": 2, "name": "s",
-    ...     "requirements": {"R": {"kind": "no_collision"}}, "signals": {"x": {"cuts": {"B": 1.0}}},
-    ...     "actions": {"to10": {"speed_limit": {"target": 10.0}}},
-    ...     "levels": [{"name": "a", "trigger": "x >= B", "protects": ["R"],
-    ...                 "actions": ["to10", "emergency_brake"]}]})
-    >>> spec.speed_cuts
-    (0.5, 10.0)
-    >>> action_restriction(spec, ("to10",), 2), action_restriction(spec, ("to10",), 1)
-    ((0.0, 0.2, False, False), (0.3, 0.0, False, False))
-    """
-    return _join_actions(spec, actions, speed)

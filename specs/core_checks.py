@@ -1,0 +1,98 @@
+"""The whole-spec checks of a :class:`~deepguard.specs.core.GuardSpec` (cross references).
+
+Each problem is a :class:`~deepguard.specs.model.LocatedValueError` naming its field, so the
+loader reports the YAML line.
+
+>>> from deepguard.specs import load_spec, shipped_spec_path
+>>> check_spec(load_spec(shipped_spec_path("deepguard-aware")))  # no problem: returns None
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .model import LocatedValueError
+
+if TYPE_CHECKING:
+    from .core import GuardSpec, LevelV2
+
+
+def check_spec(spec: GuardSpec) -> None:
+    """Raise the first cross-reference problem of ``spec`` (see the module docstring)."""
+    from .core import BEHAVIOURS, MAX_CELLS, NO_FAULT_FLOOR, action_restriction
+
+    for i, level in enumerate(spec.levels):
+        _check_level(spec, i, level)
+    names = [lv.name for lv in spec.levels]
+    if spec.fault_level not in (None, NO_FAULT_FLOOR, *names):
+        raise LocatedValueError(
+            f"no level {spec.fault_level!r}; levels: {', '.join(names)} "
+            f"(or {NO_FAULT_FLOOR}: no floor)",
+            ("fault_level",),
+        )
+    for name in spec.actions:
+        if name in BEHAVIOURS:
+            raise LocatedValueError(f"{name!r} is a behaviour, not an edit", ("actions", name))
+    top = spec.levels[-1]
+    cap, floor, _, _ = action_restriction(spec, top.actions, 0)
+    if spec.spec_version == 2 and (cap > 0.0 or floor <= 0.0):
+        raise LocatedValueError(
+            f"the top level {top.name!r} must brake (throttle 0, a brake floor > 0): add "
+            "emergency_brake or an action with max_throttle 0 and min_brake > 0",
+            ("levels", len(spec.levels) - 1, "actions"),
+        )
+    states, symbols = spec.cells()
+    if states * symbols > MAX_CELLS:
+        raise LocatedValueError(
+            f"the automaton would have {states} states x {symbols} symbols = "
+            f"{states * symbols:,} cells, more than the {MAX_CELLS:,} a spec may have "
+            "(fewer signals, cut points, speed cuts or shorter recover_after)",
+            ("levels",),
+        )
+    spec.triggers()
+    spec.heal_unless()
+    _check_overrides(spec)
+
+
+def _check_level(spec: GuardSpec, i: int, level: LevelV2) -> None:
+    from .core import BEHAVIOURS, BUILTIN_ACTIONS, RESERVED_STATES
+
+    names = [lv.name for lv in spec.levels]
+    if level.name in RESERVED_STATES or names.count(level.name) > 1:
+        raise LocatedValueError(
+            f"level name {level.name!r} is reserved or repeated", ("levels", i, "name")
+        )
+    unknown = [r for r in level.protects if r not in spec.requirements]
+    if unknown:
+        raise LocatedValueError(
+            f"names undeclared requirement(s) {unknown}; declared: {sorted(spec.requirements)}",
+            ("levels", i, "protects"),
+        )
+    known = set(spec.actions) | set(BUILTIN_ACTIONS) | set(BEHAVIOURS)
+    for j, action in enumerate(level.actions):
+        if action not in known:
+            raise LocatedValueError(
+                f"unknown action {action!r}; known: {', '.join(sorted(known))}",
+                ("levels", i, "actions", j),
+            )
+    if i > 0 and level.heal_unless is not None:
+        raise LocatedValueError(
+            "only the first level self-heals: heal_unless belongs there",
+            ("levels", i, "heal_unless"),
+        )
+
+
+def _check_overrides(spec: GuardSpec) -> None:
+    for i, override in enumerate(spec.overrides):
+        for name, band in override.bands.items():
+            if name not in spec.signals:
+                raise LocatedValueError(
+                    f"unknown signal {name!r}; declared: {', '.join(spec.signals)}",
+                    ("overrides", i, "bands", name),
+                )
+            zones = spec.signals[name].zones
+            if band != "fault" and band not in zones:
+                raise LocatedValueError(
+                    f"{band!r} is not a band of {name} ({', '.join(zones)}, or fault)",
+                    ("overrides", i, "bands", name),
+                )
