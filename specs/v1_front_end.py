@@ -114,8 +114,8 @@ def _state(doc: SpecV1, name: str) -> str:
     """A v1 state name in the translated machine (a latched level has one state)."""
     for number in (1, 2):
         level = doc.levels.by_number(number)
-        if name == f"L{number}.r0" and "self_healing" not in level.actions:
-            return f"L{number}"
+        if name.startswith(f"L{number}.r") and "self_healing" not in level.actions:
+            return f"L{number}"  # v1's counter states of a level that never recovers: all alike
     return name
 
 

@@ -79,9 +79,9 @@ def test_v1_automaton_is_equivalent_to_the_one_before_the_change(path: Path) -> 
     if _v1_demands_nothing_above_n(doc):
         pytest.skip("a band above N demands no level: re-engaging there differs (documented)")
     names = bisimulation(fixture)
-    # a v1 level without self_healing never recovers: one latched state "L2" for "L2.r0"
+    # a v1 level without self_healing never recovers: one latched state "L2" for "L2.r0", ...
     renamed = {old: new for old, new in names.items() if old != new}
-    assert all(old == f"{new}.r0" for old, new in renamed.items()), renamed
+    assert all(old.startswith(f"{new}.r") for old, new in renamed.items()), renamed
 
 
 def test_the_fixtures_cover_the_shipped_and_example_v1_specs() -> None:
