@@ -2,9 +2,10 @@
 
 :class:`CEnforcer` compiles the generated C99 source with the system C compiler into a shared
 library (once per automaton, cached under the temporary folder by the automaton's sha256) and
-steps it with the same signature as :meth:`deepguard.enforcer.Enforcer.step` on bands: the
-verdict as a zone index, a band name or a raw score; the command; the speed; the human event.
-:meth:`CEnforcer.run` steps a whole batch inside C (the differential test's driver).
+steps it with the same signature as :meth:`deepguard.enforcer.Enforcer.step`: every signal's
+verdict (a mapping, or the verdict alone for a one-signal guard); the command; the speed; the
+human event. :meth:`CEnforcer.run` steps a whole batch inside C (the differential test's
+driver).
 :func:`c_compiler` says whether a compiler is present; without one the class cannot be built.
 
 >>> from deepguard.enforcer import compile_spec
@@ -32,76 +33,15 @@ from deepguard.specs import EnforcerError, ResolvedBands
 from .automaton import Automaton
 from .codegen_c import BASENAME, generate_c
 from .edits import Command
-from .runtime import Decision
+from .readers import MISSING, read_verdict
+from .runtime import Decision, band_labels, signal_bands
 
 _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
 
-#: the batch driver compiled beside the generated enforcer (not part of the deployable code)
+#: the batch driver and timing loop compiled beside the generated enforcer (not part of the
+#: deployable code): ``band[i * K + k]`` is step i's band of signal k (DG_SCORE: the band of
+#: ``score[i * K + k]``)
 _BATCH = """
-#include "deepguard_guard.h"
-/* zone[i] == DG_SCORE: the band of score[i] (a non-finite score is a monitor fault) */
-#define DG_SCORE (-1000)
-void dg_run(dg_guard *g, long n, const int *zone, const double *score, const int *fault,
-            const double *speed, const int *human, const double *cmd, unsigned short *state,
-            unsigned short *edit, unsigned char *faulted, double *out)
-{
-    dg_decision d;
-    long i;
-    for (i = 0; i < n; ++i) {
-        int z = zone[i];
-        int f = fault[i];
-        if (z == DG_SCORE) {
-            z = dg_zone_of_score(score[i]);
-            f = f || z < 0;
-        }
-        dg_step(g, z, f, speed[i], human[i], cmd[3 * i], cmd[3 * i + 1], cmd[3 * i + 2], &d);
-        state[i] = d.state;
-        edit[i] = d.edit;
-        faulted[i] = d.fault;
-        out[3 * i] = d.steer;
-        out[3 * i + 1] = d.throttle;
-        out[3 * i + 2] = d.brake;
-    }
-}
-"""
-
-#: the in-C timing loop compiled beside the batch driver (benchmarks/bench_c.py): the steps
-#: over pre-filled arrays between two CLOCK_MONOTONIC reads, a volatile sink per step
-_BENCH = """
-#define _POSIX_C_SOURCE 199309L
-#include <time.h>
-#include "deepguard_guard.h"
-#define DG_SCORE (-1000)
-double dg_bench(dg_guard *g, long n, long reps, const int *zone, const double *score,
-                const int *fault, const double *speed, const int *human, const double *cmd)
-{
-    dg_decision d;
-    volatile double sink = 0.0;
-    struct timespec t0, t1;
-    long r, i;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
-    for (r = 0; r < reps; ++r) {
-        for (i = 0; i < n; ++i) {
-            int z = zone[i];
-            int f = fault[i];
-            if (z == DG_SCORE) {
-                z = dg_zone_of_score(score[i]);
-                f = f || z < 0;
-            }
-            dg_step(g, z, f, speed[i], human[i], cmd[3 * i], cmd[3 * i + 1], cmd[3 * i + 2], &d);
-            sink = d.throttle;
-        }
-    }
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    (void)sink;
-    return ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec))
-           / ((double)n * (double)reps);
-}
-"""
-
-#: the batch driver and timing loop of a v2 enforcer: ``band[i * K + k]`` is step i's band of
-#: signal k (DG_SCORE: the band of ``score[i * K + k]``)
-_BATCH_V2 = """
 #define _POSIX_C_SOURCE 199309L
 #include <time.h>
 #include "deepguard_guard.h"
@@ -155,8 +95,7 @@ double dg_bench(dg_guard *g, long n, long reps, const int *band, const double *s
 }
 """
 
-#: a zone code for :meth:`CEnforcer.run` / :meth:`CEnforcer.run_signals`: read the band of
-#: the step's score
+#: a band code for :meth:`CEnforcer.run`: read the band of the step's score
 SCORE = -1000
 
 #: the warning flags the generated code must compile cleanly with
@@ -172,33 +111,11 @@ def c_compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc")
 
 
-def _is_v2(automaton: Automaton) -> bool:
-    return bool(getattr(automaton, "signals", ()))
-
-
 class _Guard(ctypes.Structure):
     _fields_ = [("state", ctypes.c_uint16), ("step", ctypes.c_uint32)]
 
 
 class _Decision(ctypes.Structure):
-    _fields_ = [
-        ("step", ctypes.c_uint32),
-        ("state", ctypes.c_uint16),
-        ("edit", ctypes.c_uint16),
-        ("level", ctypes.c_uint8),
-        ("mode", ctypes.c_uint8),
-        ("zone", ctypes.c_uint8),
-        ("fault", ctypes.c_uint8),
-        ("intervened", ctypes.c_uint8),
-        ("warning", ctypes.c_uint8),
-        ("handover", ctypes.c_uint8),
-        ("steer", ctypes.c_double),
-        ("throttle", ctypes.c_double),
-        ("brake", ctypes.c_double),
-    ]
-
-
-class _DecisionV2(ctypes.Structure):
     _fields_ = [
         ("step", ctypes.c_uint32),
         ("symbol", ctypes.c_uint32),
@@ -228,9 +145,7 @@ def build_library(
     if cc is None:
         raise EnforcerError("no C compiler (cc/gcc) found for the C backend")
     header, source = generate_c(automaton, bands)
-    drivers = {"dg_batch.c": _BATCH_V2} if _is_v2(automaton) else {
-        "dg_batch.c": _BATCH, "dg_bench.c": _BENCH
-    }  # fmt: skip
+    drivers = {"dg_batch.c": _BATCH}
     digest = hashlib.sha256((header + source + "".join(drivers.values())).encode()).hexdigest()
     digest = digest[:16]
     where = Path(folder) if folder else Path(tempfile.gettempdir()) / "deepguard-c" / digest
@@ -258,8 +173,9 @@ def build_library(
 class CEnforcer:
     """The generated C enforcer behind the :class:`~deepguard.enforcer.Enforcer` step API.
 
-    Decisions carry the transition's reason from the table, without the Python runtime's
-    fault notes; no audit log is kept (the deployable C code has none).
+    Verdicts are read as the Python runtime reads them (a raw score's band is computed in C);
+    decisions carry the transition's reason from the table, without the Python runtime's fault
+    notes; no audit log is kept (the deployable C code has none).
     """
 
     def __init__(
@@ -275,32 +191,13 @@ class CEnforcer:
         self._edits = table.edits
         self._reasons = table.reasons
         self._states = automaton.states
-        self._lib.dg_bench.restype = ctypes.c_double
-        if _is_v2(automaton):
-            self._init_v2()
-            return
-        self._lib.dg_step.argtypes = [
-            ctypes.POINTER(_Guard),
-            ctypes.c_int,
-            ctypes.c_int,
-            ctypes.c_double,
-            ctypes.c_int,
-            ctypes.c_double,
-            ctypes.c_double,
-            ctypes.c_double,
-            ctypes.POINTER(_Decision),
-        ]
-        self._lib.dg_zone_of_score.argtypes = [ctypes.c_double]
-        self._lib.dg_zone_of_score.restype = ctypes.c_int
-        self._decision = _Decision()
-        self._lib.dg_init(ctypes.byref(self._guard))
-        self._zones = automaton.zones
-
-    def _init_v2(self) -> None:
-        a: Any = self.automaton
-        self._signals = tuple(a.signals)
-        self._signal_zones = tuple(a.signal_zones)
-        self._lib.dg_step.argtypes = [
+        self._signals = automaton.signals
+        self._signal_zones = automaton.signal_zones
+        self._cuts = signal_bands(automaton, bands)
+        self._fault_zones = tuple(s.fault_zone for s in automaton.spec.signals.values())
+        lib = self._lib
+        lib.dg_bench.restype = ctypes.c_double
+        lib.dg_step.argtypes = [
             ctypes.POINTER(_Guard),
             ctypes.POINTER(ctypes.c_int),
             ctypes.c_double,
@@ -308,18 +205,14 @@ class CEnforcer:
             ctypes.c_double,
             ctypes.c_double,
             ctypes.c_double,
-            ctypes.POINTER(_DecisionV2),
+            ctypes.POINTER(_Decision),
         ]
-        self._lib.dg_band_of_score.argtypes = [ctypes.c_int, ctypes.c_double]
-        self._lib.dg_band_of_score.restype = ctypes.c_int
-        self._decision_v2 = _DecisionV2()
+        lib.dg_band_of_score.argtypes = [ctypes.c_int, ctypes.c_double]
+        lib.dg_band_of_score.restype = ctypes.c_int
+        self._decision = _Decision()
         self._band_buffer = (ctypes.c_int * len(self._signals))()
-        labels = [""]  # Decision.band per signal-values index, as MultiSignalEnforcer's
-        for name, zones in zip(self._signals, self._signal_zones):
-            values = [f"{name}={z}" for z in zones] + [f"{name}=fault"]
-            labels = [f"{x} {v}".strip() for x in labels for v in values]
-        self._labels = tuple(labels)
-        self._lib.dg_init(ctypes.byref(self._guard))
+        self._labels = band_labels(self._signals, self._signal_zones)
+        lib.dg_init(ctypes.byref(self._guard))
 
     @property
     def state(self) -> str:
@@ -330,52 +223,54 @@ class CEnforcer:
         """Back to the initial state, step counter 0."""
         self._lib.dg_init(ctypes.byref(self._guard))
 
-    def _zone(self, verdict: Any) -> tuple[int, int]:
-        if isinstance(verdict, str):
-            return (self._zones.index(verdict), 0) if verdict in self._zones else (0, 1)
-        if isinstance(verdict, bool) or verdict is None:
-            return 0, 1
-        if isinstance(verdict, int):  # out of range: the C step reads it as a fault
-            return max(min(verdict, len(self._zones)), -1), 0
-        if isinstance(verdict, float):
-            zone = self._lib.dg_zone_of_score(verdict)
-            return (zone, 0) if zone >= 0 else (0, 1)
-        return 0, 1
-
     def _band(self, k: int, verdict: Any) -> int:
         """Signal ``k``'s band for the C step (-1: a fault of that signal)."""
-        zones = self._signal_zones[k]
-        if getattr(verdict, "zone", None) is not None and not isinstance(verdict, str | float):
-            if getattr(verdict, "fault", False):
-                return -1
-            verdict = verdict.zone
-        if isinstance(verdict, str):
-            return zones.index(verdict) if verdict in zones else -1
-        if isinstance(verdict, bool) or verdict is None:
-            return -1
-        if isinstance(verdict, int):  # out of range: the C step reads it as a fault
-            return verdict if 0 <= verdict < len(zones) else -1
-        if isinstance(verdict, float):
+        if type(verdict) is float:
             return int(self._lib.dg_band_of_score(k, verdict))
-        return -1
+        band, note = read_verdict(verdict, self._signal_zones[k], self._cuts[k])
+        return -1 if note else band
 
-    def _step_v2(
-        self, verdicts: Any, command: Sequence[float], speed: float, human: str
-    ) -> Decision:
-        if not isinstance(verdicts, Mapping) and len(self._signals) == 1:
+    def _bands(self, verdicts: Any) -> bool:
+        """Fill the band buffer; True for a fault of the whole step (an unknown signal)."""
+        if not isinstance(verdicts, Mapping):
+            if len(self._signals) != 1:
+                for k in range(len(self._signals)):
+                    self._band_buffer[k] = -1
+                return True
             verdicts = {self._signals[0]: verdicts}
-        bands = self._band_buffer
-        known = isinstance(verdicts, Mapping) and all(k in self._signals for k in verdicts)
-        for k, name in enumerate(self._signals):  # an unknown name faults every signal
-            bands[k] = self._band(k, verdicts.get(name)) if known else -1
-        steer, throttle, brake, speed_value = self._numbers(command, speed)
-        d = self._decision_v2
+        for k, name in enumerate(self._signals):
+            self._band_buffer[k] = self._band(k, verdicts.get(name, MISSING))
+        if all(k in self._signals for k in verdicts):
+            return False
+        for k, zone in enumerate(self._fault_zones):  # as the C step's own whole-step rule
+            if self._band_buffer[k] <= zone:
+                self._band_buffer[k] = -1
+        return True
+
+    def step(
+        self,
+        verdicts: Any,
+        command: Sequence[float],
+        speed: float,
+        human: str = "none",
+    ) -> Decision:
+        """One control step in C; returns a :class:`~deepguard.enforcer.Decision`. Takes what
+        :meth:`Enforcer.step <deepguard.enforcer.Enforcer.step>` takes."""
+        whole_step_fault = self._bands(verdicts)
+        steer, throttle, brake, speed_value = _numbers(command, speed)
+        d = self._decision
         previous = self._guard.state
         symbol_human = _HUMAN.get(human, 3) if isinstance(human, str) else 3
         self._lib.dg_step(
-            ctypes.byref(self._guard), bands, speed_value, symbol_human,
-            steer, throttle, brake, ctypes.byref(d),
-        )  # fmt: skip
+            ctypes.byref(self._guard),
+            self._band_buffer,
+            speed_value,
+            symbol_human,
+            steer,
+            throttle,
+            brake,
+            ctypes.byref(d),
+        )
         info = self._states[d.state]
         return Decision(
             d.step,
@@ -383,106 +278,14 @@ class CEnforcer:
             info.level,
             info.mode,
             self._labels[d.values],
-            bool(d.fault),
+            bool(d.fault) or whole_step_fault,
             Command(d.steer, d.throttle, d.brake),
             self._edits[d.edit],
             bool(d.intervened),
             self._reasons[previous][d.symbol],
         )
 
-    @staticmethod
-    def _numbers(command: Sequence[float], speed: float) -> tuple[float, float, float, float]:
-        try:
-            steer, throttle, brake = (float(x) for x in command)
-        except (TypeError, ValueError):
-            steer, throttle, brake = float("nan"), 0.0, 0.0  # C reads it as the fail-safe
-        try:
-            speed_value = float(speed)
-        except (TypeError, ValueError):
-            speed_value = float("nan")
-        return steer, throttle, brake, speed_value
-
-    def step(
-        self,
-        verdict: Any,
-        command: Sequence[float],
-        speed: float,
-        human: str = "none",
-    ) -> Decision:
-        """One control step in C; returns a :class:`~deepguard.enforcer.Decision`. A v2
-        guard takes a mapping signal name -> verdict (band name, band index or raw score; a
-        missing signal is a fault of that signal, an unknown name a fault of every one)."""
-        if _is_v2(self.automaton):
-            return self._step_v2(verdict, command, speed, human)
-        zone, fault = self._zone(verdict)
-        steer, throttle, brake, speed_value = self._numbers(command, speed)
-        d = self._decision
-        previous = self._guard.state
-        symbol_human = _HUMAN.get(human, 3) if isinstance(human, str) else 3
-        self._lib.dg_step(
-            ctypes.byref(self._guard), zone, fault, speed_value, symbol_human,
-            steer, throttle, brake, ctypes.byref(d),
-        )  # fmt: skip
-        fault_flag = bool(d.fault)
-        info = self._states[d.state]
-        edit = self._edits[d.edit]
-        return Decision(
-            d.step,
-            info.name,
-            info.level,
-            info.mode,
-            self._zones[d.zone],
-            fault_flag,
-            Command(d.steer, d.throttle, d.brake),
-            edit,
-            bool(d.intervened),
-            self._reason(previous, d),
-        )
-
-    def _reason(self, previous: int, d: _Decision) -> str:
-        for sym, nxt in enumerate(self.automaton.table.next_state[previous]):
-            symbol = self.automaton.alphabet[sym]
-            if nxt == d.state and symbol.zone == d.zone and symbol.fault == bool(d.fault):
-                if self.automaton.table.output[previous][sym] == d.edit:
-                    return self._reasons[previous][sym]
-        return ""
-
     def run(
-        self,
-        zones: Sequence[int],
-        scores: Sequence[float],
-        faults: Sequence[int],
-        speeds: Sequence[float],
-        humans: Sequence[int],
-        commands: Sequence[float],
-    ) -> tuple[array, array, array, array]:
-        """Step a batch in C: per step the state, edit index, fault flag and O′ (flat, 3 per
-        step). A zone of :data:`SCORE` reads the band of the step's score instead; ``humans``
-        are codes (0 none, 1 takeover, 2 reengage; another = fault)."""
-        n = len(zones)
-        zone_a, fault_a, human_a = array("i", zones), array("i", faults), array("i", humans)
-        score_a = array("d", scores)
-        speed_a, cmd_a = array("d", speeds), array("d", commands)
-        state, edit = array("H", bytes(2 * n)), array("H", bytes(2 * n))
-        faulted, out = array("B", bytes(n)), array("d", bytes(8 * 3 * n))
-
-        self._lib.dg_run(
-            ctypes.byref(self._guard),
-            ctypes.c_long(n),
-            _pointer(zone_a, ctypes.c_int),
-            _pointer(score_a, ctypes.c_double),
-            _pointer(fault_a, ctypes.c_int),
-            _pointer(speed_a, ctypes.c_double),
-            _pointer(human_a, ctypes.c_int),
-            _pointer(cmd_a, ctypes.c_double),
-            _pointer(state, ctypes.c_uint16),
-            _pointer(edit, ctypes.c_uint16),
-            _pointer(faulted, ctypes.c_uint8),
-            _pointer(out, ctypes.c_double),
-        )
-        return state, edit, faulted, out
-
-    def run_signals(
         self,
         bands: Sequence[int],
         scores: Sequence[float],
@@ -490,27 +293,24 @@ class CEnforcer:
         humans: Sequence[int],
         commands: Sequence[float],
     ) -> tuple[array, array, array, array]:
-        """:meth:`run` for a v2 guard: ``bands`` and ``scores`` hold one entry per signal and
-        step (step i, signal k at ``i * K + k``); a band of :data:`SCORE` reads the band of the
-        score, -1 (or another out-of-range band) is a fault of that signal."""
+        """Step a batch in C: per step the state, edit index, fault flag and O′ (flat, 3 per
+        step). ``bands`` and ``scores`` hold one entry per signal and step (step i, signal k at
+        ``i * K + k``); a band of :data:`SCORE` reads the band of the score, -1 (or another
+        out-of-range band) is a fault of that signal; ``humans`` are codes (0 none, 1 takeover,
+        2 reengage; another = fault)."""
         n = len(speeds)
         state, edit = array("H", bytes(2 * n)), array("H", bytes(2 * n))
         faulted, out = array("B", bytes(n)), array("d", bytes(8 * 3 * n))
         self._lib.dg_run(
             ctypes.byref(self._guard),
             ctypes.c_long(n),
-            *self._inputs_v2(bands, scores, speeds, humans, commands),
+            *self._keep_inputs(("i", "d", "d", "i", "d"), (bands, scores, speeds, humans, commands)),
             _pointer(state, ctypes.c_uint16),
             _pointer(edit, ctypes.c_uint16),
             _pointer(faulted, ctypes.c_uint8),
             _pointer(out, ctypes.c_double),
         )
         return state, edit, faulted, out
-
-    def _inputs_v2(self, bands: Any, scores: Any, speeds: Any, humans: Any, commands: Any) -> list:
-        return self._keep_inputs(
-            ("i", "d", "d", "i", "d"), (bands, scores, speeds, humans, commands)
-        )
 
     def _keep_inputs(self, codes: Sequence[str], columns: Sequence[Any]) -> list:
         """ctypes views of ``columns`` as arrays of ``codes`` ("i": int, "d": double), the
@@ -522,20 +322,27 @@ class CEnforcer:
     def bench(self, *batch: Sequence[Any], repeat: int = 1) -> float:
         """ns per step of the generated step timed *inside C* (``clock_gettime`` around a loop
         over pre-filled arrays, ``repeat`` passes, a volatile sink): ``batch`` as for
-        :meth:`run` (v1) or :meth:`run_signals` (v2). The guard's state moves on."""
-        n = len(batch[0]) if not _is_v2(self.automaton) else len(batch[2])
-        if _is_v2(self.automaton):
-            inputs = self._inputs_v2(*batch)
-        else:
-            zones, scores, faults, speeds, humans, commands = batch
-            inputs = self._keep_inputs(
-                ("i", "d", "i", "d", "i", "d"), (zones, scores, faults, speeds, humans, commands)
-            )
+        :meth:`run`. The guard's state moves on."""
+        inputs = self._keep_inputs(("i", "d", "d", "i", "d"), batch)
+        n = len(batch[2])
         return float(
             self._lib.dg_bench(
                 ctypes.byref(self._guard), ctypes.c_long(n), ctypes.c_long(repeat), *inputs
             )
         )
+
+
+def _numbers(command: Sequence[float], speed: float) -> tuple[float, float, float, float]:
+    """The command and speed as C doubles; anything unreadable becomes NaN (a fault in C)."""
+    try:
+        steer, throttle, brake = (float(x) for x in command)
+    except (TypeError, ValueError):
+        steer, throttle, brake = float("nan"), 0.0, 0.0  # C reads it as the fail-safe
+    try:
+        speed_value = float(speed)
+    except (TypeError, ValueError):
+        speed_value = float("nan")
+    return steer, throttle, brake, speed_value
 
 
 def _pointer(buf: array, kind: Any) -> Any:

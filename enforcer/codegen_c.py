@@ -1,21 +1,25 @@
-"""C99 code generation: the compiled guard as a self-contained, table-driven C enforcer (issue 14).
+"""C99 code generation: the compiled guard as a self-contained, table-driven C enforcer.
 
 :func:`generate_c` returns a header and a source file: the transition table as constant
-arrays, one step in constant time (a few comparisons and two table reads; no allocation, no
-recursion, no loop but the score-to-band search over the band cuts), and the spec's and the
-automaton's sha256 embedded. The step has the semantics of
-:meth:`deepguard.enforcer.Enforcer.step` on bands: zone index (or a score through
-``dg_zone_of_score``), speed, human event and command in; next state, edit and O′ out. Bad
-input is a fault exactly as in the Python runtime (an out-of-range zone, an unusable speed
-counted as moving, an unknown human event, a non-finite command replaced by the fail-safe
-command ``(0, 0, 1)``). O′ uses the same double operations in the same order (a throttle cap
-and a brake floor, infinite when neutral; constants written as hexadecimal floats), so it is
-bit-identical to the Python runtime's (``tests/test_codegen_c.py`` drives both).
+arrays, one step in constant time (a few comparisons and two table reads per step; no
+allocation, no recursion, no loop but the score-to-band and speed-zone searches), and the
+spec's and the automaton's sha256 embedded. The step has the semantics of
+:meth:`deepguard.enforcer.Enforcer.step` on bands: one band per signal (an index out of range
+is a fault *of that signal*; ``dg_band_of_score`` turns a raw score into its band, -1 for a
+non-finite score or a signal without cut points), the speed (bisected into its speed zone;
+NaN, infinite or negative is a whole-step fault and counts as the fastest zone), the human
+event (another value is a whole-step fault, read as none) and the command (non-finite: the
+fail-safe ``(0, 0, 1)`` and a whole-step fault). On a whole-step fault every signal is read as
+the more restrictive of its band and its fault band. The symbol is the mixed-radix index of
+docs/formal-model.md §7; next state, edit and O′ come from constant tables, O′ with the same
+double operations in the same order as the Python runtime (a throttle cap and a brake floor,
+infinite when neutral; constants written as hexadecimal floats), so it is bit-identical
+(``tests/test_codegen_c.py`` drives both).
 
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> header, source = generate_c(compile_spec(load_spec(shipped_spec_path())))
->>> "void dg_step(" in header and "dg_next" in source
+>>> "void dg_step(" in header and "dg_next" in source and "#define DG_N_SIGNALS 1" in header
 True
 """
 
@@ -25,193 +29,16 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from deepguard.specs import CalibrationError, EnforcerError, ResolvedBands
+from deepguard.specs import EnforcerError, ResolvedBands
 
 from .automaton import Automaton
+from .c_templates import HEADER, SOURCE
+from .runtime import signal_bands
 
 _MODES = {"auto": 0, "disengaged": 1, "manual": 2}
 
 #: the base name of the generated files (``deepguard_guard.h`` / ``deepguard_guard.c``)
 BASENAME = "deepguard_guard"
-
-#: C text shared by the v1 and v2 templates (format fields, so braces doubled)
-_C_HUMAN_MODE_DEFINES = """\
-#define DG_HUMAN_NONE 0
-#define DG_HUMAN_TAKEOVER 1
-#define DG_HUMAN_REENGAGE 2
-#define DG_MODE_AUTO 0
-#define DG_MODE_DISENGAGED 1
-#define DG_MODE_MANUAL 2
-"""
-_C_GUARD_STRUCT = """\
-/* The guard's state: the automaton state and the step counter. */
-typedef struct {{
-    uint16_t state;
-    uint32_t step;
-}} dg_guard;
-"""
-_C_TABLES = """\
-/* per edit: throttle cap and brake floor (infinite when neutral), flags, not the identity */
-static const double dg_cap[DG_N_EDITS] = {{{caps}}};
-static const double dg_floor[DG_N_EDITS] = {{{floors}}};
-static const uint8_t dg_warning[DG_N_EDITS] = {{{warnings}}};
-static const uint8_t dg_handover[DG_N_EDITS] = {{{handovers}}};
-static const uint8_t dg_intervenes[DG_N_EDITS] = {{{intervenes}}};
-static const uint8_t dg_level[DG_N_STATES] = {{{levels}}};
-static const uint8_t dg_mode[DG_N_STATES] = {{{modes}}};
-static const uint16_t dg_next[DG_N_STATES][DG_N_SYMBOLS] = {{
-{next_rows}
-}};
-static const uint16_t dg_out[DG_N_STATES][DG_N_SYMBOLS] = {{
-{out_rows}
-}};
-"""
-_C_INIT = """\
-void dg_init(dg_guard *guard)
-{{
-    guard->state = DG_INITIAL;
-    guard->step = 0;
-}}
-"""
-_C_APPLY_EDIT = """\
-    edit = dg_out[guard->state][symbol];
-    guard->state = dg_next[guard->state][symbol];
-    cap = dg_cap[edit];
-    floor_ = dg_floor[edit];
-"""
-_C_FAILSAFE = """\
-    if (steer - steer != 0.0 || throttle - throttle != 0.0 || brake - brake != 0.0) {{
-        steer = 0.0; /* the fail-safe command */
-        throttle = 0.0;
-        brake = 1.0;
-"""
-_C_EMIT_O = """\
-    out->intervened = dg_intervenes[edit];
-    out->warning = dg_warning[edit];
-    out->handover = dg_handover[edit];
-    out->steer = steer;
-    out->throttle = throttle <= cap ? throttle : cap;
-    out->brake = brake >= floor_ ? brake : floor_;
-}}
-"""
-
-_HEADER = """\
-/* DeepGuard guard enforcer, generated by deepguard.enforcer.codegen_c -- do not edit.
- * spec {spec_name}: spec sha256 {spec_sha}, automaton sha256 {auto_sha}
- * C99; no allocation, no recursion; constant time per step. */
-#ifndef DEEPGUARD_GUARD_H
-#define DEEPGUARD_GUARD_H
-
-#include <stdint.h>
-
-#define DG_SPEC_SHA256 "{spec_sha}"
-#define DG_AUTOMATON_SHA256 "{auto_sha}"
-#define DG_N_STATES {n_states}
-#define DG_N_SYMBOLS {n_symbols}
-#define DG_N_ZONES {n_zones}
-#define DG_N_EDITS {n_edits}
-""" + _C_HUMAN_MODE_DEFINES + """\
-
-""" + _C_GUARD_STRUCT + """
-/* One step's decision: the state entered, the edit output and O' (steer, throttle, brake). */
-typedef struct {{
-    uint32_t step;
-    uint16_t state;
-    uint16_t edit;
-    uint8_t level;
-    uint8_t mode;
-    uint8_t zone;
-    uint8_t fault;
-    uint8_t intervened;
-    uint8_t warning;
-    uint8_t handover;
-    double steer;
-    double throttle;
-    double brake;
-}} dg_decision;
-
-extern const char *const dg_state_names[DG_N_STATES];
-extern const char *const dg_zone_names[DG_N_ZONES];
-
-/* Back to the initial state, step counter 0. */
-void dg_init(dg_guard *guard);
-/* The band of a score (the number of band cuts <= score); -1 for a NaN or infinite score. */
-int dg_zone_of_score(double score);
-/* One control step. zone: band index (out of range = monitor fault); speed in m/s (NaN,
- * infinite or negative = fault, counted as moving); human: DG_HUMAN_* (another value = fault,
- * read as none); fault: the monitor reported a fault. O' is written to *out. */
-void dg_step(dg_guard *guard, int zone, int fault, double speed, int human, double steer,
-             double throttle, double brake, dg_decision *out);
-
-#endif
-"""
-
-_SOURCE = """\
-/* DeepGuard guard enforcer, generated by deepguard.enforcer.codegen_c -- do not edit.
- * spec sha256 {spec_sha}, automaton sha256 {auto_sha} */
-#include "{basename}.h"
-
-#include <math.h>
-
-#define DG_INITIAL {initial}
-#define DG_STOP_SPEED {stop_speed}
-#define DG_HAS_BANDS {has_bands}
-
-static const double dg_cuts[{n_cuts_array}] = {{{cuts}}};
-static const int dg_n_cuts = {n_cuts};
-""" + _C_TABLES + """\
-
-const char *const dg_state_names[DG_N_STATES] = {{{state_names}}};
-const char *const dg_zone_names[DG_N_ZONES] = {{{zone_names}}};
-
-""" + _C_INIT + """\
-
-int dg_zone_of_score(double score)
-{{
-    int zone = 0;
-    int i;
-    if (score - score != 0.0 || !DG_HAS_BANDS) {{ /* no thresholds: a score is a fault */
-        return -1;
-    }}
-    for (i = 0; i < dg_n_cuts; ++i) {{ /* bisect_right: cuts are few and sorted */
-        zone += dg_cuts[i] <= score;
-    }}
-    return zone;
-}}
-
-void dg_step(dg_guard *guard, int zone, int fault, double speed, int human, double steer,
-             double throttle, double brake, dg_decision *out)
-{{
-    int stopped = 0;
-    int symbol;
-    uint16_t edit;
-    double cap, floor_;
-    if (fault || zone < 0 || zone >= DG_N_ZONES) {{
-        zone = 0;
-        fault = 1;
-    }}
-""" + _C_FAILSAFE + """\
-        fault = 1;
-    }}
-    if (speed >= 0.0 && speed - speed == 0.0) {{
-        stopped = speed <= DG_STOP_SPEED;
-    }} else {{
-        fault = 1;
-    }}
-    if (human < 0 || human > 2) {{
-        human = 0;
-        fault = 1;
-    }}
-    symbol = ((zone * 2 + stopped) * 3 + human) * 2 + fault;
-""" + _C_APPLY_EDIT + """\
-    out->step = guard->step++;
-    out->state = guard->state;
-    out->edit = edit;
-    out->level = dg_level[guard->state];
-    out->mode = dg_mode[guard->state];
-    out->zone = (uint8_t)zone;
-    out->fault = (uint8_t)fault;
-""" + _C_EMIT_O
 
 
 def _double(value: float) -> str:
@@ -232,8 +59,8 @@ def _strings(names: tuple[str, ...] | list[str]) -> str:
 
 
 def _table_fields(automaton: Automaton) -> dict[str, object]:
-    """The format fields the v1 and v2 templates share: identity, sizes, the edit and state
-    tables (:data:`_C_TABLES`) and the state names."""
+    """The format fields of the identity, sizes, the edit and state tables and the state
+    names."""
     table = automaton.table
     edits = table.edits
     spec = automaton.spec
@@ -266,48 +93,36 @@ def _table_fields(automaton: Automaton) -> dict[str, object]:
 def generate_c(
     automaton: Automaton, bands: ResolvedBands | Mapping[str, ResolvedBands] | None = None
 ) -> tuple[str, str]:
-    """``(header, source)`` of the C enforcer of a v1 or v2 ``automaton`` (total,
-    deterministic).
+    """``(header, source)`` of the C enforcer of ``automaton`` (total, deterministic).
 
-    ``bands`` gives the score thresholds of ``dg_zone_of_score`` (default: the spec's own,
-    when they are absolute; a false-alarm-rate spec without ``bands`` takes zones only, and a
-    score is a fault, as in the Python runtime without bands). A v2 automaton (several
-    signals) is generated by :func:`~deepguard.enforcer.codegen_c_v2.generate_c_v2`, with
-    ``bands`` per signal. Raises :class:`~deepguard.specs.EnforcerError` for a machine that is
-    not total and deterministic.
+    ``bands`` gives the score cut points of ``dg_band_of_score`` as for
+    :class:`~deepguard.enforcer.Enforcer` (per signal; one :class:`ResolvedBands` for a
+    one-signal guard; an ``error``-scale signal resolves itself, a ``far`` one without bands
+    takes bands only). Raises :class:`~deepguard.specs.EnforcerError` for a machine that is not
+    total and deterministic, or for bands that do not match the spec.
     """
-    if getattr(automaton, "signals", ()):
-        from .codegen_c_v2 import generate_c_v2
-
-        return generate_c_v2(automaton, bands)
-    if bands is not None and not isinstance(bands, ResolvedBands):
-        raise EnforcerError("a v1 automaton takes one ResolvedBands, not bands per signal")
-    cuts = automaton_cuts(automaton, bands)
+    a = automaton
+    edits = a.table.edits
+    cuts = signal_bands(a, bands)
+    flat = [c for cs in cuts for c in cs or ()]
+    starts = [sum(len(cs or ()) for cs in cuts[:i]) for i in range(len(cuts))]
+    if len(a.states) > 65535 or len(edits) > 65535:
+        raise EnforcerError("the C tables hold at most 65535 states and edits")
     fields = {
-        **_table_fields(automaton),
-        "has_bands": int(cuts is not None),
-        "n_zones": len(automaton.zones),
-        "stop_speed": _double(automaton.spec.timing.stop_speed),
-        "n_cuts": len(cuts or ()),
-        "n_cuts_array": max(len(cuts or ()), 1),
-        "cuts": ", ".join(_double(c) for c in cuts or ()) or "0.0",
-        "zone_names": _strings(list(automaton.zones)),
+        **_table_fields(a),
+        "spec_version": a.spec.spec_version,
+        "n_signals": len(a.signals),
+        "n_speeds": len(a.speed_cuts) + 1,
+        "n_bands": ", ".join(str(len(z)) for z in a.signal_zones),
+        "cut_start": ", ".join(map(str, starts)),
+        "n_cuts": ", ".join(str(len(cs or ())) for cs in cuts),
+        "n_cuts_array": max(len(flat), 1),
+        "cuts": ", ".join(_double(c) for c in flat) or "0.0",
+        "fault_bands": ", ".join(str(s.fault_zone) for s in a.spec.signals.values()),
+        "speed_cuts": ", ".join(_double(c) for c in a.speed_cuts),
+        "signal_names": _strings(list(a.signals)),
     }
-    return _HEADER.format(**fields), _SOURCE.format(**fields)
-
-
-def automaton_cuts(
-    automaton: Automaton, bands: ResolvedBands | None = None
-) -> tuple[float, ...] | None:
-    """The score thresholds: ``bands``' cuts, else the spec's absolute ones, else None."""
-    if bands is not None:
-        if tuple(bands.zones) != automaton.zones:
-            raise EnforcerError(f"bands {bands.zones} do not match zones {automaton.zones}")
-        return tuple(bands.cuts)
-    try:
-        return tuple(automaton.spec.bands.resolve().cuts)
-    except CalibrationError:
-        return None
+    return HEADER.format(**fields), SOURCE.format(**fields)
 
 
 def write_c(

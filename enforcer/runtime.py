@@ -74,7 +74,7 @@ from .readers import (
     read_verdict,
 )
 
-__all__ = ["FAIL_SAFE_COMMAND", "MAX_NOTE_CHARS", "Decision", "Enforcer", "signal_bands"]
+__all__ = ["FAIL_SAFE_COMMAND", "MAX_NOTE_CHARS", "Decision", "Enforcer", "band_labels", "signal_bands"]
 
 _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
 _FAST_SEQUENCES = frozenset({tuple, list, Command})  # read in the step itself
@@ -189,7 +189,7 @@ class Enforcer:
         self._fast = tuple(zip(self._signals, self._signal_cuts, self._radix))
         self._single = len(self._signals) == 1
         self._single_cuts = self._signal_cuts[0] if self._single else None
-        self._labels = _band_labels(self._signals, self._signal_zones)
+        self._labels = band_labels(self._signals, self._signal_zones)
         self._cells = _cells(automaton, table)
         self._initial = automaton.state_index(automaton.initial)
         self._state = self._initial
@@ -341,7 +341,7 @@ class Enforcer:
         return decision
 
 
-def _band_labels(signals: tuple[str, ...], zones: tuple[tuple[str, ...], ...]) -> tuple[str, ...]:
+def band_labels(signals: tuple[str, ...], zones: tuple[tuple[str, ...], ...]) -> tuple[str, ...]:
     """``Decision.band`` per signal-values index: ``novelty=B2 uncertainty=N``."""
     labels = [""]
     for name, names in zip(signals, zones):
