@@ -1,13 +1,13 @@
-"""Per-symbol and per-spec facts: the one place where v1 and v2 machines differ for the prover.
+"""Per-symbol and per-spec facts: what the prover reads from the spec.
 
-Every property of the catalogue is decided from these facts, so the same property code decides
-a v1 machine (one score, three levels) and a v2 machine (several signals, any levels):
+Every property of the catalogue is decided from these facts, read from the spec's own
+semantics (triggers, fault bands, actions), never from the machine's edges:
 
-* per symbol — the *demanded* level (highest trigger that holds, after the fault mapping),
-  nominal (every signal N, no fault), anomalous (v1: the band after the fault mapping is above
-  N; v2: some level is demanded), fault, stopped, human event, top (the top level is demanded),
-  danger (top demanded or faulted), no_heal (v1: the warn zone B1+), context (the speed zone
-  edits may depend on: v2 only);
+* per symbol — the *demanded* level (highest trigger that holds, a faulted signal read as its
+  fault band, a fault raising it to ``fault_level``), nominal (every signal N, no fault),
+  anomalous (some level is demanded), fault, stopped, human event, top (the top level is
+  demanded), danger (top demanded or faulted), no_heal (the first level's ``heal_unless``
+  holds: v1's warning cut B1+), context (the speed zone edits may depend on);
 * per spec — the level names and actions, the declared edit of a level in a symbol's context,
   the brake edit (throttle 0, the top level's brake floor), the self-healing bound, the
   recovery bound of every recovering level, the top state, whether the top level disengages.
@@ -25,10 +25,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from deepguard.enforcer import IDENTITY, Automaton, Edit
-from deepguard.specs import WARN_ZONE, SpecV2
-
-_RANK = {"N": 0, "B1": 1, WARN_ZONE: 1, "B2": 2, "B3": 3}
+from deepguard.enforcer import Automaton, Edit
+from deepguard.specs import BUILTIN_ACTIONS, action_restriction, holds
 
 
 class SymbolFacts(NamedTuple):
@@ -70,82 +68,14 @@ class GuardFacts:
 
 
 def guard_facts(automaton: Automaton) -> GuardFacts:
-    """The facts of a v1 or v2 automaton."""
-    if isinstance(automaton.spec, SpecV2):
-        return _facts_v2(automaton)
-    return _facts_v1(automaton)
+    """The facts of an automaton, read from its spec (not from its edges)."""
+    from deepguard.enforcer.compiler import demanded_levels, read_bands
 
-
-def v1_declared_edit(spec: Any, number: int) -> Edit:
-    """The least edit v1 level ``number``'s actions ask for (warning, throttle cap, brake)."""
-    level = spec.levels.by_number(number)
-    edit = IDENTITY
-    if "lane_departure_warning" in level.actions:
-        edit = edit.join(Edit(warning=True))
-    for action in ("speed_reduction", "emergency_brake"):
-        if action in level.actions:
-            p = getattr(spec.actions, action)
-            edit = edit.join(Edit(max_throttle=p.max_throttle, min_brake=p.min_brake))
-    return edit
-
-
-def _facts_v1(a: Automaton) -> GuardFacts:
+    a = automaton
     spec = a.spec
-    levels = spec.levels
-    top_zone = len(a.zones) - 1
-    triggers = [(n, _RANK[levels.by_number(n).trigger]) for n in (1, 2, 3)]
-    required = [
-        max((n for n, rank in triggers if rank <= _RANK[zone]), default=0) for zone in a.zones
-    ]
-    symbols = []
-    for sym in a.alphabet:
-        eff = a.effective_zone(sym)
-        symbols.append(
-            SymbolFacts(
-                demand=required[eff],
-                nominal=sym.zone == 0 and not sym.fault,
-                anomalous=eff > 0,
-                fault=sym.fault,
-                stopped=sym.stopped,
-                human=sym.human,
-                top=eff == top_zone,
-                danger=sym.zone == top_zone or sym.fault,
-                no_heal=a.zones[eff] == WARN_ZONE,
-                context=0,
-            )
-        )
-    n = len(a.alphabet)
-    alphabet = a.alphabet
-    pairs = tuple(
-        (low, high)
-        for low in range(n)
-        for high in range(low + 1, n)
-        if alphabet[low].zone < alphabet[high].zone and alphabet[low][1:] == alphabet[high][1:]
-    )
-    declared = {k: v1_declared_edit(spec, k) for k in (1, 2, 3)}
-    return GuardFacts(
-        symbols=tuple(symbols),
-        band_pairs=pairs,
-        plain_key=tuple((s.fault, s.human != "none", s.stopped, s.human, s.zone) for s in alphabet),
-        level_names=("L1", "L2", "L3"),
-        level_actions=tuple(levels.by_number(k).actions for k in (1, 2, 3)),
-        declared=lambda number, _sym: declared[number],
-        brake=Edit(max_throttle=0.0, min_brake=spec.actions.emergency_brake.min_brake),
-        heal_bound=spec.timing.warning_after,
-        recover={1: spec.timing.recover_after, 2: spec.timing.recover_after},
-        top_state="L3",
-        disengages="safe_disengagement" in levels.L3.actions,
-        fault_rule=f"fault_band: {spec.timing.fault_band}",
-    )
-
-
-def _facts_v2(a: Any) -> GuardFacts:
-    from deepguard.enforcer.compiler_v2 import demanded_levels
-    from deepguard.specs.v2 import action_restriction
-
-    spec: SpecV2 = a.spec
     top = len(spec.levels)
     demand = demanded_levels(spec, a.alphabet)  # the spec's semantics, not the machine's edges
+    skip_heal = spec.heal_unless()
     symbols = tuple(
         SymbolFacts(
             demand=d,
@@ -156,29 +86,20 @@ def _facts_v2(a: Any) -> GuardFacts:
             human=sym.human,
             top=d == top,
             danger=d == top or sym.fault,
-            no_heal=False,
+            no_heal=skip_heal is not None and holds(skip_heal, read_bands(spec, sym), sym.speed),
             context=sym.speed,
         )
         for sym, d in zip(a.alphabet, demand)
     )
-    index = {sym: i for i, sym in enumerate(a.alphabet)}
-    pairs = []
-    for i, sym in enumerate(a.alphabet):  # one signal one band higher, all else equal
-        for k, zones in enumerate(a.signal_zones):
-            if not sym.faults[k] and sym.bands[k] + 1 < len(zones):
-                bands = sym.bands[:k] + (sym.bands[k] + 1,) + sym.bands[k + 1 :]
-                pairs.append((i, index[sym._replace(bands=bands)]))
     n_speeds = len(spec.speed_cuts) + 1
     edits = {
         (n, z): Edit(*action_restriction(spec, lv.actions, z))
         for n, lv in enumerate(spec.levels, 1)
         for z in range(n_speeds)
     }
-    floor = min(edits[top, z].min_brake for z in range(n_speeds))
-    heal = spec.timing.warning_after if "self_healing" in spec.levels[0].actions else 0
     return GuardFacts(
         symbols=symbols,
-        band_pairs=tuple(pairs),
+        band_pairs=_band_pairs(a),
         plain_key=tuple(
             (s.fault, s.human != "none", s.stopped, s.human, sum(s.bands), i)
             for i, s in enumerate(a.alphabet)
@@ -186,14 +107,47 @@ def _facts_v2(a: Any) -> GuardFacts:
         level_names=tuple(lv.name for lv in spec.levels),
         level_actions=tuple(lv.actions for lv in spec.levels),
         declared=lambda number, sym: edits[number, a.alphabet[sym].speed],
-        brake=Edit(max_throttle=0.0, min_brake=floor),
-        heal_bound=heal,
+        brake=Edit(max_throttle=0.0, min_brake=_brake_floor(spec, edits, top, n_speeds)),
+        heal_bound=spec.heal_steps(),
         recover={
-            n: lv.recover_after or spec.timing.recover_after
-            for n, lv in enumerate(spec.levels[:-1], 1)
-            if not lv.latched
+            n: bound for n in range(1, top) if (bound := spec.recover_bound(n)) is not None
         },
         top_state=spec.levels[-1].name,
         disengages="safe_disengagement" in spec.levels[-1].actions,
-        fault_rule=f"fault_level: {spec.levels[spec.fault_level_number - 1].name}",
+        fault_rule=_fault_rule(spec),
     )
+
+
+def _band_pairs(a: Automaton) -> tuple[tuple[int, int], ...]:
+    """Symbol pairs (low, high): one signal one band higher, all else equal."""
+    index = {sym: i for i, sym in enumerate(a.alphabet)}
+    pairs = []
+    for i, sym in enumerate(a.alphabet):
+        for k, zones in enumerate(a.signal_zones):
+            if not sym.faults[k] and sym.bands[k] + 1 < len(zones):
+                bands = sym.bands[:k] + (sym.bands[k] + 1,) + sym.bands[k + 1 :]
+                pairs.append((i, index[sym._replace(bands=bands)]))
+    return tuple(pairs)
+
+
+def _brake_floor(spec: Any, edits: dict[tuple[int, int], Edit], top: int, n_speeds: int) -> float:
+    """The brake floor the top level must hold: its own in every speed zone, or — when it asks
+    for none — the spec's ``emergency_brake`` (a top level that does not brake is a violation,
+    not a vacuous check)."""
+    floor = min(edits[top, z].min_brake for z in range(n_speeds))
+    if floor > 0.0:
+        return floor
+    brake = spec.action("emergency_brake")
+    if brake is not None and brake.min_brake > 0:
+        return brake.min_brake
+    return float(BUILTIN_ACTIONS["emergency_brake"]["min_brake"])
+
+
+def _fault_rule(spec: Any) -> str:
+    """How a fault is read, in words (for messages)."""
+    bands = ", ".join(
+        f"{name}: {signal.zones[signal.fault_zone]}" for name, signal in spec.signals.items()
+    )
+    floor = spec.fault_level_number
+    level = spec.levels[floor - 1].name if floor else "none"
+    return f"fault_band {bands}; fault_level: {level}"

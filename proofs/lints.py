@@ -6,10 +6,11 @@ carries a shortest trace when it is a behaviour of the machine):
 * ``handover_while_moving`` — the guard requests the hand-over while the vehicle still moves
   (the paper's safe disengagement waits for the stop; the brake is still held, which the
   properties check);
-* ``fault_band_below_top_trigger`` — ``timing.fault_band`` is below the band that triggers the
-  top level, so a lasting monitor fault never reaches that level (and its hand-over);
-* ``no_safe_disengagement`` — L3 lists no ``safe_disengagement``: a stopped car stays braked in
-  L3 until a human takes over, the guard never asks for it.
+* ``fault_band_below_top_trigger`` — a lasting fault of every signal demands less than the
+  top level (v1: ``timing.fault_band`` below the top trigger; v2: ``fault_level`` or the
+  signals' ``fault_band``), so it never reaches that level (and its hand-over);
+* ``no_safe_disengagement`` — the top level lists no ``safe_disengagement``: a stopped car
+  stays braked until a human takes over, the guard never asks for it.
 
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -21,11 +22,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from deepguard.specs import SpecV2
+from deepguard.specs import source_field
 
 from .machine import Machine, TraceStep, render_trace
-
-_RANK = {"N": 0, "B1": 1, "B2": 2, "B3": 3}
 
 
 class CheckWarning(NamedTuple):
@@ -70,43 +69,32 @@ def _handover_while_moving(m: Machine) -> CheckWarning | None:
 
 def _fault_band_below_top_trigger(m: Machine) -> CheckWarning | None:
     spec = m.spec
-    if isinstance(spec, SpecV2):
-        if spec.fault_level_number >= len(spec.levels):
-            return None
-        return CheckWarning(
-            "fault_band_below_top_trigger",
-            f"fault_level {spec.fault_level} is below the top level {spec.levels[-1].name}: a "
-            "lasting fault never reaches the top level (nor its hand-over); fail_safe_fault "
-            "still requires every faulted step to brake",
-            field="fault_level",
-        )
-    fault_band = spec.timing.fault_band
-    top = max((spec.levels.L1, spec.levels.L2, spec.levels.L3), key=lambda lv: _RANK[lv.trigger])
-    if _RANK[fault_band] >= _RANK[top.trigger]:
+    top = len(spec.levels)
+    lasting = [
+        f.demand
+        for f, sym in zip(m.fx, m.alphabet)
+        if all(sym.faults) and not sym.stopped and sym.human == "none"
+    ]
+    if max(lasting) >= top:
         return None
+    field = "fault_level" if spec.fault_level_number else f"signals.{spec.signal_names[0]}.fault_band"
     return CheckWarning(
         "fault_band_below_top_trigger",
-        f"{fault_band} is below the top trigger {top.trigger}: a lasting monitor fault never "
-        "reaches the top level (nor its hand-over); fail_safe_fault still requires every "
-        "faulted step to brake",
-        field="timing.fault_band",
+        f"a lasting fault of every signal ({m.facts.fault_rule}) demands at most "
+        f"{spec.levels[max(lasting) - 1].name if max(lasting) else 'no level'}, below the top "
+        f"level {spec.levels[-1].name}: it never reaches the top level (nor its hand-over); "
+        "fail_safe_fault still requires every faulted step to brake",
+        field=source_field(spec, field),
     )
 
 
 def _no_disengagement(m: Machine) -> CheckWarning | None:
     if m.facts.disengages:
         return None
-    if isinstance(m.spec, SpecV2):
-        top = len(m.spec.levels) - 1
-        return CheckWarning(
-            "no_safe_disengagement",
-            f"the top level {m.spec.levels[top].name} lists no safe_disengagement: a stopped car "
-            "stays braked until a human takes over; the guard never requests the hand-over",
-            field=f"levels.{top}.actions",
-        )
+    top = len(m.spec.levels) - 1
     return CheckWarning(
         "no_safe_disengagement",
-        "L3 lists no safe_disengagement: a stopped car stays braked in L3 until a human takes "
-        "over; the guard never requests the hand-over",
-        field="levels.L3.actions",
+        f"the top level {m.spec.levels[top].name} lists no safe_disengagement: a stopped car "
+        "stays braked until a human takes over; the guard never requests the hand-over",
+        field=source_field(m.spec, f"levels.{top}.actions"),
     )

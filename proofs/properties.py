@@ -20,7 +20,7 @@ from collections import deque
 from collections.abc import Callable, Iterable
 
 from deepguard.enforcer import IDENTITY, Edit
-from deepguard.specs import WARN_ZONE
+
 
 from .catalogue import Property
 from .machine import Machine, PropertyResult, Tree
@@ -216,7 +216,6 @@ def unmanual(m: Machine) -> list[str]:
     return [s for s in m.order if m.mode[s] != "manual"]
 
 
-_RANK = {"N": 0, "B1": 1, WARN_ZONE: 1, "B2": 2, "B3": 3}
 
 
 def level_response(m: Machine, prop: Property) -> PropertyResult:

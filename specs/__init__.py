@@ -40,7 +40,7 @@ from .errors import (
 from .loader import SHIPPED_SPECS, load_spec, parse_spec, parse_yaml_model, shipped_spec_path
 from .model import ACTIONS, HUMAN_EVENTS, LaneKeeping, NoCollision
 from .v1 import LEVEL_NAMES, WARN_ZONE, SpecV1
-from .v1_front_end import V1_SIGNAL, to_guard_spec
+from .v1_front_end import V1_SIGNAL, source_field, to_guard_spec
 from .verdict import NOMINAL_ZONE, ResolvedBands, Verdict
 
 
@@ -102,5 +102,6 @@ __all__ = [
     "parse_spec",
     "parse_yaml_model",
     "shipped_spec_path",
+    "source_field",
     "to_guard_spec",
 ]

@@ -172,3 +172,30 @@ def to_guard_spec(doc: SpecV1) -> GuardSpec:
             "overrides": _overrides(doc),
         }
     )
+
+
+_V1_FIELDS = {
+    "fault_level": "timing.fault_band",
+    f"signals.{V1_SIGNAL}.fault_band": "timing.fault_band",
+    f"signals.{V1_SIGNAL}.cuts": "bands",
+    "vehicle.stop_speed": "timing.stop_speed",
+}
+
+
+def source_field(spec: GuardSpec, field: str) -> str:
+    """The field of the user's own document that a field of the one model comes from: for a
+    v1 spec, ``levels.2.actions`` is ``levels.L3.actions`` and a signal's fault band is
+    ``timing.fault_band``; a v2 field is itself.
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> source_field(load_spec(shipped_spec_path()), "levels.2.actions")
+    'levels.L3.actions'
+    """
+    if spec.spec_version != 1:
+        return field
+    if field in _V1_FIELDS:
+        return _V1_FIELDS[field]
+    parts = field.split(".")
+    if parts[0] == "levels" and len(parts) > 1 and parts[1].isdigit():
+        parts[1] = f"L{int(parts[1]) + 1}"
+    return ".".join(parts)
