@@ -10,7 +10,7 @@ structure of the prover and of the exports) and as a flat table of integers that
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> automaton = compile_spec(load_spec(shipped_spec_path()))
 >>> automaton.initial, len(automaton.alphabet), automaton.describe_symbol(0)
-('NOMINAL', 36, 'novelty=N speed<=0.5')
+('NOMINAL', 36, 'novelty=N stopped')
 """
 
 from __future__ import annotations
@@ -143,7 +143,7 @@ class Automaton:
         return self._index[name]
 
     def describe_symbol(self, index: int) -> str:
-        """``novelty=B2 uncertainty=fault speed>15 takeover``."""
+        """``novelty=B2 uncertainty=fault speed>15 takeover`` (``novelty=B1 stopped``)."""
         sym = self.alphabet[index]
         parts = [
             f"{name}={'fault' if fault else zones[band]}"
@@ -151,14 +151,19 @@ class Automaton:
                 self.signals, self.signal_zones, sym.bands, sym.faults
             )
         ]
-        parts.append(self.describe_speed(sym.speed))
+        speed = self.describe_speed(sym.speed)
+        if speed:
+            parts.append(speed)
         if sym.human != "none":
             parts.append(sym.human)
         return " ".join(parts)
 
     def describe_speed(self, zone: int) -> str:
-        """``speed<=0.5``, ``speed=0.5..15``, ``speed>15``."""
+        """``speed<=0.5``, ``speed=0.5..15``, ``speed>15``; with no speed cut but the stop speed,
+        ``stopped`` or nothing (moving)."""
         cuts = self.speed_cuts
+        if len(cuts) == 1:
+            return "stopped" if zone == 0 else ""
         if zone == 0:
             return f"speed<={cuts[0]:g}"
         if zone == len(cuts):

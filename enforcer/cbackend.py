@@ -304,7 +304,9 @@ class CEnforcer:
         self._lib.dg_run(
             ctypes.byref(self._guard),
             ctypes.c_long(n),
-            *self._keep_inputs(("i", "d", "d", "i", "d"), (bands, scores, speeds, humans, commands)),
+            *self._keep_inputs(
+                ("i", "d", "d", "i", "d"), (bands, scores, speeds, humans, commands)
+            ),
             _pointer(state, ctypes.c_uint16),
             _pointer(edit, ctypes.c_uint16),
             _pointer(faulted, ctypes.c_uint8),

@@ -41,7 +41,8 @@ from .edits import IDENTITY, Edit
 def read_bands(spec: GuardSpec, symbol: Symbol) -> tuple[int, ...]:
     """The band every signal is read as on ``symbol``: a faulted signal as its fault band."""
     return tuple(
-        s.fault_zone if f else b for b, f, s in zip(symbol.bands, symbol.faults, spec.signals.values())
+        s.fault_zone if f else b
+        for b, f, s in zip(symbol.bands, symbol.faults, spec.signals.values())
     )
 
 
@@ -51,8 +52,8 @@ def demanded_levels(spec: GuardSpec, alphabet: tuple[Symbol, ...]) -> tuple[int,
 
     >>> from deepguard.specs import load_spec, shipped_spec_path
     >>> a = compile_spec(load_spec(shipped_spec_path()))
-    >>> demanded_levels(a.spec, a.alphabet)[:: 6 * 2 * 3 // 6][:5]
-    (0, 0, 1, 1, 1)
+    >>> demanded_levels(a.spec, a.alphabet)[::6]  # N, B1, B1+, B2, B3, fault (stopped, none)
+    (0, 1, 1, 2, 3, 3)
     """
     triggers = spec.triggers()
     floor = spec.fault_level_number
@@ -141,6 +142,16 @@ class _Builder:
         edit = level_edit(self.spec, state.level, speed)
         return edit._replace(handover=edit.handover or state.mode == "disengaged")
 
+    def cause(self, sym: Symbol, demand: int) -> str:
+        """``demand L3 (novelty fault -> B3)``: what the symbol demands, and any fault's reading."""
+        asked = self.names[demand - 1] if demand else "none"
+        faults = [
+            f"{name} fault -> {signal.zones[signal.fault_zone]}"
+            for (name, signal), faulted in zip(self.spec.signals.items(), sym.faults)
+            if faulted
+        ]
+        return f"demand {asked}" + (f" ({', '.join(faults)})" if faults else "")
+
     def build(self) -> Automaton:
         spec = self.spec
         n_speeds = len(spec.speed_cuts) + 1
@@ -156,8 +167,7 @@ class _Builder:
         edges = []
         for (src, index), dst in targets.items():
             edit = self.edit(info[dst], alphabet[index].speed)
-            asked = self.names[demand[index] - 1] if demand[index] else "none"
-            why = f"demand {asked}: {src} -> {dst}: {edit.describe()}"
+            why = f"{self.cause(alphabet[index], demand[index])}: {src} -> {dst}: {edit.describe()}"
             if (src, index) in overridden:
                 why += f" (override {overridden[src, index]})"
             edges.append((src, index, dst, edit, why))

@@ -56,7 +56,7 @@ def describe_symbols(automaton: Automaton, symbols: list[int]) -> str:
         speed = {r[0] for r in rests}
         human = {r[1] for r in rests}
         value_text = _dimension_text(set(values), set(value_names), value_names)
-        speed_names = {z: automaton.describe_speed(z) for z in speeds}
+        speed_names = {z: automaton.describe_speed(z) or "moving" for z in speeds}
         if len(speed) * len(human) == len(rests):
             items = [
                 value_text,
@@ -76,8 +76,9 @@ def describe_symbols(automaton: Automaton, symbols: list[int]) -> str:
 
 
 def _describe_by_demand(automaton: Automaton, symbols: list[int]) -> str:
-    """A multi-signal edge label: the demanded levels and human events it covers, and how many symbols
-    (the JSON export lists every symbol; a product alphabet is too large to spell on an edge)."""
+    """A multi-signal edge label: the demanded levels and human events it covers, and how many
+    symbols (the JSON export lists every symbol; a product alphabet is too large to spell on an
+    edge)."""
     demand = automaton.demand
     names = ("none", *automaton.level_names)
     if len(symbols) == len(automaton.alphabet):

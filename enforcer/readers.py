@@ -109,8 +109,7 @@ def read_speed_zone(speed: object, cuts: tuple[float, ...]) -> tuple[int, str]:
 
 def _verdict_like(verdict: Any) -> bool:
     return isinstance(verdict, Verdict) or (
-        getattr(verdict, "zone", None) is not None
-        and not isinstance(verdict, str | numbers.Number)
+        getattr(verdict, "zone", None) is not None and not isinstance(verdict, str | numbers.Number)
     )
 
 

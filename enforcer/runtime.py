@@ -74,7 +74,14 @@ from .readers import (
     read_verdict,
 )
 
-__all__ = ["FAIL_SAFE_COMMAND", "MAX_NOTE_CHARS", "Decision", "Enforcer", "band_labels", "signal_bands"]
+__all__ = [
+    "FAIL_SAFE_COMMAND",
+    "MAX_NOTE_CHARS",
+    "Decision",
+    "Enforcer",
+    "band_labels",
+    "signal_bands",
+]
 
 _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
 _FAST_SEQUENCES = frozenset({tuple, list, Command})  # read in the step itself
@@ -229,20 +236,28 @@ class Enforcer:
         signals = self._signals
         if not isinstance(verdicts, Mapping):
             if not self._single:
-                note = f"expected a mapping of {len(signals)} signals, got {describe_value(verdicts)}"
+                note = (
+                    f"expected a mapping of {len(signals)} signals, got {describe_value(verdicts)}"
+                )
                 return [0] * len(signals), [True] * len(signals), note, True
             verdicts = {signals[0]: verdicts}
         bands, faulted, note = [], [], ""
         for i, name in enumerate(signals):
-            band, why = read_verdict(verdicts.get(name, MISSING), self._signal_zones[i],
-                                     self._signal_cuts[i])
+            band, why = read_verdict(
+                verdicts.get(name, MISSING), self._signal_zones[i], self._signal_cuts[i]
+            )
             bands.append(band)
             faulted.append(bool(why))
             if why:
                 note = join_notes(note, f"{name}: {why}")
         unknown = [k for k in verdicts if k not in signals]
         if unknown:
-            return bands, faulted, join_notes(note, f"unknown signal(s) {describe_value(unknown)}"), True
+            return (
+                bands,
+                faulted,
+                join_notes(note, f"unknown signal(s) {describe_value(unknown)}"),
+                True,
+            )
         return bands, faulted, note, False
 
     def _values(self, verdicts: Any, whole_step_fault: bool) -> tuple[int, str, bool]:
@@ -287,7 +302,11 @@ class Enforcer:
         valid = False
         if type(command) in _FAST_SEQUENCES and len(command) == 3:
             steer, throttle, brake = command
-            if isinstance(steer, float) and isinstance(throttle, float) and isinstance(brake, float):
+            if (
+                isinstance(steer, float)
+                and isinstance(throttle, float)
+                and isinstance(brake, float)
+            ):
                 try:  # numpy float64 included
                     steer, throttle, brake = float(steer), float(throttle), float(brake)
                     valid = not ((steer - steer) or (throttle - throttle) or (brake - brake))
@@ -305,7 +324,10 @@ class Enforcer:
                 note, everything = join_notes(note, more), True
         h = _HUMAN.get(human) if type(human) is str else None
         if h is None:
-            note, everything = join_notes(note, f"unknown human event {describe_value(human)}"), True
+            note, everything = (
+                join_notes(note, f"unknown human event {describe_value(human)}"),
+                True,
+            )
             h = 0
         values = None if everything else self._fast_values(verdicts)
         if values is None:
@@ -329,8 +351,18 @@ class Enforcer:
             reason = f"{reason} [{note[:MAX_NOTE_CHARS]}]"
         decision = _new(
             Decision,
-            (self._step, name, level, mode, self._labels[values], bool(note), out, edit,
-             intervened, reason),
+            (
+                self._step,
+                name,
+                level,
+                mode,
+                self._labels[values],
+                bool(note),
+                out,
+                edit,
+                intervened,
+                reason,
+            ),
         )
         self._step += 1
         if intervened or note or state != previous:

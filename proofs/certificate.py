@@ -9,8 +9,8 @@
 ('proved', True)
 >>> print(cert.method.split("; ")[0])  # doctest: +NORMALIZE_WHITESPACE
 exhaustive enumeration of the reachable states x the complete input alphabet
-(band zone N, B1, B1+, B2, B3 x vehicle stopped no, yes x human event none, takeover, reengage
-x monitor fault no, yes: 60 symbols) of the compiled networkx graph
+(signal novelty N, B1, B1+, B2, B3 or fault x speed zone speed<=0.5, speed>0.5 x human event
+none, takeover, reengage: 36 symbols) of the compiled networkx graph
 """
 
 from __future__ import annotations
@@ -34,20 +34,9 @@ METHOD = (
 )
 
 
-def _speed_zones(cuts: tuple[float, ...]) -> list[str]:
-    """The speed zones of a v2 alphabet, named as ``describe_symbol`` names them."""
-    if not cuts:
-        return ["any speed"]
-    inner = [f"speed={lo:g}..{hi:g}" for lo, hi in zip(cuts, cuts[1:])]
-    return [f"speed<={cuts[0]:g}", *inner, f"speed>{cuts[-1]:g}"]
-
-
 def describe_alphabet(automaton: Automaton) -> str:
-    """The input alphabet the checker enumerates, factor by factor, and its size.
-
-    A v1 automaton reads one band zone, whether the vehicle is stopped, the human event and
-    whether the monitor faulted; a v2 automaton (:class:`~deepguard.enforcer.compiler_v2.
-    AutomatonV2`) every signal's band or fault, the speed zone and the human event.
+    """The input alphabet the checker enumerates, factor by factor, and its size: every
+    signal's band or fault, the speed zone and the human event.
 
     >>> from pathlib import Path
     >>> from deepguard.enforcer import compile_spec
@@ -57,23 +46,16 @@ def describe_alphabet(automaton: Automaton) -> str:
     signal novelty N, B1, B2, B3 or fault x speed zone speed<=0.5, speed=0.5..10, speed=10..15,
     speed>15 x human event none, takeover, reengage: 60 symbols
     """
-    auto: Any = automaton
-    humans = ", ".join(HUMAN_EVENTS)
-    signals = tuple(getattr(auto, "signals", ()) or ())
-    if signals:
-        factors = [
-            f"signal {name} {', '.join(zones)} or fault"
-            for name, zones in zip(signals, auto.signal_zones)
-        ]
-        factors.append(f"speed zone {', '.join(_speed_zones(tuple(auto.speed_cuts)))}")
-        factors.append(f"human event {humans}")
-    else:
-        factors = [
-            f"band zone {', '.join(auto.zones)}",
-            "vehicle stopped no, yes",
-            f"human event {humans}",
-            "monitor fault no, yes",
-        ]
+    factors = [
+        f"signal {name} {', '.join(zones)} or fault"
+        for name, zones in zip(automaton.signals, automaton.signal_zones)
+    ]
+    cuts = automaton.speed_cuts
+    zones = [f"speed<={cuts[0]:g}"]
+    zones += [f"speed={lo:g}..{hi:g}" for lo, hi in zip(cuts, cuts[1:])]
+    zones.append(f"speed>{cuts[-1]:g}")
+    factors.append(f"speed zone {', '.join(zones)}")
+    factors.append(f"human event {', '.join(HUMAN_EVENTS)}")
     return f"{' x '.join(factors)}: {len(automaton.alphabet)} symbols"
 
 

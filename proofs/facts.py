@@ -109,9 +109,7 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
         declared=lambda number, sym: edits[number, a.alphabet[sym].speed],
         brake=Edit(max_throttle=0.0, min_brake=_brake_floor(spec, edits, top, n_speeds)),
         heal_bound=spec.heal_steps(),
-        recover={
-            n: bound for n in range(1, top) if (bound := spec.recover_bound(n)) is not None
-        },
+        recover={n: bound for n in range(1, top) if (bound := spec.recover_bound(n)) is not None},
         top_state=spec.levels[-1].name,
         disengages="safe_disengagement" in spec.levels[-1].actions,
         fault_rule=_fault_rule(spec),

@@ -77,7 +77,9 @@ def _fault_band_below_top_trigger(m: Machine) -> CheckWarning | None:
     ]
     if max(lasting) >= top:
         return None
-    field = "fault_level" if spec.fault_level_number else f"signals.{spec.signal_names[0]}.fault_band"
+    field = (
+        "fault_level" if spec.fault_level_number else f"signals.{spec.signal_names[0]}.fault_band"
+    )
     return CheckWarning(
         "fault_band_below_top_trigger",
         f"a lasting fault of every signal ({m.facts.fault_rule}) demands at most "

@@ -21,7 +21,6 @@ from collections.abc import Callable, Iterable
 
 from deepguard.enforcer import IDENTITY, Edit
 
-
 from .catalogue import Property
 from .machine import Machine, PropertyResult, Tree
 

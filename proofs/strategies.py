@@ -10,7 +10,7 @@ schema-valid specs that may break anything (random actions, triggers, fault band
 >>> @settings(max_examples=5)
 ... @given(guard_specs())
 ... def test(spec):
-...     assert spec.levels.L3.trigger == "B3"
+...     assert spec.levels[2].trigger == "novelty >= B3"
 >>> test()
 """
 
@@ -20,7 +20,7 @@ from typing import Any
 
 from hypothesis import strategies as st
 
-from deepguard.specs import Spec
+from deepguard.specs import GuardSpec, SpecV1, to_guard_spec
 
 _L1_EXTRA = ("lane_departure_warning",)
 
@@ -100,9 +100,9 @@ def spec_documents(draw: st.DrawFn) -> dict[str, Any]:
     }
 
 
-def guard_specs() -> st.SearchStrategy[Spec]:
-    """Validated :class:`Spec` objects drawn from :func:`spec_documents`."""
-    return spec_documents().map(Spec.model_validate)
+def guard_specs() -> st.SearchStrategy[GuardSpec]:
+    """Validated v1 specs drawn from :func:`spec_documents`, in the one model."""
+    return spec_documents().map(lambda doc: to_guard_spec(SpecV1.model_validate(doc)))
 
 
 def commands() -> st.SearchStrategy[tuple[float, float, float]]:

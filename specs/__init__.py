@@ -37,7 +37,14 @@ from .errors import (
     ProofError,
     SpecError,
 )
-from .loader import SHIPPED_SPECS, load_spec, parse_spec, parse_yaml_model, shipped_spec_path
+from .loader import (
+    SHIPPED_SPECS,
+    load_spec,
+    parse_spec,
+    parse_yaml_model,
+    shipped_spec_path,
+    spec_from_data,
+)
 from .model import ACTIONS, HUMAN_EVENTS, LaneKeeping, NoCollision
 from .v1 import LEVEL_NAMES, WARN_ZONE, SpecV1
 from .v1_front_end import V1_SIGNAL, source_field, to_guard_spec
@@ -103,5 +110,6 @@ __all__ = [
     "parse_yaml_model",
     "shipped_spec_path",
     "source_field",
+    "spec_from_data",
     "to_guard_spec",
 ]

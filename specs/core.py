@@ -76,8 +76,8 @@ class Signal(_Frozen):
     """
 
     scale: Literal["error", "far"] = "error"
-    cuts: dict[Annotated[str, Field(pattern=_BAND_NAME)], Annotated[float, _finite(gt=0)]] = (
-        Field(min_length=1, max_length=MAX_CUTS)
+    cuts: dict[Annotated[str, Field(pattern=_BAND_NAME)], Annotated[float, _finite(gt=0)]] = Field(
+        min_length=1, max_length=MAX_CUTS
     )
     fault_band: str | None = None
     description: str = ""
@@ -283,7 +283,11 @@ class GuardSpec(_Frozen):
     def heal_steps(self) -> int:
         """Self-healing steps of the first level (0: it applies at once)."""
         first = self.levels[0]
-        return self.timing.warning_after if "self_healing" in first.actions and len(self.levels) > 1 else 0
+        return (
+            self.timing.warning_after
+            if "self_healing" in first.actions and len(self.levels) > 1
+            else 0
+        )
 
     def recover_bound(self, number: int) -> int | None:
         """Calm steps to leave level ``number`` (1-based); ``None`` when it is latched."""

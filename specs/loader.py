@@ -209,11 +209,30 @@ def parse_spec(text: str | bytes, *, source: str = "<spec>") -> GuardSpec:
         ) from None
 
 
+def spec_from_data(data: dict[str, Any]) -> GuardSpec:
+    """Validate plain data (what YAML would give) as a v1 or v2 spec and return the one model;
+    raises pydantic's ``ValidationError`` (use :func:`parse_spec` for located errors).
+
+    >>> spec = spec_from_data({"name": "x", "requirements": {"R": {"kind": "no_collision"}},
+    ...     "bands": {"B1": 1.0, "B2": 2.0, "B3": 3.0},
+    ...     "levels": {n: {"trigger": b, "protects": ["R"], "actions": ["emergency_brake"]}
+    ...                for n, b in (("L1", "B1"), ("L2", "B2"), ("L3", "B3"))}})
+    >>> spec.spec_version, spec.signal_names
+    (1, ('novelty',))
+    """
+    model = _spec_model(data)
+    document = model.model_validate(data)
+    return document if isinstance(document, GuardSpec) else to_guard_spec(document)  # type: ignore[arg-type]
+
+
 def _spec_model(data: dict[str, Any]) -> type[BaseModel]:
     """The document model a spec asks for: the one model when ``spec_version`` is the
-    integer 2, the v1 document model otherwise."""
+    integer 2 or the document is already in the one model's form (it declares ``signals``: a
+    saved translation of a v1 spec), the v1 document model otherwise."""
     version = data.get("spec_version")
-    return GuardSpec if type(version) is int and version == 2 else SpecV1
+    if (type(version) is int and version == 2) or "signals" in data:
+        return GuardSpec
+    return SpecV1
 
 
 def parse_yaml_model(

@@ -12,11 +12,18 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, ru
 
 from deepguard.enforcer import Automaton, Command, Enforcer, compile_spec
 from deepguard.proofs.strategies import commands, guard_specs
-from deepguard.specs import ResolvedBands, Spec, Verdict, load_spec, shipped_spec_path
+from deepguard.specs import (
+    GuardSpec,
+    ResolvedBands,
+    Verdict,
+    load_spec,
+    shipped_spec_path,
+)
 
 SPEC = load_spec(shipped_spec_path())
 AUTOMATON = compile_spec(SPEC)
-BANDS = SPEC.bands.resolve()
+BANDS = SPEC.signals["novelty"].resolve()
+BRAKE = SPEC.actions["emergency_brake"]
 B1, B3 = BANDS.cuts[0], BANDS.cuts[-1]
 
 nominal_scores = st.floats(0.0, B1, exclude_max=True)
@@ -67,7 +74,7 @@ def test_b3_brakes_in_the_same_step(prefix: list, command: tuple, speed: float) 
         enforcer.step(score, cmd, spd)
     decision = enforcer.step(B3 + 0.01, command, speed)
     assert decision.command.throttle == 0.0
-    assert decision.command.brake >= SPEC.actions.emergency_brake.min_brake
+    assert decision.command.brake >= BRAKE.min_brake
 
 
 @given(st.lists(st.tuples(st.floats(0, 1), commands(), speeds), max_size=100))
@@ -128,7 +135,7 @@ def test_paper_guard_sequence_heal_warn_slow_brake_handover_manual_reengage() ->
     d = enforcer.step(0.051, cmd, 10.0)
     assert d.state == "L1.r0" and d.warning and d.command == cmd  # persistent: warn
     d = enforcer.step(0.06, cmd, 10.0)
-    assert d.level == 2 and d.command.throttle == SPEC.actions.speed_reduction.max_throttle
+    assert d.level == 2 and d.command.throttle == SPEC.actions["speed_reduction"].max_throttle
     d = enforcer.step(0.07, cmd, 10.0)
     assert d.level == 3 and d.command == Command(0.0, 0.0, 0.8)
     d = enforcer.step(0.0, cmd, 5.0)  # the band drops but L3 is latched
@@ -200,13 +207,14 @@ class RuntimeAgreesWithGraph(RuleBasedStateMachine):
     direct interpretation of the graph agree on every state and every output."""
 
     @initialize(spec=guard_specs())
-    def compile(self, spec: Spec) -> None:
+    def compile(self, spec: GuardSpec) -> None:
         self.automaton = compile_spec(spec)
-        cuts = tuple(float(i + 1) for i in range(len(spec.bands.zones) - 1))
-        self.bands = ResolvedBands(cuts=cuts, zones=spec.bands.zones)
+        zones = spec.signals["novelty"].zones
+        cuts = tuple(float(i + 1) for i in range(len(zones) - 1))
+        self.bands = ResolvedBands(cuts=cuts, zones=zones)
         self.enforcer = Enforcer(self.automaton, bands=self.bands)
         self.state = self.automaton.initial
-        self.stop_speed = spec.timing.stop_speed
+        self.stop_speed = spec.vehicle.stop_speed
 
     @rule(
         score=st.floats(0, 6) | st.just(math.nan),
@@ -218,7 +226,8 @@ class RuntimeAgreesWithGraph(RuleBasedStateMachine):
         decision = self.enforcer.step(score, command, speed, human)
         fault = math.isnan(score)
         zone = 0 if fault else self.bands.zone_of(score)
-        symbol = self.automaton.alphabet.index((zone, speed <= self.stop_speed, human, fault))
+        speed_zone = 0 if speed <= self.stop_speed else 1
+        symbol = self.automaton.alphabet.index(((zone,), (fault,), speed_zone, human))
         dst, edit = _graph_step(self.automaton, self.state, symbol)
         note(f"{self.state} --{self.automaton.describe_symbol(symbol)}--> {dst}")
         assert decision.state == dst

@@ -21,7 +21,7 @@ from deepguard.proofs import (
     violations,
 )
 from deepguard.proofs.strategies import any_spec_documents, guard_specs
-from deepguard.specs import CertificateError, Spec, SpecError
+from deepguard.specs import CertificateError, GuardSpec, SpecError, spec_from_data
 
 
 def test_paper_spec_proves_every_property(paper_automaton: Automaton) -> None:
@@ -33,7 +33,9 @@ def test_paper_spec_proves_every_property(paper_automaton: Automaton) -> None:
 
 
 @given(guard_specs())
-def test_every_well_designed_spec_compiles_to_a_machine_with_every_property(spec: Spec) -> None:
+def test_every_well_designed_spec_compiles_to_a_machine_with_every_property(
+    spec: GuardSpec,
+) -> None:
     automaton = compile_spec(spec)
     report = check(automaton)
     assert report.holds, [r.render() for r in report.results if not r.holds]
@@ -149,7 +151,7 @@ def _broken(document: dict[str, Any], defect: str) -> dict[str, Any]:
 def test_broken_spec_is_rejected_with_the_right_property_and_a_trace(
     paper_document: dict, defect: str, expected: str
 ) -> None:
-    spec = Spec.model_validate(_broken(paper_document, defect))
+    spec = spec_from_data(_broken(paper_document, defect))
     automaton = compile_spec(spec)
     report = check(automaton)
     assert expected in report.violated, report.violated
@@ -168,7 +170,7 @@ def test_broken_spec_is_rejected_with_the_right_property_and_a_trace(
 
 def test_counterexamples_are_shortest(paper_document: dict) -> None:
     # B3 reaction broken only in L2: the shortest way there is one B2 step
-    spec = Spec.model_validate(paper_document)
+    spec = spec_from_data(paper_document)
     automaton = compile_spec(spec)
     edges = tuple(
         (src, sym, dst, Edit(max_throttle=0.5) if src == "L2.r3" and dst == "L3" else edit, why)
@@ -209,7 +211,7 @@ def test_missing_and_duplicate_transitions_break_determinism(paper_automaton: Au
     assert "2 transitions" in report.result("determinism_totality").message
 
 
-def test_certificate_round_trip_and_tamper_detection(paper_spec: Spec, tmp_path) -> None:
+def test_certificate_round_trip_and_tamper_detection(paper_spec: GuardSpec, tmp_path) -> None:
     automaton = compile_spec(paper_spec)
     cert = make_certificate(check(automaton))
     path = tmp_path / "cert.json"
@@ -235,14 +237,14 @@ def test_mutation_sample_of_the_paper_spec_is_fully_caught(paper_automaton: Auto
 @pytest.mark.slow
 def test_full_mutation_campaign_of_a_small_paper_variant(paper_document: dict) -> None:
     paper_document["timing"].update(warning_after=2, recover_after=3)
-    automaton = compile_spec(Spec.model_validate(paper_document))
+    automaton = compile_spec(spec_from_data(paper_document))
     report = run_mutation_campaign(automaton)
     assert report.score == 1.0 and report.false_alarms == 0
 
 
 @given(any_spec_documents())
 def test_checker_and_independent_oracle_agree_on_arbitrary_specs(document: dict) -> None:
-    spec = Spec.model_validate(document)
+    spec = spec_from_data(document)
     try:
         automaton = compile_spec(spec)
     except SpecError as err:  # an override naming a state this timing does not create

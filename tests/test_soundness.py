@@ -31,7 +31,14 @@ from deepguard.proofs import (
     violations,
 )
 from deepguard.proofs.strategies import spec_documents
-from deepguard.specs import DeepGuardError, ProofError, Spec, SpecError, load_spec
+from deepguard.specs import (
+    DeepGuardError,
+    GuardSpec,
+    ProofError,
+    SpecError,
+    load_spec,
+    spec_from_data,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the catalogue before issue 10
@@ -83,7 +90,7 @@ def _reference_sha256(automaton: Automaton) -> str:
 
 @given(spec_documents())
 def test_the_cached_automaton_hash_is_the_documented_one(document: dict) -> None:
-    automaton = compile_spec(Spec.model_validate(document))
+    automaton = compile_spec(spec_from_data(document))
     assert automaton.sha256() == _reference_sha256(automaton)
 
 
@@ -194,13 +201,13 @@ _RISKY_OVERRIDES = (
 
 
 @st.composite
-def risky_specs(draw: st.DrawFn) -> Spec:
+def risky_specs(draw: st.DrawFn) -> GuardSpec:
     """Well-designed specs with some risky overrides and any fault band."""
     document: dict[str, Any] = copy.deepcopy(draw(spec_documents()))
     document["timing"]["fault_band"] = draw(st.sampled_from(["N", "B1", "B2", "B3", "B3"]))
     picked = draw(st.lists(st.sampled_from(_RISKY_OVERRIDES), max_size=2, unique_by=str))
     document["overrides"] = [dict(o) for o in picked]
-    return Spec.model_validate(document)
+    return spec_from_data(document)
 
 
 steps_without_takeover = st.lists(
@@ -215,7 +222,9 @@ steps_without_takeover = st.lists(
 
 
 @given(risky_specs(), steps_without_takeover)
-def test_a_proved_spec_never_lets_danger_through_on_the_runtime(spec: Spec, steps: list) -> None:
+def test_a_proved_spec_never_lets_danger_through_on_the_runtime(
+    spec: GuardSpec, steps: list
+) -> None:
     automaton = compile_spec(spec)
     report = check(automaton)
     floor = spec.actions.emergency_brake.min_brake
@@ -255,7 +264,7 @@ def _paper(**changes: Any) -> dict[str, Any]:
 def test_a_handover_while_moving_is_a_warning_with_a_trace() -> None:
     document = _paper()
     document["overrides"] = [{"from": "L3", "band": "B3", "stopped": False, "to": "DISENGAGED"}]
-    report = check(compile_spec(Spec.model_validate(document)))
+    report = check(compile_spec(spec_from_data(document)))
     assert report.holds
     (warning,) = report.warnings
     assert warning.id == "handover_while_moving"
@@ -267,19 +276,19 @@ def test_a_fault_band_below_the_top_trigger_is_a_warning_when_faults_still_brake
     braking_l2 = ["self_healing", "lane_departure_warning", "speed_reduction", "emergency_brake"]
     document = _paper(timing__fault_band="B2")
     document["levels"]["L2"]["actions"] = braking_l2
-    report = check(compile_spec(Spec.model_validate(document)))
+    report = check(compile_spec(spec_from_data(document)))
     assert report.holds, report.violated
     assert [w.id for w in report.warnings] == ["fault_band_below_top_trigger"]
     assert report.warnings[0].field == "timing.fault_band"
     # the same fault band without a braking L2 is an error
-    report = check(compile_spec(Spec.model_validate(_paper(timing__fault_band="B2"))))
+    report = check(compile_spec(spec_from_data(_paper(timing__fault_band="B2"))))
     assert "fail_safe_fault" in report.violated
 
 
 def test_an_l3_without_safe_disengagement_is_a_warning() -> None:
     document = _paper()
     document["levels"]["L3"]["actions"].remove("safe_disengagement")
-    report = check(compile_spec(Spec.model_validate(document)))
+    report = check(compile_spec(spec_from_data(document)))
     assert report.holds
     assert [w.id for w in report.warnings] == ["no_safe_disengagement"]
     certificate = make_certificate(report)
@@ -350,7 +359,7 @@ def test_the_largest_timings_compile_and_prove(paper_document: dict) -> None:
     paper_document["timing"].update(
         warning_after=MAX_WARNING_AFTER, recover_after=MAX_RECOVER_AFTER
     )
-    automaton = compile_spec(Spec.model_validate(paper_document))
+    automaton = compile_spec(spec_from_data(paper_document))
     assert len(automaton.states) == 1 + MAX_WARNING_AFTER + 2 * MAX_RECOVER_AFTER + 3
     assert check(automaton).holds
 
@@ -360,7 +369,7 @@ def test_timings_above_the_bounds_are_refused(paper_document: dict) -> None:
 
     paper_document["timing"]["recover_after"] = MAX_RECOVER_AFTER + 1
     with pytest.raises(Exception) as info:
-        Spec.model_validate(paper_document)
+        spec_from_data(paper_document)
     assert "recover_after" in str(info.value)
     with pytest.raises(SpecError, match="less than or equal to"):
         load_spec(json.dumps(paper_document))

@@ -14,7 +14,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from deepguard.enforcer import Enforcer, compile_spec
-from deepguard.specs import Spec, SpecError, load_spec, parse_spec, shipped_spec_path
+from deepguard.specs import (
+    GuardSpec,
+    SpecError,
+    load_spec,
+    parse_spec,
+    shipped_spec_path,
+)
 from deepguard.specs.loader import MAX_DEPTH, MAX_NODES, MAX_SPEC_BYTES
 
 PAPER = shipped_spec_path("deepguard").read_text()
@@ -250,7 +256,7 @@ def test_anchors_within_the_limits_still_work() -> None:
         "    actions: [self_healing, lane_departure_warning, speed_reduction]\n",
         f"    actions: &l2 {actions}\n",
     )
-    assert load_spec(text).levels.L2.actions == tuple(yaml.safe_load(actions))
+    assert load_spec(text).levels[1].actions == tuple(yaml.safe_load(actions))
 
 
 @pytest.mark.parametrize(
@@ -280,7 +286,7 @@ def _only_spec_errors(load, document) -> None:
         assert err.errors and all(isinstance(e, SpecError) for e in err.errors)
         str(err)
     else:
-        assert isinstance(spec, Spec)
+        assert isinstance(spec, GuardSpec)
 
 
 @given(st.text())

@@ -14,35 +14,36 @@ from deepguard.proofs.strategies import spec_documents
 from deepguard.specs import (
     CalibrationError,
     DeepGuardError,
-    Spec,
+    GuardSpec,
     SpecError,
     json_schema,
     load_spec,
     parse_spec,
     shipped_spec_path,
+    spec_from_data,
 )
 
 PAPER = shipped_spec_path("deepguard").read_text()
 
 
-def test_paper_spec_carries_algorithm_2_values(paper_spec: Spec) -> None:
-    assert (paper_spec.bands.B1, paper_spec.bands.B2, paper_spec.bands.B3) == (0.05, 0.059, 0.069)
-    assert paper_spec.bands.warn == 0.055
-    assert paper_spec.bands.resolve().cuts == (0.05, 0.055, 0.059, 0.069)
-    assert paper_spec.levels.L1.actions == ("self_healing", "lane_departure_warning")
-    assert paper_spec.levels.L3.actions[-2:] == ("emergency_brake", "safe_disengagement")
+def test_paper_spec_carries_algorithm_2_values(paper_spec: GuardSpec) -> None:
+    novelty = paper_spec.signals["novelty"]
+    assert novelty.cuts == {"B1": 0.05, "B1+": 0.055, "B2": 0.059, "B3": 0.069}
+    assert novelty.resolve().cuts == (0.05, 0.055, 0.059, 0.069)
+    assert paper_spec.levels[0].actions == ("self_healing", "lane_departure_warning")
+    assert paper_spec.levels[2].actions[-2:] == ("emergency_brake", "safe_disengagement")
 
 
 def test_calibrated_spec_resolves_with_a_far_to_threshold_map() -> None:
-    spec = load_spec(shipped_spec_path("deepguard-calibrated"))
-    assert spec.bands.scale == "far"
+    novelty = load_spec(shipped_spec_path("deepguard-calibrated")).signals["novelty"]
+    assert novelty.scale == "far"
     with pytest.raises(CalibrationError):
-        spec.bands.resolve()
+        novelty.resolve()
     # any decreasing map FAR -> threshold gives increasing cut points
-    resolved = spec.bands.resolve(lambda far: 1.0 - far)
+    resolved = novelty.resolve(lambda far: 1.0 - far)
     assert resolved.cuts == (0.95, 0.975, 0.99, 0.999)
     with pytest.raises(CalibrationError, match="not strictly increasing"):
-        spec.bands.resolve(lambda far: 0.5)
+        novelty.resolve(lambda far: 0.5)
 
 
 @pytest.mark.parametrize(
@@ -110,14 +111,14 @@ def test_spec_error_is_under_the_single_root() -> None:
     assert issubclass(SpecError, DeepGuardError)
 
 
-def test_specs_are_frozen(paper_spec: Spec) -> None:
+def test_specs_are_frozen(paper_spec: GuardSpec) -> None:
     with pytest.raises(ValidationError):
         paper_spec.name = "other"  # type: ignore[misc]
 
 
 def test_json_schema_forbids_unknown_keys_and_covers_every_section() -> None:
     schema = json_schema()  # issue 11: anyOf the v1 and v2 documents
-    v1, v2 = schema["$defs"]["Spec"], schema["$defs"]["SpecV2"]
+    v1, v2 = schema["$defs"]["SpecV1"], schema["$defs"]["GuardSpec"]
     assert v1["additionalProperties"] is False and v2["additionalProperties"] is False
     assert {"requirements", "bands", "levels", "timing", "actions", "overrides"} <= set(
         v1["properties"]
@@ -128,7 +129,7 @@ def test_json_schema_forbids_unknown_keys_and_covers_every_section() -> None:
 
 @given(spec_documents())
 def test_yaml_round_trip_keeps_the_spec_and_its_hash(document: dict) -> None:
-    spec = Spec.model_validate(document)
+    spec = spec_from_data(document)
     again = parse_spec(yaml.safe_dump(spec.model_dump(mode="json", by_alias=True)))
     assert again == spec
     assert again.sha256() == spec.sha256()

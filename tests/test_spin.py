@@ -21,7 +21,14 @@ from deepguard.proofs.machine import render_trace
 from deepguard.proofs.mutation import enumerate_mutants
 from deepguard.proofs.spin import check_with_spin, spin_available
 from deepguard.proofs.strategies import any_spec_documents, guard_specs, v2_spec_documents
-from deepguard.specs import DeepGuardError, Spec, SpecV2, load_spec, shipped_spec_path
+from deepguard.specs import (
+    DeepGuardError,
+    GuardSpec,
+    SpecV2,
+    load_spec,
+    shipped_spec_path,
+    spec_from_data,
+)
 
 pytestmark = pytest.mark.skipif(not spin_available(), reason="SPIN (Debian: spin) not installed")
 
@@ -118,7 +125,7 @@ def test_spin_agrees_on_generated_v2_specs(document: dict) -> None:
 
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(guard_specs())
-def test_spin_agrees_on_generated_specs(spec: Spec) -> None:
+def test_spin_agrees_on_generated_specs(spec: GuardSpec) -> None:
     assert_agree(compile_spec(spec))
 
 
@@ -126,7 +133,7 @@ def test_spin_agrees_on_generated_specs(spec: Spec) -> None:
 @given(any_spec_documents())
 def test_spin_agrees_on_arbitrary_specs(document: dict) -> None:
     try:
-        automaton = compile_spec(Spec.model_validate(document))
+        automaton = compile_spec(spec_from_data(document))
     except DeepGuardError:
         return
     assert_agree(automaton)
@@ -142,7 +149,7 @@ def test_spin_agrees_on_a_few_hundred_automata() -> None:
     @given(any_spec_documents())
     def arbitrary(document: dict) -> None:
         try:
-            automaton = compile_spec(Spec.model_validate(document))
+            automaton = compile_spec(spec_from_data(document))
         except DeepGuardError:
             return
         assert_agree(automaton)

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from deepguard.cli import EXIT_OK, EXIT_VIOLATED, main
 from deepguard.enforcer import Enforcer, compile_spec
-from deepguard.enforcer.compiler_v2 import AutomatonV2
+from deepguard.enforcer import Automaton
 from deepguard.proofs import check, run_mutation_campaign, violations
 from deepguard.proofs.strategies import v2_spec_documents
 from deepguard.specs import SpecError, SpecV2, Verdict, json_schema, load_spec
@@ -48,19 +48,21 @@ WIDEST = (
 
 
 @cache
-def _automaton(name: str) -> AutomatonV2:
+def _automaton(name: str) -> Automaton:
     return compile_spec(load_spec(EXAMPLES / f"{name}.yaml"))  # type: ignore[return-value]
 
 
-def _table_violations(automaton: AutomatonV2) -> set[str]:
+def _table_violations(automaton: Automaton) -> set[str]:
     table = automaton.table
     edits = [[table.edits[o] for o in row] for row in table.output]
     return violations(automaton, table.next_state, edits)
 
 
 # -- language ----------------------------------------------------------------------------------
-def test_v1_documents_still_load_as_v1_and_v2_documents_as_v2() -> None:
-    assert type(load_spec(ROOT / "specs" / "deepguard.yaml")).__name__ == "Spec"
+def test_v1_and_v2_documents_load_into_the_one_model() -> None:
+    paper = load_spec(ROOT / "specs" / "deepguard.yaml")
+    assert isinstance(paper, SpecV2) and paper.spec_version == 1
+    assert paper.signal_names == ("novelty",)
     spec = load_spec(TWO)
     assert isinstance(spec, SpecV2) and [lv.name for lv in spec.levels] == [
         "caution",
@@ -140,8 +142,8 @@ def test_the_schema_is_bounded_so_every_spec_proves_quickly() -> None:
 def test_the_json_schema_covers_v1_and_v2() -> None:
     schema = json_schema()
     names = {ref["$ref"].rsplit("/", 1)[-1] for ref in schema["anyOf"]}
-    assert names == {"Spec", "SpecV2"}
-    v2 = schema["$defs"]["SpecV2"]["properties"]
+    assert names == {"SpecV1", "GuardSpec"}
+    v2 = schema["$defs"]["GuardSpec"]["properties"]
     assert {"signals", "levels", "vehicle", "actions", "fault_level"} <= set(v2)
 
 
@@ -175,7 +177,7 @@ def test_the_automaton_exports_the_public_api_for_other_exporters() -> None:
     assert (len(automaton.states), len(automaton.alphabet)) == (109, 150)
     assert automaton.initial == "NOMINAL" and len(automaton.sha256()) == 64
     assert len(automaton.edges) == 109 * 150
-    assert automaton.describe_symbol(0) == "novelty=N uncertainty=N speed<=0.5"
+    assert automaton.describe_symbol(0) == "novelty=N uncertainty=N stopped"
     assert automaton.table.next_state[0][0] == 0
     from deepguard.enforcer.export import export
 
