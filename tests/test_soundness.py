@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 from hypothesis import given, note
 from hypothesis import strategies as st
 
@@ -57,15 +58,16 @@ OLD_CATALOGUE = {
 }
 BROKEN = sorted((ROOT / "examples" / "specs").glob("broken-*.yaml"))
 
-#: sha256 of the shipped specs and of their compiled automata (issue 10: must not change)
+#: sha256 of the shipped specs and of their compiled automata, in the one model (issue 18: the
+#: v1 automata before it had other hashes and are shown equivalent in test_v1_equivalence.py)
 SHIPPED = {
     "deepguard": (
-        "ff565e524e536faee439ea623d96f6f9dd1380afe5cb110fbef48a6fdcebc5db",
-        "8b139d1e423baf349d40bf837db2fcf811af4d85be650461a5b6113001fb1055",
+        "50fc12d2b18da741ee5ef80185b2045755ea27d95092835f366cbd7240211444",
+        "371676fb0fab84c6b595bbc8e1d4eedff1a84b9dba3030c1abbee992cc766c5f",
     ),
     "deepguard-calibrated": (
-        "f2607bbabf9b61579ff95ddbcaa19d8540cc5ecb1d7c702153c5905139803c52",
-        "4b86bfdfe3ed3c3e7441c65d29a676d8075af2618264ea563e9a278f0e5f4ac2",
+        "0c4cd32ce225ec2137280cab8d2dbe484e59679f2de8e1bafa7d15c24a528dee",
+        "27f7bf19381a55d84bd63b9a42c800650a59ef7adb6ee717347300f925590290",
     ),
 }
 
@@ -139,14 +141,14 @@ def _replay(automaton: Automaton, trace: tuple) -> list:
     decisions = []
     for step in trace:
         sym = by_text[step.symbol]
-        speed = 0.0 if sym.stopped else spec.timing.stop_speed + 15.0
-        if sym.fault and sym.zone == 0:
-            verdict, command = None, (0.0, 0.9, 0.0)  # no verdict at all
-        elif sym.fault:  # a band was read but the command is corrupt
-            verdict, command = automaton.zones[sym.zone], (math.nan, 0.9, 0.0)
-        else:
-            verdict, command = automaton.zones[sym.zone], (0.0, 0.9, 0.0)
-        decision = enforcer.step(verdict, command, speed, sym.human)
+        speed = 0.0 if sym.stopped else spec.speed_cuts[sym.speed - 1] + 0.25
+        verdicts = {
+            name: None if faulted else zones[band]  # None: no verdict at all
+            for name, zones, band, faulted in zip(
+                automaton.signals, automaton.signal_zones, sym.bands, sym.faults
+            )
+        }
+        decision = enforcer.step(verdicts, (0.0, 0.9, 0.0), speed, sym.human)
         assert (decision.state, decision.edit.describe()) == (step.target, step.edit)
         decisions.append(decision)
     return decisions
@@ -166,14 +168,14 @@ def test_manual_without_takeover_lets_b3_through_at_speed_and_is_rejected() -> N
 
 def test_fault_as_nominal_drives_on_and_walks_l2_back_and_is_rejected() -> None:
     automaton = compile_spec(load_spec(ROOT / "examples/specs/broken-fault-as-nominal.yaml"))
-    enforcer = Enforcer(automaton, bands=automaton.spec.bands.resolve())
+    enforcer = Enforcer(automaton)
     assert enforcer.step(math.nan, (0.0, 0.9, 0.0), speed=15.0).command.throttle == 0.9
     enforcer.step("B2", (0.0, 0.9, 0.0), speed=15.0)
     states = [enforcer.step(None, (0.0, 0.9, 0.0), speed=15.0).state for _ in range(10)]
     assert states[-1] == "NOMINAL"
     result = check(automaton).result("fail_safe_fault")
     assert not result.holds
-    assert [s.symbol for s in result.trace] == ["N+fault"]
+    assert [s.symbol for s in result.trace] == ["novelty=fault"]
 
 
 def test_never_handing_over_keeps_the_car_in_l3_and_is_rejected() -> None:
@@ -227,8 +229,9 @@ def test_a_proved_spec_never_lets_danger_through_on_the_runtime(
 ) -> None:
     automaton = compile_spec(spec)
     report = check(automaton)
-    floor = spec.actions.emergency_brake.min_brake
-    top = len(automaton.zones) - 1
+    floor = spec.actions["emergency_brake"].min_brake
+    zones = automaton.signal_zones[0]
+    top = len(zones) - 1
     if not report.holds:
         note(f"violated: {report.violated}")
         # every behavioural counterexample is a real run of the runtime enforcer
@@ -239,22 +242,22 @@ def test_a_proved_spec_never_lets_danger_through_on_the_runtime(
     enforcer = Enforcer(automaton)
     for zone, stopped, human, fault in steps:
         zone = min(zone, top)
-        verdict = None if fault else automaton.zones[zone]
-        speed = 0.0 if stopped else spec.timing.stop_speed + 10.0
+        verdict = None if fault else zones[zone]
+        speed = 0.0 if stopped else spec.vehicle.stop_speed + 10.0
         held_in_l3 = enforcer.level == 3 and enforcer.mode != "manual"
         decision = enforcer.step(verdict, (0.0, 0.9, 0.0), speed, human)
         if not stopped and (zone == top or fault):
             assert decision.command.throttle == 0.0, decision
             assert decision.command.brake >= floor, decision
         if stopped and held_in_l3 and human == "none":
-            assert decision.handover or "safe_disengagement" not in spec.levels.L3.actions
+            assert decision.handover or "safe_disengagement" not in spec.levels[2].actions
 
 
 # -- warnings: printed, exit 0 ----------------------------------------------------------------
 
 
 def _paper(**changes: Any) -> dict[str, Any]:
-    document = json.loads(load_spec(ROOT / "specs" / "deepguard.yaml").canonical_json())
+    document = yaml.safe_load((ROOT / "specs" / "deepguard.yaml").read_text())
     for path, value in changes.items():
         section, key = path.split("__")
         document[section][key] = value
@@ -354,7 +357,7 @@ def test_new_properties_kill_mutants_the_old_catalogue_missed(paper_automaton: A
 
 @pytest.mark.slow
 def test_the_largest_timings_compile_and_prove(paper_document: dict) -> None:
-    from deepguard.specs.model import MAX_RECOVER_AFTER, MAX_WARNING_AFTER
+    from deepguard.specs.v1 import MAX_RECOVER_AFTER, MAX_WARNING_AFTER
 
     paper_document["timing"].update(
         warning_after=MAX_WARNING_AFTER, recover_after=MAX_RECOVER_AFTER
@@ -365,7 +368,7 @@ def test_the_largest_timings_compile_and_prove(paper_document: dict) -> None:
 
 
 def test_timings_above_the_bounds_are_refused(paper_document: dict) -> None:
-    from deepguard.specs.model import MAX_RECOVER_AFTER
+    from deepguard.specs.v1 import MAX_RECOVER_AFTER
 
     paper_document["timing"]["recover_after"] = MAX_RECOVER_AFTER + 1
     with pytest.raises(Exception) as info:
