@@ -22,7 +22,7 @@ class Exploding:
 
 
 def test_a_raising_monitor_becomes_a_recorded_fail_safe_fault() -> None:
-    enforcer = Enforcer(compile_spec(SPEC), bands=SPEC.bands.resolve())
+    enforcer = Enforcer(compile_spec(SPEC), bands=SPEC.signals["novelty"].resolve())
     guard = Guard(Exploding(), enforcer)
     out = guard.step(frame=None, command=(0.1, 0.9, 0.0), speed=12.0)
     assert out.verdict.fault and "CUDA out of memory" in out.verdict.reason

@@ -22,7 +22,7 @@ from deepguard.specs import load_spec, shipped_spec_path
 
 SPEC = load_spec(shipped_spec_path())
 AUTOMATON = compile_spec(SPEC)
-BANDS = SPEC.bands.resolve()
+BANDS = SPEC.signals["novelty"].resolve()
 CMD = (0.0, 0.6, 0.0)
 
 

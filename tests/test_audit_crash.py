@@ -21,7 +21,7 @@ from deepguard.specs import load_spec, shipped_spec_path
 
 spec = load_spec(shipped_spec_path())
 log = AuditLog.open(sys.argv[1], fsync="events", max_bytes=int(sys.argv[2]) or None, backups=1000)
-enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve(), audit=log)
+enforcer = Enforcer(compile_spec(spec), bands=spec.signals["novelty"].resolve(), audit=log)
 scores = (0.051, 0.051, 0.06, 0.09, float("nan"), 0.0, 0.07, 0.0)
 out, last, i = sys.stdout, 0, 0
 while True:  # runs until killed; every step is audited, escalations and faults included

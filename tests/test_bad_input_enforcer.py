@@ -16,7 +16,7 @@ from deepguard.specs import Verdict, load_spec, shipped_spec_path
 
 SPEC = load_spec(shipped_spec_path())
 AUTOMATON = compile_spec(SPEC)
-BANDS = SPEC.bands.resolve()
+BANDS = SPEC.signals["novelty"].resolve()
 STEPS = 200_000
 
 

@@ -17,8 +17,8 @@ from deepguard.specs import Verdict, load_spec, shipped_spec_path
 
 SPEC = load_spec(shipped_spec_path())
 AUTOMATON = compile_spec(SPEC)
-BANDS = SPEC.bands.resolve()
-EMERGENCY = SPEC.actions.emergency_brake.min_brake
+BANDS = SPEC.signals["novelty"].resolve()
+EMERGENCY = SPEC.actions["emergency_brake"].min_brake
 GOOD = (0.1, 0.8, 0.0)
 
 
@@ -201,7 +201,7 @@ def test_the_enforcer_imports_no_numpy() -> None:
         "from deepguard.enforcer import Enforcer, compile_spec; "
         "from deepguard.specs import load_spec, shipped_spec_path; "
         "s = load_spec(shipped_spec_path()); "
-        "e = Enforcer(compile_spec(s), bands=s.bands.resolve()); "
+        "e = Enforcer(compile_spec(s), bands=s.signals[\"novelty\"].resolve()); "
         "e.step(None, 'x', None, human=[]); e.step(0.01, (0, 0, 0), 1.0); "
         "print(sorted(m for m in ('numpy', 'torch', 'gymnasium') if m in sys.modules))"
     )

@@ -18,7 +18,7 @@ from deepguard.specs import Verdict, load_spec, shipped_spec_path
 
 SPEC = load_spec(shipped_spec_path())
 AUTOMATON = compile_spec(SPEC)
-BANDS = SPEC.bands.resolve()
+BANDS = SPEC.signals["novelty"].resolve()
 N_ZONES = len(BANDS.zones)
 
 

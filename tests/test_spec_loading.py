@@ -116,7 +116,7 @@ def test_an_infinite_band_never_reaches_the_enforcer() -> None:
     # before issue 10: `check` proved it and building the Enforcer raised a raw pydantic error
     with pytest.raises(SpecError):
         spec = parse_spec(PAPER.replace("  B3: 0.069", "  B3: .inf"))
-        Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+        Enforcer(compile_spec(spec), bands=spec.signals["novelty"].resolve())
 
 
 def test_override_flags_are_strict_booleans() -> None:
