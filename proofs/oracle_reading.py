@@ -1,0 +1,291 @@
+"""What a v2 spec asks of its guard, read by the independent oracle from the spec itself.
+
+The oracle (:mod:`deepguard.proofs.oracle`) judges a transition table against a
+:class:`SpecReading`: per input symbol the level the spec's triggers demand, whether the symbol
+is nominal, anomalous or dangerous, whether it forbids self-healing and the speed zone its edit
+depends on; per level what its actions ask of a command; and the timing. All of it is read from
+the pydantic model's fields by this module's own code: the trigger conditions as written are
+parsed and evaluated here (not by ``deepguard.specs.v2.holds``), and nothing comes from the
+checker's facts (:mod:`deepguard.proofs.facts`) or from the compiler.
+
+>>> from pathlib import Path
+>>> from deepguard.enforcer import compile_spec
+>>> from deepguard.specs import load_spec
+>>> automaton = compile_spec(load_spec(Path("examples/specs/v2-speed-dependent.yaml")))
+>>> reading = read_spec_v2(automaton)
+>>> reading.top_level, reading.recovery_bounds, reading.heal_bound, reading.brake_floor
+(3, {1: 25, 2: 25}, 5, 0.8)
+>>> sorted(reading.healing_states)[:2]
+['warn.heal1', 'warn.heal2']
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+from deepguard.enforcer import Automaton, Command
+from deepguard.specs import SpecV2
+from deepguard.specs.v2 import BUILTIN_ACTIONS
+
+#: the band every signal starts in (below its first cut point)
+NOMINAL_BAND = "N"
+#: ``fault_level: NOMINAL``: a fault adds no level floor (the triggers alone decide)
+NO_FAULT_FLOOR = "NOMINAL"
+SELF_HEALING = "self_healing"
+SAFE_DISENGAGEMENT = "safe_disengagement"
+NO_HUMAN_EVENT = "none"
+#: how far above the last speed cut the speed of the top speed zone is taken to be (m/s)
+ABOVE_LAST_CUT = 1.0
+#: one condition atom: ``SIGNAL >= BAND``, ``SIGNAL < BAND``, ``speed > X``, ``speed <= X``
+_ATOM = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_-]*)\s*(>=|<=|>|<)\s*([A-Za-z0-9_.+-]+)\s*$")
+
+
+class Asked(NamedTuple):
+    """The most throttle, the least brake and the flags a level's actions allow on a probe."""
+
+    throttle: float
+    brake: float
+    warning: bool
+    handover: bool
+
+
+#: what level ``n``'s actions ask of a probe command in speed zone ``z``: ``asks(n, z, probe)``
+LevelAsks = Callable[[int, int, Command], Asked]
+
+
+@dataclass(frozen=True)
+class SpecReading:
+    """What the spec asks for, per input symbol (tuples indexed like the alphabet) and per
+    level (numbered from 1, least restrictive first)."""
+
+    demanded_level: tuple[int, ...]
+    nominal: tuple[bool, ...]
+    anomalous: tuple[bool, ...]
+    top_demanded: tuple[bool, ...]
+    dangerous: tuple[bool, ...]
+    heal_forbidden: tuple[bool, ...]
+    speed_context: tuple[int, ...]
+    band_raises: tuple[tuple[int, int], ...]
+    level_actions: tuple[tuple[str, ...], ...]
+    asks: LevelAsks
+    brake_floor: float
+    heal_bound: int
+    recovery_bounds: dict[int, int]
+    disengages: bool
+    healing_states: frozenset[str]
+
+    @property
+    def top_level(self) -> int:
+        """Number of the top level."""
+        return len(self.level_actions)
+
+
+# -- the core-model fields of issue 18 item 1 (read here and nowhere else) ---------------------
+def fault_band_index(signal: Any) -> int:
+    """The band a faulted signal is read as (default: its top band)."""
+    band = getattr(signal, "fault_band", None)  # core-model field, lands with issue 18 item 1
+    bands = (NOMINAL_BAND, *signal.cuts)
+    return len(bands) - 1 if band is None else bands.index(band)
+
+
+def fault_floor(spec: Any) -> int:
+    """The level a fault demands at least: ``fault_level``'s number, the top level when it is
+    unset, 0 for ``NOMINAL`` (no floor)."""
+    named = getattr(spec, "fault_level", None)  # core-model field, lands with issue 18 item 1
+    names = [level.name for level in spec.levels]
+    if named is None:
+        return len(names)
+    return 0 if named == NO_FAULT_FLOOR else names.index(named) + 1
+
+
+def heal_unless(level: Any) -> Any:
+    """The condition under which the first level skips self-healing (``None``: never)."""
+    return getattr(level, "heal_unless", None)  # core-model field, lands with issue 18 item 1
+
+
+# -- conditions ----------------------------------------------------------------------------------
+class SymbolView(NamedTuple):
+    """One symbol as a condition sees it: each signal's band index (a faulted signal already
+    read as its fault band) and a speed (m/s) inside the symbol's speed zone."""
+
+    bands: Mapping[str, int]
+    speed: float
+
+
+Predicate = Callable[[SymbolView], bool]
+
+
+def parse_condition(condition: Any, bands_of: Mapping[str, Sequence[str]]) -> Predicate:
+    """A condition as written (an atom, or ``all`` / ``any`` of conditions, as model objects or
+    plain mappings) as a predicate; ``bands_of`` names every signal's bands, lowest first.
+
+    >>> holds = parse_condition({"any": ["x >= B2", {"all": ["x < B2", "speed > 15"]}]},
+    ...                         {"x": ("N", "B1", "B2")})
+    >>> holds(SymbolView({"x": 2}, 3.0)), holds(SymbolView({"x": 0}, 20.0))
+    (True, True)
+    >>> holds(SymbolView({"x": 1}, 15.0))
+    False
+    """
+    if isinstance(condition, str):
+        return _parse_atom(condition, bands_of)
+    fields = condition if isinstance(condition, Mapping) else dict(condition)
+    (combinator, parts), *rest = [(k, v) for k, v in fields.items() if k in ("all", "any")]
+    if rest:
+        raise ValueError(f"a condition has one of 'all' / 'any', got {sorted(fields)}")
+    branches = tuple(parse_condition(part, bands_of) for part in parts)
+    if combinator == "all":
+        return lambda view: all(branch(view) for branch in branches)
+    return lambda view: any(branch(view) for branch in branches)
+
+
+def _parse_atom(text: str, bands_of: Mapping[str, Sequence[str]]) -> Predicate:
+    """One atom: a signal compared to one of its bands, or the speed to a number."""
+    match = _ATOM.match(text)
+    if match is None:
+        raise ValueError(f"the oracle cannot read the condition {text!r}")
+    left, op, right = match.groups()
+    if left == "speed" and op in (">", "<="):
+        limit = float(right)
+        if op == ">":
+            return lambda view: view.speed > limit
+        return lambda view: view.speed <= limit
+    if left in bands_of and op in (">=", "<"):
+        band = list(bands_of[left]).index(right)
+        if op == ">=":
+            return lambda view: view.bands[left] >= band
+        return lambda view: view.bands[left] < band
+    raise ValueError(f"the oracle cannot read the condition {text!r}")
+
+
+def zone_speed(speed_cuts: Sequence[float], zone: int) -> float:
+    """A speed inside speed zone ``zone`` (zone ``j`` is ``cut[j-1] < speed <= cut[j]``): its
+    upper bound, or a little above the last cut for the top zone.
+
+    >>> zone_speed((0.5, 15.0), 0), zone_speed((0.5, 15.0), 2)
+    (0.5, 16.0)
+    """
+    return speed_cuts[zone] if zone < len(speed_cuts) else speed_cuts[-1] + ABOVE_LAST_CUT
+
+
+# -- actions ---------------------------------------------------------------------------------------
+def _restrictions(spec: SpecV2, actions: Sequence[str]) -> list[Any]:
+    """The restriction primitives of the named actions (behaviours have none): a declared
+    action's definition, or a built-in's parameters as a plain mapping."""
+    found: list[Any] = []
+    for name in actions:
+        if name in spec.actions:
+            found.append(spec.actions[name])
+        elif name in BUILTIN_ACTIONS:
+            found.append(_Primitives(**BUILTIN_ACTIONS[name]))
+    return found
+
+
+class _Primitives(NamedTuple):
+    """A built-in action's restriction primitives (the defaults restrict nothing)."""
+
+    max_throttle: float = 1.0
+    min_brake: float = 0.0
+    warning: bool = False
+    handover: bool = False
+    speed_limit: Any = None
+
+
+def asked_of(restrictions: Sequence[Any], speed: float, probe: Command) -> Asked:
+    """What a set of restrictions lets through of ``probe`` at ``speed``: throttle capped, brake
+    floored, flags raised; a speed limit brakes above its target and caps throttle below it.
+
+    >>> asked_of([_Primitives(max_throttle=0.1, warning=True)], 3.0, Command(0.0, 0.5, 0.0))
+    Asked(throttle=0.1, brake=0.0, warning=True, handover=False)
+    """
+    throttle, brake, warning, handover = probe.throttle, probe.brake, False, False
+    for r in restrictions:
+        throttle, brake = min(throttle, r.max_throttle), max(brake, r.min_brake)
+        warning, handover = warning or r.warning, handover or r.handover
+        limit = r.speed_limit
+        if limit is not None and speed > limit.target:
+            throttle, brake = 0.0, max(brake, limit.brake)
+        elif limit is not None:
+            throttle = min(throttle, limit.hold_throttle)
+    return Asked(throttle, brake, warning, handover)
+
+
+# -- the reading -------------------------------------------------------------------------------
+def read_spec_v2(automaton: Automaton) -> SpecReading:
+    """Read a v2 automaton's spec (and the symbols of its alphabet) into a :class:`SpecReading`."""
+    spec: SpecV2 = automaton.spec  # type: ignore[assignment]
+    levels = spec.levels
+    bands_of = {name: (NOMINAL_BAND, *s.cuts) for name, s in spec.signals.items()}
+    triggers = [parse_condition(level.trigger, bands_of) for level in levels]
+    unless = heal_unless(levels[0])
+    no_heal = parse_condition(unless, bands_of) if unless is not None else None
+    speeds = spec.speed_cuts
+    views = [_view(spec, symbol) for symbol in automaton.alphabet]
+    floor = fault_floor(spec)
+    demanded = []
+    for symbol, view in zip(automaton.alphabet, views):
+        level = max((n for n, holds in enumerate(triggers, 1) if holds(view)), default=0)
+        demanded.append(max(level, floor) if any(symbol.faults) else level)
+    top = len(levels)
+    restrictions = [_restrictions(spec, level.actions) for level in levels]
+
+    def asks(number: int, zone: int, probe: Command) -> Asked:
+        return asked_of(restrictions[number - 1], zone_speed(speeds, zone), probe)
+
+    heals = SELF_HEALING in levels[0].actions and top > 1
+    heal_bound = spec.timing.warning_after if SELF_HEALING in levels[0].actions else 0
+    full_throttle = Command(0.0, 1.0, 0.0)
+    return SpecReading(
+        demanded_level=tuple(demanded),
+        nominal=tuple(
+            not any(s.faults) and not any(s.bands) and s.human == NO_HUMAN_EVENT
+            for s in automaton.alphabet
+        ),
+        anomalous=tuple(d > 0 for d in demanded),
+        top_demanded=tuple(d == top for d in demanded),
+        dangerous=tuple(d == top or any(s.faults) for d, s in zip(demanded, automaton.alphabet)),
+        heal_forbidden=tuple(no_heal is not None and no_heal(view) for view in views),
+        speed_context=tuple(s.speed for s in automaton.alphabet),
+        band_raises=_band_raises(automaton.alphabet, [len(b) for b in bands_of.values()]),
+        level_actions=tuple(level.actions for level in levels),
+        asks=asks,
+        brake_floor=min(asks(top, z, full_throttle).brake for z in range(len(speeds) + 1)),
+        heal_bound=heal_bound,
+        recovery_bounds={
+            n: level.recover_after or spec.timing.recover_after
+            for n, level in enumerate(levels[:-1], 1)
+            if not level.latched
+        },
+        disengages=SAFE_DISENGAGEMENT in levels[-1].actions,
+        healing_states=frozenset(
+            f"{levels[0].name}.heal{k}" for k in range(1, heal_bound + 1) if heals
+        ),
+    )
+
+
+def _view(spec: SpecV2, symbol: Any) -> SymbolView:
+    """The symbol as conditions see it (faulted signals read as their fault band)."""
+    bands = {
+        name: fault_band_index(signal) if faulted else band
+        for (name, signal), band, faulted in zip(spec.signals.items(), symbol.bands, symbol.faults)
+    }
+    return SymbolView(bands, zone_speed(spec.speed_cuts, symbol.speed))
+
+
+def _band_raises(
+    alphabet: Sequence[Any], band_counts: Sequence[int]
+) -> tuple[tuple[int, int], ...]:
+    """(lower, higher) symbol pairs where one unfaulted signal is in a higher band, all else
+    equal."""
+    index = {symbol: i for i, symbol in enumerate(alphabet)}
+    pairs = []
+    for i, symbol in enumerate(alphabet):
+        for k, count in enumerate(band_counts):
+            if symbol.faults[k]:
+                continue
+            for higher in range(symbol.bands[k] + 1, count):
+                bands = (*symbol.bands[:k], higher, *symbol.bands[k + 1 :])
+                pairs.append((i, index[symbol._replace(bands=bands)]))
+    return tuple(pairs)
