@@ -52,6 +52,7 @@ class MutationReport:
     kills_by_property: Counter[str] = field(default_factory=Counter)
     missed: list[Mutant] = field(default_factory=list)
     false_alarm_examples: list[Mutant] = field(default_factory=list)
+    oracle_not_judged: dict[str, str] = field(default_factory=dict)
 
     @property
     def score(self) -> float:
@@ -63,6 +64,8 @@ class MutationReport:
         lines = [
             f"mutants: {self.mutants} ({dict(self.by_kind)})",
             f"breaking a property (oracle): {self.breaking}; equivalent: {self.equivalent}",
+            "properties the oracle does not judge: "
+            + (", ".join(f"{k} ({v})" for k, v in self.oracle_not_judged.items()) or "none"),
             f"killed by the checker: {self.killed}; of the breaking ones: {self.killed_breaking}",
             f"mutation score: {self.score:.4f}; false alarms: {self.false_alarms}",
             "first property violated per killed mutant: "
@@ -114,7 +117,7 @@ def run_mutation_campaign(
     base_next = [list(row) for row in table.next_state]
     base_edits = [[table.edits[o] for o in row] for row in table.output]
     judge = oracle.Oracle(automaton)
-    report = MutationReport()
+    report = MutationReport(oracle_not_judged=dict(oracle.NOT_JUDGED))
     iterator = _with_progress(mutants) if progress else mutants
     for mutant in iterator:
         s, sym = index[mutant.state], mutant.symbol

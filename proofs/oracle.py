@@ -103,34 +103,43 @@ class Oracle:
 
     def __init__(self, automaton: Automaton) -> None:
         self.automaton = automaton
-        self.spec = reading = read_spec(automaton)
+        self.reading = reading = read_spec(automaton)
         self.alphabet = alphabet = automaton.alphabet
         states = automaton.states
-        self.level = [s.level for s in states]
-        self.mode = [s.mode for s in states]
+        self.level_of = [s.level for s in states]
+        self.mode_of = [s.mode for s in states]
         self.initial = automaton.state_index(automaton.initial)
-        self.healing = frozenset(
+        self.healing_states = frozenset(
             i for i, s in enumerate(states) if s.name in reading.healing_states
         )
         top = reading.top_level
         self.top_states = {i for i, s in enumerate(states) if s.level == top and s.mode == AUTO}
-        self.disengaged = {i for i, s in enumerate(states) if s.mode == DISENGAGED}
+        self.disengaged_states = {i for i, s in enumerate(states) if s.mode == DISENGAGED}
         self.symbols = range(len(alphabet))
-        human = [s.human for s in alphabet]
-        faulted = [bool(s.fault) for s in alphabet]
-        self.nominal = [a for a in self.symbols if reading.nominal[a]]
-        self.no_event = [a for a in self.symbols if human[a] == NO_HUMAN_EVENT]
-        self.no_takeover = [a for a in self.symbols if human[a] != TAKEOVER]
-        self.takeovers = [a for a in self.symbols if human[a] == TAKEOVER]
-        self.faulted = [a for a in self.symbols if faulted[a]]
-        self.anomalous = [a for a in self.no_takeover if reading.anomalous[a]]
-        self.calm = [a for a in self.no_takeover if not reading.anomalous[a] and not faulted[a]]
-        self.stopped_no_event = [a for a in self.no_event if alphabet[a].stopped]
+        self._classify_symbols()
         self.asked = {
             (n, context): tuple(reading.asks(n, context, probe) for probe in PROBES)
             for n in range(1, top + 1)
             for context in set(reading.speed_context)
         }
+
+    def _classify_symbols(self) -> None:
+        """The symbol lists the judges quantify over (by the reading and the symbols' own
+        fault, stopped and human-event fields)."""
+        reading, alphabet, symbols = self.reading, self.alphabet, self.symbols
+        human = [s.human for s in alphabet]
+        faulted = [bool(s.fault) for s in alphabet]
+        self.nominal_symbols = [a for a in symbols if reading.nominal[a]]
+        self.no_event_symbols = [a for a in symbols if human[a] == NO_HUMAN_EVENT]
+        self.no_takeover_symbols = [a for a in symbols if human[a] != TAKEOVER]
+        self.takeover_symbols = [a for a in symbols if human[a] == TAKEOVER]
+        self.faulted_symbols = [a for a in symbols if faulted[a]]
+        self.anomalous_symbols = [a for a in self.no_takeover_symbols if reading.anomalous[a]]
+        self.calm_symbols = [
+            a for a in self.no_takeover_symbols if not reading.anomalous[a] and not faulted[a]
+        ]
+        #: stopped, no human event
+        self.stopped_symbols = [a for a in self.no_event_symbols if alphabet[a].stopped]
 
     def judge(
         self, next_state: Table, edits: EditTable, *, first_only: bool = False
@@ -138,7 +147,7 @@ class Oracle:
         """Judge every property of the catalogue on the table (see :func:`violations`). A table
         that is not total violates ``determinism_totality``; no other property is judged on
         it (no run of it is defined)."""
-        if not table_is_total(len(self.level), len(self.alphabet), next_state, edits):
+        if not table_is_total(len(self.level_of), len(self.alphabet), next_state, edits):
             why = "the table is not total, so no run of it is defined"
             skipped = {p: why for p in PROPERTY_IDS if p != TOTALITY}
             return OracleReport((TOTALITY,), frozenset({TOTALITY}), skipped)

@@ -13,7 +13,7 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 from deepguard.enforcer import Command, Edit
@@ -33,6 +33,8 @@ FULL_THROTTLE = Command(0.0, 1.0, 0.0)
 AUTO, DISENGAGED, MANUAL = "auto", "disengaged", "manual"
 #: human events of a symbol
 NO_HUMAN_EVENT, TAKEOVER = "none", "takeover"
+#: one step of a table: (state, symbol, target state, edit output)
+Step = tuple[int, int, int, Edit]
 
 
 def safer_or_equal(strong: Edit, weak: Edit) -> bool:
@@ -88,16 +90,21 @@ def table_is_total(
 
 
 class TableJudgement:
-    """One table under judgement: each ``*_violated`` method answers for one property."""
+    """One table under judgement: each ``*_violated`` method answers for one property.
+
+    ``reachable`` are the states reachable from NOMINAL on any symbol; ``guarded`` those of them
+    where the guard is in charge (automatic or disengaged, not MANUAL).
+    """
 
     def __init__(
         self, oracle: Oracle, next_state: Sequence[Sequence[int]], edits: Sequence[Sequence[Edit]]
     ) -> None:
-        self.o = oracle
-        self.next = next_state
+        self.oracle = oracle
+        self.reading = oracle.reading
+        self.next_state = next_state
         self.edits = edits
-        self.reach = self.simulate(oracle.symbols)
-        self.driven = [s for s in self.reach if oracle.mode[s] != MANUAL]
+        self.reachable = self.simulate(oracle.symbols)
+        self.guarded = [s for s in self.reachable if oracle.mode_of[s] != MANUAL]
 
     def judges(self) -> list[tuple[str, Callable[[], bool]]]:
         """(property id, judge) in catalogue order."""
@@ -105,64 +112,73 @@ class TableJudgement:
 
     def simulate(self, symbols: Sequence[int]) -> list[int]:
         """Every state the machine can be driven into from NOMINAL with these symbols."""
-        seen = [False] * len(self.next)
-        seen[self.o.initial] = True
-        stack = [self.o.initial]
+        initial = self.oracle.initial
+        seen = [False] * len(self.next_state)
+        seen[initial] = True
+        stack = [initial]
         while stack:
-            s = stack.pop()
-            for a in symbols:
-                t = self.next[s][a]
-                if not seen[t]:
-                    seen[t] = True
-                    stack.append(t)
-        return [s for s in range(len(self.next)) if seen[s]]
+            row = self.next_state[stack.pop()]
+            for symbol in symbols:
+                target = row[symbol]
+                if not seen[target]:
+                    seen[target] = True
+                    stack.append(target)
+        return [state for state, reached in enumerate(seen) if reached]
 
     def brakes(self, edit: Edit) -> bool:
         """Every probe command comes out with throttle 0 and at least the emergency brake."""
-        floor = self.o.spec.brake_floor
+        floor = self.reading.brake_floor
         return all(
             out.throttle == 0.0 and out.brake >= floor for out in (edit.apply(p) for p in PROBES)
         )
 
+    def steps(self, states: Sequence[int], symbols: Sequence[int]) -> Iterator[Step]:
+        """Every step (state, symbol, target, edit) of ``states`` x ``symbols``."""
+        for state in states:
+            targets, edits = self.next_state[state], self.edits[state]
+            for symbol in symbols:
+                yield state, symbol, targets[symbol], edits[symbol]
+
     # -- 1 transparency, 2 escalation -----------------------------------------------------------
     def transparency_violated(self) -> bool:
-        init, edits = self.o.initial, self.edits[self.o.initial]
+        initial = self.oracle.initial
         return any(
-            self.next[init][a] != init
-            or any(edits[a].apply(p) != p for p in PROBES)
-            or edits[a].warning
-            or edits[a].handover
-            for a in self.o.nominal
+            target != initial
+            or any(edit.apply(p) != p for p in PROBES)
+            or edit.warning
+            or edit.handover
+            for _, _, target, edit in self.steps([initial], self.oracle.nominal_symbols)
         )
 
     def escalation_order_violated(self) -> bool:
-        level = self.o.level
-        for s in self.reach:
-            row = self.next[s]
-            if any(level[row[high]] < level[row[low]] for low, high in self.o.spec.band_raises):
+        level_of, raises = self.oracle.level_of, self.reading.band_raises
+        for state in self.reachable:
+            row = self.next_state[state]
+            if any(level_of[row[high]] < level_of[row[low]] for low, high in raises):
                 return True
         return False
 
     def no_deescalation_violated(self) -> bool:
-        level = self.o.level
-        return any(level[self.next[s][a]] < level[s] for s in self.driven for a in self.o.anomalous)
+        level_of = self.oracle.level_of
+        return any(
+            level_of[target] < level_of[state]
+            for state, _, target, _ in self.steps(self.guarded, self.oracle.anomalous_symbols)
+        )
 
     def nested_actions_violated(self) -> bool:
-        chain = [set(actions) for actions in self.o.spec.level_actions]
+        chain = [set(actions) for actions in self.reading.level_actions]
         return not all(low <= high for low, high in zip(chain, chain[1:]))
 
     def restrictiveness_violated(self) -> bool:
-        o = self.o
-        contexts: dict[int, dict[int, set[Edit]]] = {}
-        for s in self.reach:
-            for a in o.symbols:
-                t = self.next[s][a]
-                if o.mode[t] != MANUAL:
-                    by_level = contexts.setdefault(o.spec.speed_context[a], {})
-                    by_level.setdefault(o.level[t], set()).add(self.edits[s][a])
+        oracle, context = self.oracle, self.reading.speed_context
+        by_context: dict[int, dict[int, set[Edit]]] = {}
+        for _, symbol, target, edit in self.steps(self.reachable, oracle.symbols):
+            if oracle.mode_of[target] != MANUAL:
+                by_level = by_context.setdefault(context[symbol], {})
+                by_level.setdefault(oracle.level_of[target], set()).add(edit)
         return any(
             not safer_or_equal(strong, weak)
-            for by_level in contexts.values()
+            for by_level in by_context.values()
             for i, low in enumerate(sorted(by_level))
             for high in sorted(by_level)[i + 1 :]
             for strong in by_level[high]
@@ -171,86 +187,82 @@ class TableJudgement:
 
     def actions_applied_violated(self) -> bool:
         # what each level's actions do to every probe, read from the spec's action list
-        o = self.o
+        oracle, context = self.oracle, self.reading.speed_context
         judged: dict[tuple[Edit, int, int], bool] = {}
-        for s in self.reach:
-            for a in o.symbols:
-                t = self.next[s][a]
-                n = o.level[t]
-                if n == 0 or o.mode[t] == MANUAL or t in o.healing:
-                    continue
-                key = (self.edits[s][a], n, o.spec.speed_context[a])
-                if key not in judged:
-                    judged[key] = fits(key[0], o.asked[n, key[2]])
-                if not judged[key]:
-                    return True
+        for _, symbol, target, edit in self.steps(self.reachable, oracle.symbols):
+            level = oracle.level_of[target]
+            if level == 0 or oracle.mode_of[target] == MANUAL or target in oracle.healing_states:
+                continue
+            key = (edit, level, context[symbol])
+            if key not in judged:
+                judged[key] = fits(edit, oracle.asked[level, context[symbol]])
+            if not judged[key]:
+                return True
         return False
 
     def level_response_violated(self) -> bool:
         # the level the spec's triggers (and the fault floor) demand of each symbol
-        o = self.o
-        demanded = o.spec.demanded_level
+        level_of, demanded = self.oracle.level_of, self.reading.demanded_level
         return any(
-            o.level[self.next[s][a]] < demanded[a] for s in self.driven for a in o.no_takeover
+            level_of[target] < demanded[symbol]
+            for _, symbol, target, _ in self.steps(self.guarded, self.oracle.no_takeover_symbols)
         )
 
     def bounded_healing_violated(self) -> bool:
         # drive every run of anomalous steps into self-healing for warning_after + 1 steps
-        o = self.o
+        oracle = self.oracle
+        healing, anomalous = oracle.healing_states, oracle.anomalous_symbols
         entered: set[int] = set()
-        for s in self.driven:
-            for a in o.anomalous:
-                t = self.next[s][a]
-                if t in o.healing:
-                    if o.spec.heal_forbidden[a]:
-                        return True
-                    entered.add(t)
-        for t in entered:
-            run = {t}
-            for _ in range(o.spec.heal_bound):
-                run = {self.next[x][a] for x in run for a in o.anomalous} & o.healing
+        for _, symbol, target, _ in self.steps(self.guarded, anomalous):
+            if target in healing:
+                if self.reading.heal_forbidden[symbol]:
+                    return True
+                entered.add(target)
+        for start in entered:
+            run = {start}
+            for _ in range(self.reading.heal_bound):
+                run = {self.next_state[x][a] for x in run for a in anomalous} & healing
             if run:
                 return True
         return False
 
     # -- 3 same-step reaction, 4 determinism ------------------------------------------------------
     def same_step_reaction_violated(self) -> bool:
-        o = self.o
-        floor = o.spec.brake_floor
-        reacting = [a for a in o.no_takeover if o.spec.top_demanded[a]]
-        for s in self.driven:
-            for a in reacting:
-                out = self.edits[s][a].apply(FULL_THROTTLE)
-                if out.throttle != 0.0 or out.brake < floor:
-                    return True
+        floor, top = self.reading.brake_floor, self.reading.top_demanded
+        reacting = [a for a in self.oracle.no_takeover_symbols if top[a]]
+        for _, _, _, edit in self.steps(self.guarded, reacting):
+            out = edit.apply(FULL_THROTTLE)
+            if out.throttle != 0.0 or out.brake < floor:
+                return True
         return False
 
     def fail_safe_fault_violated(self) -> bool:
-        o = self.o
+        mode_of = self.oracle.mode_of
         return any(
-            o.mode[self.next[s][a]] != MANUAL and not self.brakes(self.edits[s][a])
-            for s in self.reach
-            for a in o.faulted
+            mode_of[target] != MANUAL and not self.brakes(edit)
+            for _, _, target, edit in self.steps(self.reachable, self.oracle.faulted_symbols)
         )
 
     def determinism_totality_violated(self) -> bool:
         # a table holds one target and one edit per cell, so it is deterministic by its form;
         # total when it has a valid cell for every state and symbol (Oracle.judge asks this
         # first: the other judges need a total table to run)
-        o = self.o
-        return not table_is_total(len(o.level), len(o.alphabet), self.next, self.edits)
+        n_states, n_symbols = len(self.oracle.level_of), len(self.oracle.symbols)
+        return not table_is_total(n_states, n_symbols, self.next_state, self.edits)
 
     # -- 5 modes and recovery ---------------------------------------------------------------------
     def bounded_recovery_violated(self) -> bool:
         # simulate every nominal sequence of length recover_after at once
-        o = self.o
-        bounds = o.spec.recovery_bounds
-        for s in self.reach:
-            if o.mode[s] != AUTO or o.level[s] not in bounds:
+        oracle, bounds = self.oracle, self.reading.recovery_bounds
+        nominal = oracle.nominal_symbols
+        for state in self.reachable:
+            level = oracle.level_of[state]
+            if oracle.mode_of[state] != AUTO or level not in bounds:
                 continue
-            frontier = {s}
-            for _ in range(bounds[o.level[s]]):
-                frontier = {self.next[x][a] for x in frontier for a in o.nominal} - {o.initial}
+            frontier = {state}
+            for _ in range(bounds[level]):
+                frontier = {self.next_state[x][a] for x in frontier for a in nominal}
+                frontier.discard(oracle.initial)
                 if not frontier:
                     break
             if frontier:
@@ -260,83 +272,87 @@ class TableJudgement:
     def recovery_dwell_violated(self) -> bool:
         # from every state where a recovering level starts to act, drive every calm sequence of
         # recover_after - 1 steps: the level must hold all along
-        o = self.o
-        bounds = o.spec.recovery_bounds
+        oracle, bounds = self.oracle, self.reading.recovery_bounds
+        level_of, healing = oracle.level_of, oracle.healing_states
         starts: set[tuple[int, int]] = set()
-        for s in self.driven:
-            healing_source = o.level[s] == 0 or s in o.healing
-            for a in o.anomalous:
-                t = self.next[s][a]
-                if o.mode[t] != AUTO or o.level[t] not in bounds:
-                    continue
-                if not (t in o.healing and healing_source):  # a tolerated transient
-                    starts.add((t, o.level[t]))
-        for t, level in starts:
-            frontier = {t}
+        for state, _, target, _ in self.steps(self.guarded, oracle.anomalous_symbols):
+            if oracle.mode_of[target] != AUTO or level_of[target] not in bounds:
+                continue
+            tolerated = target in healing and (level_of[state] == 0 or state in healing)
+            if not tolerated:  # a transient self-healed from NOMINAL is no guard action yet
+                starts.add((target, level_of[target]))
+        for start, level in starts:
+            frontier = {start}
             for _ in range(bounds[level] - 1):
-                frontier = {self.next[x][a] for x in frontier for a in o.calm}
-                if any(o.level[x] < level for x in frontier):
+                frontier = {self.next_state[x][a] for x in frontier for a in oracle.calm_symbols}
+                if any(level_of[x] < level for x in frontier):
                     return True
         return False
 
     def handover_exit_violated(self) -> bool:
-        o = self.o
-        allowed = {s: o.disengaged for s in o.disengaged}
-        allowed.update({s: o.top_states | o.disengaged for s in o.top_states})
+        oracle = self.oracle
+        top, disengaged = oracle.top_states, oracle.disengaged_states
+        allowed = {state: disengaged for state in disengaged}
+        allowed.update({state: top | disengaged for state in top})
+        exits = [state for state in self.reachable if state in allowed]
         return any(
-            self.next[s][a] not in allowed[s]
-            for s in self.reach
-            if s in allowed
-            for a in o.no_event
+            target not in allowed[state]
+            for state, _, target, _ in self.steps(exits, oracle.no_event_symbols)
         )
 
     def manual_only_by_takeover_violated(self) -> bool:
-        o = self.o
-        return any(o.mode[self.next[s][a]] == MANUAL for s in self.driven for a in o.no_takeover)
+        mode_of = self.oracle.mode_of
+        return any(
+            mode_of[target] == MANUAL
+            for _, _, target, _ in self.steps(self.guarded, self.oracle.no_takeover_symbols)
+        )
 
     def takeover_honoured_violated(self) -> bool:
-        o = self.o
-        return any(o.mode[self.next[s][a]] != MANUAL for s in self.reach for a in o.takeovers)
+        mode_of = self.oracle.mode_of
+        return any(
+            mode_of[target] != MANUAL
+            for _, _, target, _ in self.steps(self.reachable, self.oracle.takeover_symbols)
+        )
 
     def safe_disengagement_violated(self) -> bool:
-        o = self.o
-        if not o.spec.disengages:
+        if not self.reading.disengages:
             return False
-        top = o.spec.top_level
+        top, level_of = self.reading.top_level, self.oracle.level_of
+        held = [state for state in self.guarded if level_of[state] == top]
         return any(
-            not self.edits[s][a].handover or not self.brakes(self.edits[s][a])
-            for s in self.driven
-            if o.level[s] == top
-            for a in o.stopped_no_event
+            not edit.handover or not self.brakes(edit)
+            for _, _, _, edit in self.steps(held, self.oracle.stopped_symbols)
         )
 
     # -- 6 no dead parts, 7 outcomes --------------------------------------------------------------
     def reachability_violated(self) -> bool:
-        o = self.o
-        levels_reached = {o.level[s] for s in self.reach if o.mode[s] == AUTO}
-        declared = set(range(1, o.spec.top_level + 1))
-        return not declared <= levels_reached or len(self.reach) != len(self.next)
+        oracle = self.oracle
+        levels_reached = {oracle.level_of[s] for s in self.reachable if oracle.mode_of[s] == AUTO}
+        declared = set(range(1, self.reading.top_level + 1))
+        return not declared <= levels_reached or len(self.reachable) != len(self.next_state)
 
     def no_deadlock_violated(self) -> bool:
         # walk the table backwards from NOMINAL
-        before: list[set[int]] = [set() for _ in self.next]
-        for s, row in enumerate(self.next):
-            for t in row:
-                before[t].add(s)
-        back = {self.o.initial}
-        stack = [self.o.initial]
+        before: list[set[int]] = [set() for _ in self.next_state]
+        for state, row in enumerate(self.next_state):
+            for target in row:
+                before[target].add(state)
+        back = {self.oracle.initial}
+        stack = [self.oracle.initial]
         while stack:
-            for s in before[stack.pop()] - back:
-                back.add(s)
-                stack.append(s)
-        return any(s not in back for s in self.reach)
+            for state in before[stack.pop()] - back:
+                back.add(state)
+                stack.append(state)
+        return any(state not in back for state in self.reachable)
 
     def outcome_safety_violated(self) -> bool:
         # drive the table with every input sequence that has no takeover event
-        o = self.o
-        danger = [a for a in o.no_takeover if not o.alphabet[a].stopped and o.spec.dangerous[a]]
+        oracle, dangerous = self.oracle, self.reading.dangerous
+        no_takeover = oracle.no_takeover_symbols
+        danger = [a for a in no_takeover if not oracle.alphabet[a].stopped and dangerous[a]]
         return any(
-            not self.brakes(self.edits[s][a]) for s in self.simulate(o.no_takeover) for a in danger
+            not self.brakes(edit)
+            for _, _, _, edit in self.steps(self.simulate(no_takeover), danger)
         )
 
 

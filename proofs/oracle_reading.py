@@ -132,9 +132,10 @@ def parse_condition(condition: Any, bands_of: Mapping[str, Sequence[str]]) -> Pr
     if isinstance(condition, str):
         return _parse_atom(condition, bands_of)
     fields = condition if isinstance(condition, Mapping) else dict(condition)
-    (combinator, parts), *rest = [(k, v) for k, v in fields.items() if k in ("all", "any")]
-    if rest:
-        raise ValueError(f"a condition has one of 'all' / 'any', got {sorted(fields)}")
+    compound = [(k, v) for k, v in fields.items() if k in ("all", "any") and v is not None]
+    if len(compound) != 1:
+        raise ValueError(f"the oracle cannot read the condition {condition!r}")
+    ((combinator, parts),) = compound
     branches = tuple(parse_condition(part, bands_of) for part in parts)
     if combinator == "all":
         return lambda view: all(branch(view) for branch in branches)

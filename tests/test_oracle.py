@@ -177,3 +177,13 @@ def test_a_band_below_atom_is_read() -> None:
     ]
     with pytest.raises(ValueError, match="cannot read"):
         parse_condition("x <= B2", {"x": ("N", "B1", "B2")})
+
+
+def test_the_mutation_summary_names_the_properties_the_oracle_does_not_judge(
+    paper_automaton: Automaton,
+) -> None:
+    from deepguard.proofs import run_mutation_campaign
+
+    report = run_mutation_campaign(paper_automaton, sample=20)
+    assert report.oracle_not_judged == {}
+    assert "properties the oracle does not judge: none" in report.summary()
