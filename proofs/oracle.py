@@ -77,6 +77,14 @@ def violations(
     ``next_state[s][a]`` is the index of the state reached from state ``s`` on symbol ``a``;
     ``edits[s][a]`` the edit output on that step. With ``first_only`` the search stops at the
     first violation found (enough to know that a mutant breaks something).
+
+    >>> from pathlib import Path
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec
+    >>> a = compile_spec(load_spec(Path("examples/specs/broken-ignores-takeover.yaml")))
+    >>> t = a.table
+    >>> violations(a, t.next_state, [[t.edits[o] for o in row] for row in t.output])
+    {'takeover_honoured'}
     """
     return Oracle(automaton).violations(next_state, edits, first_only=first_only)
 

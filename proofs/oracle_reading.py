@@ -15,8 +15,8 @@ checker's facts (:mod:`deepguard.proofs.facts`) or from the compiler.
 >>> reading = read_spec_v2(automaton)
 >>> reading.top_level, reading.recovery_bounds, reading.heal_bound, reading.brake_floor
 (3, {1: 25, 2: 25}, 5, 0.8)
->>> sorted(reading.healing_states)[:2]
-['warn.heal1', 'warn.heal2']
+>>> len(reading.healing_states), reading.demanded_level[0]
+(5, 0)
 """
 
 from __future__ import annotations
@@ -85,7 +85,12 @@ class SpecReading:
 
 # -- the core-model fields of issue 18 item 1 (read here and nowhere else) ---------------------
 def fault_band_index(signal: Any) -> int:
-    """The band a faulted signal is read as (default: its top band)."""
+    """The band a faulted signal is read as (default: its top band).
+
+    >>> from deepguard.specs.v2 import Signal
+    >>> fault_band_index(Signal(cuts={"B1": 0.05, "B2": 0.06}))
+    2
+    """
     band = getattr(signal, "fault_band", None)  # core-model field, lands with issue 18 item 1
     bands = (NOMINAL_BAND, *signal.cuts)
     return len(bands) - 1 if band is None else bands.index(band)
@@ -93,7 +98,13 @@ def fault_band_index(signal: Any) -> int:
 
 def fault_floor(spec: Any) -> int:
     """The level a fault demands at least: ``fault_level``'s number, the top level when it is
-    unset, 0 for ``NOMINAL`` (no floor)."""
+    unset, 0 for ``NOMINAL`` (no floor).
+
+    >>> from types import SimpleNamespace as Model
+    >>> levels = (Model(name="warn"), Model(name="stop"))
+    >>> [fault_floor(Model(levels=levels, fault_level=f)) for f in (None, "warn", "NOMINAL")]
+    [2, 1, 0]
+    """
     named = getattr(spec, "fault_level", None)  # core-model field, lands with issue 18 item 1
     names = [level.name for level in spec.levels]
     if named is None:
@@ -102,7 +113,12 @@ def fault_floor(spec: Any) -> int:
 
 
 def heal_unless(level: Any) -> Any:
-    """The condition under which the first level skips self-healing (``None``: never)."""
+    """The condition under which the first level skips self-healing (``None``: never).
+
+    >>> from types import SimpleNamespace as Model
+    >>> heal_unless(Model(name="warn")), heal_unless(Model(heal_unless="x >= B2"))
+    (None, 'x >= B2')
+    """
     return getattr(level, "heal_unless", None)  # core-model field, lands with issue 18 item 1
 
 
@@ -215,55 +231,92 @@ def asked_of(restrictions: Sequence[Any], speed: float, probe: Command) -> Asked
 
 # -- the reading -------------------------------------------------------------------------------
 def read_spec_v2(automaton: Automaton) -> SpecReading:
-    """Read a v2 automaton's spec (and the symbols of its alphabet) into a :class:`SpecReading`."""
+    """Read a v2 automaton's spec (and the symbols of its alphabet) into a :class:`SpecReading`.
+
+    >>> from pathlib import Path
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec
+    >>> automaton = compile_spec(load_spec(Path("examples/specs/v2-two-signals.yaml")))
+    >>> reading = read_spec_v2(automaton)
+    >>> automaton.describe_symbol(149), reading.demanded_level[149], reading.dangerous[149]
+    ('novelty=fault uncertainty=fault speed>0.5 reengage', 4, True)
+    """
     spec: SpecV2 = automaton.spec  # type: ignore[assignment]
-    levels = spec.levels
+    alphabet, levels, top = automaton.alphabet, spec.levels, len(spec.levels)
     bands_of = {name: (NOMINAL_BAND, *s.cuts) for name, s in spec.signals.items()}
-    triggers = [parse_condition(level.trigger, bands_of) for level in levels]
+    views = [_view(spec, symbol) for symbol in alphabet]
+    demanded = _demanded_levels(spec, bands_of, alphabet, views)
     unless = heal_unless(levels[0])
     no_heal = parse_condition(unless, bands_of) if unless is not None else None
-    speeds = spec.speed_cuts
-    views = [_view(spec, symbol) for symbol in automaton.alphabet]
-    floor = fault_floor(spec)
-    demanded = []
-    for symbol, view in zip(automaton.alphabet, views):
-        level = max((n for n, holds in enumerate(triggers, 1) if holds(view)), default=0)
-        demanded.append(max(level, floor) if any(symbol.faults) else level)
-    top = len(levels)
-    restrictions = [_restrictions(spec, level.actions) for level in levels]
-
-    def asks(number: int, zone: int, probe: Command) -> Asked:
-        return asked_of(restrictions[number - 1], zone_speed(speeds, zone), probe)
-
-    heals = SELF_HEALING in levels[0].actions and top > 1
-    heal_bound = spec.timing.warning_after if SELF_HEALING in levels[0].actions else 0
+    asks = _level_asks(spec)
     full_throttle = Command(0.0, 1.0, 0.0)
     return SpecReading(
-        demanded_level=tuple(demanded),
+        demanded_level=demanded,
         nominal=tuple(
-            not any(s.faults) and not any(s.bands) and s.human == NO_HUMAN_EVENT
-            for s in automaton.alphabet
+            not any(s.faults) and not any(s.bands) and s.human == NO_HUMAN_EVENT for s in alphabet
         ),
         anomalous=tuple(d > 0 for d in demanded),
         top_demanded=tuple(d == top for d in demanded),
-        dangerous=tuple(d == top or any(s.faults) for d, s in zip(demanded, automaton.alphabet)),
+        dangerous=tuple(d == top or any(s.faults) for d, s in zip(demanded, alphabet)),
         heal_forbidden=tuple(no_heal is not None and no_heal(view) for view in views),
-        speed_context=tuple(s.speed for s in automaton.alphabet),
-        band_raises=_band_raises(automaton.alphabet, [len(b) for b in bands_of.values()]),
+        speed_context=tuple(s.speed for s in alphabet),
+        band_raises=_band_raises(alphabet, [len(b) for b in bands_of.values()]),
         level_actions=tuple(level.actions for level in levels),
         asks=asks,
-        brake_floor=min(asks(top, z, full_throttle).brake for z in range(len(speeds) + 1)),
-        heal_bound=heal_bound,
+        brake_floor=min(
+            asks(top, zone, full_throttle).brake for zone in range(len(spec.speed_cuts) + 1)
+        ),
+        heal_bound=spec.timing.warning_after if SELF_HEALING in levels[0].actions else 0,
         recovery_bounds={
             n: level.recover_after or spec.timing.recover_after
             for n, level in enumerate(levels[:-1], 1)
             if not level.latched
         },
         disengages=SAFE_DISENGAGEMENT in levels[-1].actions,
-        healing_states=frozenset(
-            f"{levels[0].name}.heal{k}" for k in range(1, heal_bound + 1) if heals
-        ),
+        healing_states=healing_state_names(spec),
     )
+
+
+def healing_state_names(spec: SpecV2) -> frozenset[str]:
+    """The self-healing states the spec's first level declares: ``<first level>.heal1`` ..
+    ``.heal<warning_after>`` when it lists ``self_healing`` and a higher level exists.
+
+    >>> from pathlib import Path
+    >>> from deepguard.specs import load_spec
+    >>> sorted(healing_state_names(load_spec(Path("examples/specs/v2-speed-dependent.yaml"))))[:2]
+    ['warn.heal1', 'warn.heal2']
+    """
+    first = spec.levels[0]
+    if SELF_HEALING not in first.actions or len(spec.levels) < 2:
+        return frozenset()
+    return frozenset(f"{first.name}.heal{k}" for k in range(1, spec.timing.warning_after + 1))
+
+
+def _demanded_levels(
+    spec: SpecV2,
+    bands_of: Mapping[str, Sequence[str]],
+    alphabet: Sequence[Any],
+    views: Sequence[SymbolView],
+) -> tuple[int, ...]:
+    """Per symbol: the highest level whose trigger holds, at least the fault floor on a fault."""
+    triggers = [parse_condition(level.trigger, bands_of) for level in spec.levels]
+    floor = fault_floor(spec)
+    demanded = []
+    for symbol, view in zip(alphabet, views):
+        level = max((n for n, holds in enumerate(triggers, 1) if holds(view)), default=0)
+        demanded.append(max(level, floor) if any(symbol.faults) else level)
+    return tuple(demanded)
+
+
+def _level_asks(spec: SpecV2) -> LevelAsks:
+    """What level ``n``'s actions ask of a probe in speed zone ``z`` (see :data:`LevelAsks`)."""
+    restrictions = [_restrictions(spec, level.actions) for level in spec.levels]
+    speeds = spec.speed_cuts
+
+    def asks(number: int, zone: int, probe: Command) -> Asked:
+        return asked_of(restrictions[number - 1], zone_speed(speeds, zone), probe)
+
+    return asks
 
 
 def _view(spec: SpecV2, symbol: Any) -> SymbolView:

@@ -35,7 +35,15 @@ def _rank(zone: str) -> int:
 
 def read_spec_v1(automaton: Automaton) -> SpecReading:
     """Read a v1 automaton's spec (and the symbols of its alphabet) into a
-    :class:`~deepguard.proofs.oracle_reading.SpecReading`."""
+    :class:`~deepguard.proofs.oracle_reading.SpecReading`.
+
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> automaton = compile_spec(load_spec(shipped_spec_path()))
+    >>> reading = read_spec_v1(automaton)
+    >>> automaton.describe_symbol(12), reading.demanded_level[12], reading.heal_forbidden[12]
+    ('B1', 1, False)
+    """
     spec, alphabet, zones = automaton.spec, automaton.alphabet, automaton.zones
     levels = spec.levels
     fault_zone = zones.index(spec.timing.fault_band)
