@@ -35,13 +35,12 @@ from .oracle_judges import (
     AUTO,
     DISENGAGED,
     JUDGES,
-    NO_HUMAN_EVENT,
     PROBES,
     TAKEOVER,
     TableJudgement,
     table_is_total,
 )
-from .oracle_reading import SpecReading, read_spec_v2
+from .oracle_reading import NO_HUMAN_EVENT, SpecReading, read_spec_v2
 from .oracle_v1 import read_spec_v1
 
 __all__ = ["NOT_JUDGED", "PROBES", "Oracle", "OracleReport", "read_spec", "violations"]

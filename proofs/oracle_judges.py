@@ -31,8 +31,8 @@ PROBES: tuple[Command, ...] = tuple(
 FULL_THROTTLE = Command(0.0, 1.0, 0.0)
 #: driving modes of a state (its StateInfo.mode)
 AUTO, DISENGAGED, MANUAL = "auto", "disengaged", "manual"
-#: human events of a symbol
-NO_HUMAN_EVENT, TAKEOVER = "none", "takeover"
+#: the human event that hands the car to the human
+TAKEOVER = "takeover"
 #: one step of a table: (state, symbol, target state, edit output)
 Step = tuple[int, int, int, Edit]
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from deepguard.enforcer import Automaton, Command
 
-from .oracle_reading import SAFE_DISENGAGEMENT, SELF_HEALING, Asked, SpecReading
+from .oracle_reading import NO_HUMAN_EVENT, SAFE_DISENGAGEMENT, SELF_HEALING, Asked, SpecReading
 
 #: v1 bands, lowest first; the warn zone ``B1+`` ranks with B1 but never self-heals
 _BAND_ORDER = ("N", "B1", "B2", "B3")
@@ -66,7 +66,7 @@ def read_spec_v1(automaton: Automaton) -> SpecReading:
     heals = SELF_HEALING in levels.L1.actions
     return SpecReading(
         demanded_level=tuple(wanted[z] for z in read_zone),
-        nominal=tuple(s.zone == 0 and not s.fault and s.human == "none" for s in alphabet),
+        nominal=tuple(s.zone == 0 and not s.fault and s.human == NO_HUMAN_EVENT for s in alphabet),
         anomalous=tuple(z > 0 for z in read_zone),
         top_demanded=tuple(z == top_zone for z in read_zone),
         dangerous=tuple(s.zone == top_zone or s.fault for s in alphabet),
