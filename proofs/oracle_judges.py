@@ -1,0 +1,381 @@
+"""The oracle's judges: one per catalogue property, each deciding it on a flat table.
+
+A :class:`TableJudgement` holds one table ``(next_state, edits)`` under judgement together
+with the :class:`~deepguard.proofs.oracle.Oracle` that read the spec and classified the states
+(by their level and mode) and the symbols. Each judge answers "is this property violated?" by
+simulating the table forward (or backward) and applying its edits to probe commands.
+:data:`JUDGES` maps every property id of the catalogue to its judge.
+
+>>> from deepguard.proofs.catalogue import PROPERTY_IDS
+>>> tuple(JUDGES) == PROPERTY_IDS
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
+
+from deepguard.enforcer import Command, Edit
+
+from .oracle_reading import Asked
+
+if TYPE_CHECKING:
+    from .oracle import Oracle
+
+#: Commands on which edits are compared (steer, throttle, brake).
+PROBES: tuple[Command, ...] = tuple(
+    Command(0.0, throttle, brake) for throttle in (0.0, 0.3, 1.0) for brake in (0.0, 0.5, 1.0)
+)
+#: the command that asks for everything: a brake step must cut it to throttle 0
+FULL_THROTTLE = Command(0.0, 1.0, 0.0)
+#: driving modes of a state (its StateInfo.mode)
+AUTO, DISENGAGED, MANUAL = "auto", "disengaged", "manual"
+#: the human event that hands the car to the human
+TAKEOVER = "takeover"
+#: one step of a table: (state, symbol, target state, edit output)
+Step = tuple[int, int, int, Edit]
+
+
+def safer_or_equal(strong: Edit, weak: Edit) -> bool:
+    """``strong`` leaves no probe command with more throttle, less brake or fewer flags.
+
+    >>> safer_or_equal(Edit(max_throttle=0.0, min_brake=0.8), Edit(max_throttle=0.1))
+    True
+    """
+    if strong.warning < weak.warning or strong.handover < weak.handover:
+        return False
+    for probe in PROBES:
+        a, b = strong.apply(probe), weak.apply(probe)
+        if a.throttle > b.throttle or a.brake < b.brake:
+            return False
+    return True
+
+
+def fits(edit: Edit, asked: Sequence[Asked]) -> bool:
+    """``edit`` lets through no more of any probe than a level's actions ask (``asked``, one
+    per probe of :data:`PROBES`), and raises every flag they raise.
+
+    >>> fits(Edit(max_throttle=0.1), [Asked(min(p.throttle, 0.2), p.brake, False, False)
+    ...                               for p in PROBES])
+    True
+    """
+    for probe, wanted in zip(PROBES, asked):
+        out = edit.apply(probe)
+        if out.throttle > wanted.throttle or out.brake < wanted.brake:
+            return False
+        if wanted.warning > edit.warning or wanted.handover > edit.handover:
+            return False
+    return True
+
+
+def table_is_total(
+    n_states: int, n_symbols: int, next_state: Sequence[Sequence[int]], edits: Sequence[Any]
+) -> bool:
+    """Exactly one target state and one edit for every state and symbol.
+
+    >>> table_is_total(1, 2, [[0, 0]], [[Edit(), Edit()]]), table_is_total(1, 2, [[0, 1]], [[]])
+    (True, False)
+    """
+    if len(next_state) != n_states or len(edits) != n_states:
+        return False
+    for targets, outputs in zip(next_state, edits):
+        if len(targets) != n_symbols or len(outputs) != n_symbols:
+            return False
+        if not all(isinstance(t, int) and 0 <= t < n_states for t in targets):
+            return False
+        if not all(isinstance(e, Edit) for e in outputs):
+            return False
+    return True
+
+
+class TableJudgement:
+    """One table under judgement: each ``*_violated`` method answers for one property.
+
+    ``reachable`` are the states reachable from NOMINAL on any symbol; ``guarded`` those of them
+    where the guard is in charge (automatic or disengaged, not MANUAL).
+    """
+
+    def __init__(
+        self, oracle: Oracle, next_state: Sequence[Sequence[int]], edits: Sequence[Sequence[Edit]]
+    ) -> None:
+        self.oracle = oracle
+        self.reading = oracle.reading
+        self.next_state = next_state
+        self.edits = edits
+        self.reachable = self.simulate(oracle.symbols)
+        self.guarded = [s for s in self.reachable if oracle.mode_of[s] != MANUAL]
+
+    def judges(self) -> list[tuple[str, Callable[[], bool]]]:
+        """(property id, judge) in catalogue order."""
+        return [(prop, getattr(self, method)) for prop, method in JUDGES.items()]
+
+    def simulate(self, symbols: Sequence[int]) -> list[int]:
+        """Every state the machine can be driven into from NOMINAL with these symbols."""
+        initial = self.oracle.initial
+        seen = [False] * len(self.next_state)
+        seen[initial] = True
+        stack = [initial]
+        while stack:
+            row = self.next_state[stack.pop()]
+            for symbol in symbols:
+                target = row[symbol]
+                if not seen[target]:
+                    seen[target] = True
+                    stack.append(target)
+        return [state for state, reached in enumerate(seen) if reached]
+
+    def brakes(self, edit: Edit) -> bool:
+        """Every probe command comes out with throttle 0 and at least the emergency brake."""
+        floor = self.reading.brake_floor
+        return all(
+            out.throttle == 0.0 and out.brake >= floor for out in (edit.apply(p) for p in PROBES)
+        )
+
+    def steps(self, states: Sequence[int], symbols: Sequence[int]) -> Iterator[Step]:
+        """Every step (state, symbol, target, edit) of ``states`` x ``symbols``."""
+        for state in states:
+            targets, edits = self.next_state[state], self.edits[state]
+            for symbol in symbols:
+                yield state, symbol, targets[symbol], edits[symbol]
+
+    # -- 1 transparency, 2 escalation -----------------------------------------------------------
+    def transparency_violated(self) -> bool:
+        initial = self.oracle.initial
+        return any(
+            target != initial
+            or any(edit.apply(p) != p for p in PROBES)
+            or edit.warning
+            or edit.handover
+            for _, _, target, edit in self.steps([initial], self.oracle.nominal_symbols)
+        )
+
+    def escalation_order_violated(self) -> bool:
+        level_of, raises = self.oracle.level_of, self.reading.band_raises
+        for state in self.reachable:
+            row = self.next_state[state]
+            if any(level_of[row[high]] < level_of[row[low]] for low, high in raises):
+                return True
+        return False
+
+    def no_deescalation_violated(self) -> bool:
+        level_of = self.oracle.level_of
+        return any(
+            level_of[target] < level_of[state]
+            for state, _, target, _ in self.steps(self.guarded, self.oracle.anomalous_symbols)
+        )
+
+    def nested_actions_violated(self) -> bool:
+        chain = [set(actions) for actions in self.reading.level_actions]
+        return not all(low <= high for low, high in zip(chain, chain[1:]))
+
+    def restrictiveness_violated(self) -> bool:
+        oracle, context = self.oracle, self.reading.speed_context
+        by_context: dict[int, dict[int, set[Edit]]] = {}
+        for _, symbol, target, edit in self.steps(self.reachable, oracle.symbols):
+            if oracle.mode_of[target] != MANUAL:
+                by_level = by_context.setdefault(context[symbol], {})
+                by_level.setdefault(oracle.level_of[target], set()).add(edit)
+        return any(
+            not safer_or_equal(strong, weak)
+            for by_level in by_context.values()
+            for i, low in enumerate(sorted(by_level))
+            for high in sorted(by_level)[i + 1 :]
+            for strong in by_level[high]
+            for weak in by_level[low]
+        )
+
+    def actions_applied_violated(self) -> bool:
+        # what each level's actions do to every probe, read from the spec's action list
+        oracle, context = self.oracle, self.reading.speed_context
+        judged: dict[tuple[Edit, int, int], bool] = {}
+        for _, symbol, target, edit in self.steps(self.reachable, oracle.symbols):
+            level = oracle.level_of[target]
+            if level == 0 or oracle.mode_of[target] == MANUAL or target in oracle.healing_states:
+                continue
+            key = (edit, level, context[symbol])
+            if key not in judged:
+                judged[key] = fits(edit, oracle.asked[level, context[symbol]])
+            if not judged[key]:
+                return True
+        return False
+
+    def level_response_violated(self) -> bool:
+        # the level the spec's triggers (and the fault floor) demand of each symbol
+        level_of, demanded = self.oracle.level_of, self.reading.demanded_level
+        return any(
+            level_of[target] < demanded[symbol]
+            for _, symbol, target, _ in self.steps(self.guarded, self.oracle.no_takeover_symbols)
+        )
+
+    def bounded_healing_violated(self) -> bool:
+        # drive every run of anomalous steps into self-healing for warning_after + 1 steps
+        oracle = self.oracle
+        healing, anomalous = oracle.healing_states, oracle.anomalous_symbols
+        entered: set[int] = set()
+        for _, symbol, target, _ in self.steps(self.guarded, anomalous):
+            if target in healing:
+                if self.reading.heal_forbidden[symbol]:
+                    return True
+                entered.add(target)
+        for start in entered:
+            run = {start}
+            for _ in range(self.reading.heal_bound):
+                run = {self.next_state[x][a] for x in run for a in anomalous} & healing
+            if run:
+                return True
+        return False
+
+    # -- 3 same-step reaction, 4 determinism ------------------------------------------------------
+    def same_step_reaction_violated(self) -> bool:
+        floor, top = self.reading.brake_floor, self.reading.top_demanded
+        reacting = [a for a in self.oracle.no_takeover_symbols if top[a]]
+        for _, _, _, edit in self.steps(self.guarded, reacting):
+            out = edit.apply(FULL_THROTTLE)
+            if out.throttle != 0.0 or out.brake < floor:
+                return True
+        return False
+
+    def fail_safe_fault_violated(self) -> bool:
+        mode_of = self.oracle.mode_of
+        return any(
+            mode_of[target] != MANUAL and not self.brakes(edit)
+            for _, _, target, edit in self.steps(self.reachable, self.oracle.faulted_symbols)
+        )
+
+    def determinism_totality_violated(self) -> bool:
+        # a table holds one target and one edit per cell, so it is deterministic by its form;
+        # total when it has a valid cell for every state and symbol (Oracle.judge asks this
+        # first: the other judges need a total table to run)
+        n_states, n_symbols = len(self.oracle.level_of), len(self.oracle.symbols)
+        return not table_is_total(n_states, n_symbols, self.next_state, self.edits)
+
+    # -- 5 modes and recovery ---------------------------------------------------------------------
+    def bounded_recovery_violated(self) -> bool:
+        # simulate every nominal sequence of length recover_after at once
+        oracle, bounds = self.oracle, self.reading.recovery_bounds
+        nominal = oracle.nominal_symbols
+        for state in self.reachable:
+            level = oracle.level_of[state]
+            if oracle.mode_of[state] != AUTO or level not in bounds:
+                continue
+            frontier = {state}
+            for _ in range(bounds[level]):
+                frontier = {self.next_state[x][a] for x in frontier for a in nominal}
+                frontier.discard(oracle.initial)
+                if not frontier:
+                    break
+            if frontier:
+                return True
+        return False
+
+    def recovery_dwell_violated(self) -> bool:
+        # from every state where a recovering level starts to act, drive every calm sequence of
+        # recover_after - 1 steps: the level must hold all along
+        oracle, bounds = self.oracle, self.reading.recovery_bounds
+        level_of, healing = oracle.level_of, oracle.healing_states
+        starts: set[tuple[int, int]] = set()
+        for state, _, target, _ in self.steps(self.guarded, oracle.anomalous_symbols):
+            if oracle.mode_of[target] != AUTO or level_of[target] not in bounds:
+                continue
+            tolerated = target in healing and (level_of[state] == 0 or state in healing)
+            if not tolerated:  # a transient self-healed from NOMINAL is no guard action yet
+                starts.add((target, level_of[target]))
+        for start, level in starts:
+            frontier = {start}
+            for _ in range(bounds[level] - 1):
+                frontier = {self.next_state[x][a] for x in frontier for a in oracle.calm_symbols}
+                if any(level_of[x] < level for x in frontier):
+                    return True
+        return False
+
+    def handover_exit_violated(self) -> bool:
+        oracle = self.oracle
+        top, disengaged = oracle.top_states, oracle.disengaged_states
+        allowed = {state: disengaged for state in disengaged}
+        allowed.update({state: top | disengaged for state in top})
+        exits = [state for state in self.reachable if state in allowed]
+        return any(
+            target not in allowed[state]
+            for state, _, target, _ in self.steps(exits, oracle.no_event_symbols)
+        )
+
+    def manual_only_by_takeover_violated(self) -> bool:
+        mode_of = self.oracle.mode_of
+        return any(
+            mode_of[target] == MANUAL
+            for _, _, target, _ in self.steps(self.guarded, self.oracle.no_takeover_symbols)
+        )
+
+    def takeover_honoured_violated(self) -> bool:
+        mode_of = self.oracle.mode_of
+        return any(
+            mode_of[target] != MANUAL
+            for _, _, target, _ in self.steps(self.reachable, self.oracle.takeover_symbols)
+        )
+
+    def safe_disengagement_violated(self) -> bool:
+        if not self.reading.disengages:
+            return False
+        top, level_of = self.reading.top_level, self.oracle.level_of
+        held = [state for state in self.guarded if level_of[state] == top]
+        return any(
+            not edit.handover or not self.brakes(edit)
+            for _, _, _, edit in self.steps(held, self.oracle.stopped_symbols)
+        )
+
+    # -- 6 no dead parts, 7 outcomes --------------------------------------------------------------
+    def reachability_violated(self) -> bool:
+        oracle = self.oracle
+        levels_reached = {oracle.level_of[s] for s in self.reachable if oracle.mode_of[s] == AUTO}
+        declared = set(range(1, self.reading.top_level + 1))
+        return not declared <= levels_reached or len(self.reachable) != len(self.next_state)
+
+    def no_deadlock_violated(self) -> bool:
+        # walk the table backwards from NOMINAL
+        before: list[set[int]] = [set() for _ in self.next_state]
+        for state, row in enumerate(self.next_state):
+            for target in row:
+                before[target].add(state)
+        back = {self.oracle.initial}
+        stack = [self.oracle.initial]
+        while stack:
+            for state in before[stack.pop()] - back:
+                back.add(state)
+                stack.append(state)
+        return any(state not in back for state in self.reachable)
+
+    def outcome_safety_violated(self) -> bool:
+        # drive the table with every input sequence that has no takeover event
+        oracle, dangerous = self.oracle, self.reading.dangerous
+        no_takeover = oracle.no_takeover_symbols
+        danger = [a for a in no_takeover if not oracle.alphabet[a].stopped and dangerous[a]]
+        return any(
+            not self.brakes(edit)
+            for _, _, _, edit in self.steps(self.simulate(no_takeover), danger)
+        )
+
+
+#: property id -> the name of its judge on :class:`TableJudgement`, in catalogue order
+JUDGES: dict[str, str] = {
+    "transparency": "transparency_violated",
+    "escalation_order": "escalation_order_violated",
+    "no_deescalation_under_anomaly": "no_deescalation_violated",
+    "nested_actions": "nested_actions_violated",
+    "restrictiveness": "restrictiveness_violated",
+    "actions_applied": "actions_applied_violated",
+    "level_response": "level_response_violated",
+    "bounded_healing": "bounded_healing_violated",
+    "same_step_reaction": "same_step_reaction_violated",
+    "fail_safe_fault": "fail_safe_fault_violated",
+    "determinism_totality": "determinism_totality_violated",
+    "bounded_recovery": "bounded_recovery_violated",
+    "recovery_dwell": "recovery_dwell_violated",
+    "handover_exit": "handover_exit_violated",
+    "manual_only_by_takeover": "manual_only_by_takeover_violated",
+    "takeover_honoured": "takeover_honoured_violated",
+    "safe_disengagement": "safe_disengagement_violated",
+    "reachability": "reachability_violated",
+    "no_deadlock": "no_deadlock_violated",
+    "outcome_safety": "outcome_safety_violated",
+}
