@@ -28,7 +28,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from deepguard.enforcer import Automaton, Edit
-from deepguard.specs import SpecV2
 
 from .catalogue import PROPERTY_IDS
 from .oracle_judges import (
@@ -41,7 +40,6 @@ from .oracle_judges import (
     table_is_total,
 )
 from .oracle_reading import NO_HUMAN_EVENT, SpecReading, read_spec_v2
-from .oracle_v1 import read_spec_v1
 
 __all__ = ["NOT_JUDGED", "PROBES", "Oracle", "OracleReport", "read_spec", "violations"]
 
@@ -89,16 +87,14 @@ def violations(
 
 
 def read_spec(automaton: Automaton) -> SpecReading:
-    """The automaton's spec, read by the oracle's own reader for its spec version.
+    """The automaton's spec, read by the oracle's own reader (v1 specs load into the one model).
 
     >>> from deepguard.enforcer import compile_spec
     >>> from deepguard.specs import load_spec, shipped_spec_path
     >>> read_spec(compile_spec(load_spec(shipped_spec_path()))).top_level
     3
     """
-    if isinstance(automaton.spec, SpecV2):
-        return read_spec_v2(automaton)
-    return read_spec_v1(automaton)  # the v1 reader: deleted with issue 18 item 1
+    return read_spec_v2(automaton)
 
 
 class Oracle:

@@ -5,7 +5,7 @@ The oracle (:mod:`deepguard.proofs.oracle`) judges a transition table against a
 is nominal, anomalous or dangerous, whether it forbids self-healing and the speed zone its edit
 depends on; per level what its actions ask of a command; and the timing. All of it is read from
 the pydantic model's fields by this module's own code: the trigger conditions as written are
-parsed and evaluated here (not by ``deepguard.specs.v2.holds``), and nothing comes from the
+parsed and evaluated here (not by ``deepguard.specs.holds``), and nothing comes from the
 checker's facts (:mod:`deepguard.proofs.facts`) or from the compiler.
 
 >>> from pathlib import Path
@@ -27,8 +27,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from deepguard.enforcer import Automaton, Command
-from deepguard.specs import SpecV2
-from deepguard.specs.v2 import BUILTIN_ACTIONS
+from deepguard.specs import BUILTIN_ACTIONS, GuardSpec
 
 #: the band every signal starts in (below its first cut point)
 NOMINAL_BAND = "N"
@@ -83,15 +82,15 @@ class SpecReading:
         return len(self.level_actions)
 
 
-# -- the core-model fields of issue 18 item 1 (read here and nowhere else) ---------------------
+# -- fault bands, fault floor, self-healing exceptions --------------------------------------------
 def fault_band_index(signal: Any) -> int:
     """The band a faulted signal is read as (default: its top band).
 
-    >>> from deepguard.specs.v2 import Signal
+    >>> from deepguard.specs import Signal
     >>> fault_band_index(Signal(cuts={"B1": 0.05, "B2": 0.06}))
     2
     """
-    band = getattr(signal, "fault_band", None)  # core-model field, lands with issue 18 item 1
+    band = signal.fault_band
     bands = (NOMINAL_BAND, *signal.cuts)
     return len(bands) - 1 if band is None else bands.index(band)
 
@@ -105,7 +104,7 @@ def fault_floor(spec: Any) -> int:
     >>> [fault_floor(Model(levels=levels, fault_level=f)) for f in (None, "warn", "NOMINAL")]
     [2, 1, 0]
     """
-    named = getattr(spec, "fault_level", None)  # core-model field, lands with issue 18 item 1
+    named = spec.fault_level
     names = [level.name for level in spec.levels]
     if named is None:
         return len(names)
@@ -116,10 +115,10 @@ def heal_unless(level: Any) -> Any:
     """The condition under which the first level skips self-healing (``None``: never).
 
     >>> from types import SimpleNamespace as Model
-    >>> heal_unless(Model(name="warn")), heal_unless(Model(heal_unless="x >= B2"))
+    >>> heal_unless(Model(heal_unless=None)), heal_unless(Model(heal_unless="x >= B2"))
     (None, 'x >= B2')
     """
-    return getattr(level, "heal_unless", None)  # core-model field, lands with issue 18 item 1
+    return level.heal_unless
 
 
 # -- conditions ----------------------------------------------------------------------------------
@@ -188,7 +187,7 @@ def zone_speed(speed_cuts: Sequence[float], zone: int) -> float:
 
 
 # -- actions ---------------------------------------------------------------------------------------
-def _restrictions(spec: SpecV2, actions: Sequence[str]) -> list[Any]:
+def _restrictions(spec: GuardSpec, actions: Sequence[str]) -> list[Any]:
     """The restriction primitives of the named actions (behaviours have none): a declared
     action's definition, or a built-in's parameters as a plain mapping."""
     found: list[Any] = []
@@ -241,7 +240,7 @@ def read_spec_v2(automaton: Automaton) -> SpecReading:
     >>> automaton.describe_symbol(149), reading.demanded_level[149], reading.dangerous[149]
     ('novelty=fault uncertainty=fault speed>0.5 reengage', 4, True)
     """
-    spec: SpecV2 = automaton.spec  # type: ignore[assignment]
+    spec: GuardSpec = automaton.spec  # type: ignore[assignment]
     alphabet, levels, top = automaton.alphabet, spec.levels, len(spec.levels)
     bands_of = {name: (NOMINAL_BAND, *s.cuts) for name, s in spec.signals.items()}
     views = [_view(spec, symbol) for symbol in alphabet]
@@ -277,7 +276,7 @@ def read_spec_v2(automaton: Automaton) -> SpecReading:
     )
 
 
-def healing_state_names(spec: SpecV2) -> frozenset[str]:
+def healing_state_names(spec: GuardSpec) -> frozenset[str]:
     """The self-healing states the spec's first level declares: ``<first level>.heal1`` ..
     ``.heal<warning_after>`` when it lists ``self_healing`` and a higher level exists.
 
@@ -293,7 +292,7 @@ def healing_state_names(spec: SpecV2) -> frozenset[str]:
 
 
 def _demanded_levels(
-    spec: SpecV2,
+    spec: GuardSpec,
     bands_of: Mapping[str, Sequence[str]],
     alphabet: Sequence[Any],
     views: Sequence[SymbolView],
@@ -308,7 +307,7 @@ def _demanded_levels(
     return tuple(demanded)
 
 
-def _level_asks(spec: SpecV2) -> LevelAsks:
+def _level_asks(spec: GuardSpec) -> LevelAsks:
     """What level ``n``'s actions ask of a probe in speed zone ``z`` (see :data:`LevelAsks`)."""
     restrictions = [_restrictions(spec, level.actions) for level in spec.levels]
     speeds = spec.speed_cuts
@@ -319,7 +318,7 @@ def _level_asks(spec: SpecV2) -> LevelAsks:
     return asks
 
 
-def _view(spec: SpecV2, symbol: Any) -> SymbolView:
+def _view(spec: GuardSpec, symbol: Any) -> SymbolView:
     """The symbol as conditions see it (faulted signals read as their fault band)."""
     bands = {
         name: fault_band_index(signal) if faulted else band

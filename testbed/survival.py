@@ -54,7 +54,7 @@ def alone_monitors(
     import warnings
 
     from deepguard.specs import CalibrationError
-    from deepguard.specs.v2 import Signal
+    from deepguard.specs import Signal
 
     one_cut = Signal(scale="far", cuts={"B1": far})
     monitors = {}

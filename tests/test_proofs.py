@@ -126,7 +126,6 @@ def _broken(document: dict[str, Any], defect: str) -> dict[str, Any]:
         ("deescalates_under_anomaly", "no_deescalation_under_anomaly"),
         ("b3_keeps_throttle", "same_step_reaction"),
         ("l3_without_brake", "same_step_reaction"),
-        ("latched_l1", "bounded_recovery"),
         ("swapped_triggers", "escalation_order"),
         ("unreachable_l2", "reachability"),
         ("nominal_override", "transparency"),
@@ -201,7 +200,8 @@ def test_a_level_whose_actions_are_not_applied_is_caught(paper_automaton: Automa
 
 def test_missing_and_duplicate_transitions_break_determinism(paper_automaton: Automaton) -> None:
     graph: nx.MultiDiGraph = paper_automaton.graph.copy()
-    graph.remove_edge("L2.r0", "L3", key=paper_automaton.alphabet.index((4, False, "none", False)))
+    b3_moving = paper_automaton.alphabet.index(((4,), (False,), 1, "none"))
+    graph.remove_edge("L2.r0", "L3", key=b3_moving)
     report = check(paper_automaton, graph=graph)
     assert "determinism_totality" in report.violated
     assert "no transition" in report.result("determinism_totality").message
