@@ -24,6 +24,7 @@ _EXPORTS = {
     "Spec": "deepguard.specs",
     "Verdict": "deepguard.specs",
     "DeepGuardError": "deepguard.specs",
+    "DeepGuardWarning": "deepguard.specs",
     "SpecError": "deepguard.specs",
     "compile_spec": "deepguard.enforcer",
     "Enforcer": "deepguard.enforcer",

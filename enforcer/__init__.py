@@ -18,6 +18,7 @@ from .audit import AuditLog, JsonlSink
 from .automaton import Automaton, StateInfo, Symbol, Table, make_alphabet, symbol_index
 from .compiler import compile_spec, level_edit, zone_levels
 from .edits import IDENTITY, Command, Edit
+from .errors import EnforcerError
 from .runtime import FAIL_SAFE_COMMAND, Decision, Enforcer
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "Decision",
     "Edit",
     "Enforcer",
+    "EnforcerError",
     "StateInfo",
     "JsonlSink",
     "Symbol",

@@ -39,7 +39,9 @@ from collections.abc import Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from deepguard.specs import EnforcerError, Verdict
+from deepguard.specs import Verdict
+
+from .errors import EnforcerError
 
 if TYPE_CHECKING:
     from .edits import Command

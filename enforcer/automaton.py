@@ -19,9 +19,10 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
-from deepguard.specs import HUMAN_EVENTS, EnforcerError, Spec
+from deepguard.specs import HUMAN_EVENTS, Spec
 
 from .edits import IDENTITY, Edit
+from .errors import EnforcerError
 
 if TYPE_CHECKING:
     import networkx as nx

@@ -27,11 +27,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from deepguard.specs import EnforcerError, ResolvedBands
+from deepguard.specs import ResolvedBands
 
 from .automaton import Automaton
 from .codegen_c import BASENAME, generate_c
 from .edits import Command
+from .errors import EnforcerError
 from .runtime import Decision
 
 _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}

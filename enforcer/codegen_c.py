@@ -25,9 +25,10 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from deepguard.specs import CalibrationError, EnforcerError, ResolvedBands
+from deepguard.specs import CalibrationError, ResolvedBands
 
 from .automaton import Automaton
+from .errors import EnforcerError
 
 _MODES = {"auto": 0, "disengaged": 1, "manual": 2}
 

@@ -29,7 +29,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from deepguard.specs import EnforcerError
+from .errors import EnforcerError
 
 #: Most reasons listed in a summary (the rest are summed up as "other").
 TOP_REASONS = 12

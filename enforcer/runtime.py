@@ -54,11 +54,12 @@ from collections.abc import Mapping, Sequence, Set
 from itertools import islice
 from typing import Any, NamedTuple
 
-from deepguard.specs import EnforcerError, ResolvedBands, Verdict
+from deepguard.specs import ResolvedBands, Verdict
 
 from .audit import AuditLog
 from .automaton import Automaton
 from .edits import Command, Edit
+from .errors import EnforcerError
 
 _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
 _NOT_SEQUENCES = (str, bytes, bytearray, Set, Mapping)  # iterable, but not a command

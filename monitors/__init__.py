@@ -61,8 +61,8 @@ _EXPORTS: dict[str, str] = {
     "Preprocessing": "preprocess",
     "SignalCalibration": "signal_calibration",
     "calibrate_signal": "signal_calibration",
-    "SignalError": "signals",
-    "SignalInputError": "signals",
+    "SignalError": "errors",
+    "SignalInputError": "errors",
     "SignalMeta": "signals",
     "SignalMonitor": "signals",
     "SignalScores": "signals",
@@ -170,6 +170,8 @@ if TYPE_CHECKING:  # pragma: no cover
         GammaFitWarning,
         MonitorFault,
         OutputError,
+        SignalError,
+        SignalInputError,
     )
     from .filters import (
         ARFilter,
@@ -186,8 +188,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from .preprocess import Preprocessing
     from .signal_calibration import SignalCalibration, calibrate_signal
     from .signals import (
-        SignalError,
-        SignalInputError,
         SignalMeta,
         SignalMonitor,
         SignalScores,

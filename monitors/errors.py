@@ -1,7 +1,8 @@
-"""Errors raised by :mod:`deepguard.monitors`, all under the single root ``DeepGuardError``.
+"""Errors and warnings of :mod:`deepguard.monitors`, under the roots ``DeepGuardError`` and
+``DeepGuardWarning`` (:mod:`deepguard.specs.errors`).
 
->>> from deepguard.specs import DeepGuardError
->>> issubclass(ArtifactError, DeepGuardError) and issubclass(DetectorError, DeepGuardError)
+>>> from deepguard.specs import DeepGuardError, DeepGuardWarning
+>>> issubclass(ArtifactError, DeepGuardError) and issubclass(GammaFitWarning, DeepGuardWarning)
 True
 """
 
@@ -9,7 +10,7 @@ from __future__ import annotations
 
 from pydantic import ValidationError
 
-from deepguard.specs import CalibrationError, DeepGuardError, MonitorFault
+from deepguard.specs.errors import CalibrationError, DeepGuardError, DeepGuardWarning
 
 __all__ = [
     "ArtifactError",
@@ -19,8 +20,14 @@ __all__ = [
     "GammaFitWarning",
     "MonitorFault",
     "OutputError",
+    "SignalError",
+    "SignalInputError",
     "one_line",
 ]
+
+
+class MonitorFault(DeepGuardError):
+    """A monitor could not score a frame; the enforcer maps this to the spec's fail-safe band."""
 
 
 class DetectorError(DeepGuardError, ValueError):
@@ -35,13 +42,21 @@ class DataError(DeepGuardError, ValueError):
     """Frames could not be read (unknown format, missing images, inconsistent shapes)."""
 
 
-class GammaFitWarning(UserWarning):
+class GammaFitWarning(DeepGuardWarning):
     """A Gamma calibration fits its nominal errors poorly (see
     :mod:`deepguard.monitors.calibration`)."""
 
 
 class OutputError(DeepGuardError, ValueError):
     """An output path cannot be written (a file where a folder belongs, a missing folder...)."""
+
+
+class SignalError(DeepGuardError, ValueError):
+    """A signal was configured or used wrongly (e.g. MC-dropout on a model without dropout)."""
+
+
+class SignalInputError(SignalError):
+    """One input cannot be scored; :meth:`SignalMonitor.step` turns it into a fault verdict."""
 
 
 def one_line(exc: ValidationError) -> str:

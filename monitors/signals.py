@@ -31,9 +31,9 @@ from typing import Any, Literal, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from deepguard.specs import CalibrationError, DeepGuardError, ResolvedBands, Signal, Verdict
+from deepguard.specs import CalibrationError, ResolvedBands, Signal, Verdict
 
-from .errors import ArtifactError, one_line
+from .errors import ArtifactError, SignalError, SignalInputError, one_line
 from .signal_calibration import SignalCalibration, as_scores, calibrate_signal
 
 __all__ = [
@@ -60,14 +60,6 @@ STAGE_KINDS: dict[str, str] = {
     "mc_dropout": "uncertainty:MCDropout",
     "ensemble": "uncertainty:DeepEnsemble",
 }
-
-
-class SignalError(DeepGuardError, ValueError):
-    """A signal was configured or used wrongly (e.g. MC-dropout on a model without dropout)."""
-
-
-class SignalInputError(SignalError):
-    """One input cannot be scored; :meth:`SignalMonitor.step` turns it into a fault verdict."""
 
 
 @runtime_checkable

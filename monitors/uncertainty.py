@@ -32,7 +32,7 @@ True
 >>> MCDropout(torch.nn.Linear(2, 1), lambda f: f)  # doctest: +IGNORE_EXCEPTION_DETAIL
 Traceback (most recent call last):
 ...
-deepguard.monitors.signals.SignalError: Linear has no dropout layer: ...
+deepguard.monitors.errors.SignalError: Linear has no dropout layer: ...
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from typing import Any, Literal
 import numpy as np
 import torch
 
-from .signals import SignalError, SignalInputError
+from .errors import SignalError, SignalInputError
 
 __all__ = ["DROPOUT_TYPES", "DeepEnsemble", "MCDropout"]
 

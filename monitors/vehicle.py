@@ -36,7 +36,7 @@ from typing import Any, ClassVar, Literal, NamedTuple
 
 import numpy as np
 
-from .signals import SignalError, SignalInputError
+from .errors import SignalError, SignalInputError
 
 __all__ = [
     "CrossTrackError",

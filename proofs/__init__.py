@@ -23,6 +23,7 @@ from .checker import (
     check,
     render_trace,
 )
+from .errors import CertificateError, ProofError
 from .mutation import Mutant, MutationReport, enumerate_mutants, run_mutation_campaign
 from .oracle import Oracle, violations
 
@@ -30,12 +31,14 @@ __all__ = [
     "CATALOGUE",
     "PROPERTY_IDS",
     "Certificate",
+    "CertificateError",
     "CertifiedProperty",
     "CheckReport",
     "CheckWarning",
     "Mutant",
     "MutationReport",
     "Oracle",
+    "ProofError",
     "Property",
     "PropertyResult",
     "TraceStep",

@@ -23,9 +23,10 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict
 
 from deepguard.enforcer import Automaton
-from deepguard.specs import HUMAN_EVENTS, CertificateError
+from deepguard.specs import HUMAN_EVENTS
 
 from .checker import CheckReport, check
+from .errors import CertificateError
 
 #: The method of a certificate made without its automaton (the alphabet is then not spelled out).
 METHOD = (
@@ -130,7 +131,7 @@ def make_certificate(report: CheckReport, automaton: Automaton | None = None) ->
 
     With the ``automaton`` the report is about, the method names its input alphabet
     (:func:`describe_alphabet`); an automaton the report is not about raises
-    :class:`~deepguard.specs.CertificateError`.
+    :class:`~deepguard.proofs.CertificateError`.
     """
     from deepguard import __version__
 
@@ -166,7 +167,7 @@ def make_certificate(report: CheckReport, automaton: Automaton | None = None) ->
 def verify_certificate(certificate: Certificate, automaton: Automaton) -> bool:
     """True when ``certificate`` covers exactly this spec and automaton and re-checking agrees.
 
-    Raises :class:`~deepguard.specs.CertificateError` on a hash mismatch.
+    Raises :class:`~deepguard.proofs.CertificateError` on a hash mismatch.
     """
     if certificate.spec_sha256 != automaton.spec.sha256():
         raise CertificateError("certificate was issued for another spec (sha256 differs)")

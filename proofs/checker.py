@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from deepguard.enforcer import Automaton
-from deepguard.specs import ProofError
 
 from . import properties as core
 from . import properties_modes as modes
 from .catalogue import CATALOGUE, PROPERTY_IDS, Property
+from .errors import ProofError
 from .lints import CheckWarning, lint
 from .machine import Machine, PropertyResult, TraceStep, render_trace
 
@@ -109,7 +109,7 @@ def check(
     """Check the catalogue (or the named ``properties``) exhaustively on ``automaton``.
 
     ``graph`` defaults to ``automaton.graph``; pass another (e.g. a mutated copy) to check it
-    against the same spec. An unknown property id raises :class:`~deepguard.specs.ProofError`.
+    against the same spec. An unknown property id raises :class:`~deepguard.proofs.ProofError`.
     """
     wanted = tuple(properties) if properties is not None else PROPERTY_IDS
     unknown = [p for p in wanted if p not in _CHECKS]

@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
 from deepguard.enforcer import Automaton, Edit
-from deepguard.specs import ProofError
 
 from . import oracle
 from .checker import _CHECKS, CATALOGUE, _Machine
+from .errors import ProofError
 
 
 class Mutant(NamedTuple):
@@ -98,7 +98,7 @@ def run_mutation_campaign(
     """Mutate ``automaton`` one point at a time and score the checker against the oracle.
 
     ``sample`` draws that many mutants at random (seeded) instead of all of them; it must be
-    a positive integer (:class:`~deepguard.specs.ProofError` otherwise). ``progress`` shows a
+    a positive integer (:class:`~deepguard.proofs.ProofError` otherwise). ``progress`` shows a
     tqdm bar when tqdm is installed (it is an optional dependency: no bar without it).
     """
     if sample is not None and (

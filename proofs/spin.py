@@ -32,10 +32,10 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from deepguard.enforcer import Automaton
-from deepguard.specs import ProofError
 
 from .catalogue import CATALOGUE, PROPERTY_IDS, Property
 from .checker import CheckReport
+from .errors import ProofError
 from .facts import guard_facts
 from .machine import PropertyResult, TraceStep
 from .promela import LTL_PROPERTIES, PromelaModel, promela_model
@@ -225,7 +225,7 @@ def check_with_spin(
     """Check the catalogue (or the named ``properties``) on ``automaton`` with SPIN.
 
     ``workdir`` keeps the model, ``pan`` and the trails (a temporary folder otherwise). Raises
-    :class:`~deepguard.specs.ProofError` for an unknown property or when SPIN is missing.
+    :class:`~deepguard.proofs.ProofError` for an unknown property or when SPIN is missing.
     """
     wanted = tuple(properties) if properties is not None else PROPERTY_IDS
     unknown = [p for p in wanted if p not in PROPERTY_IDS]

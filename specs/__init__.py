@@ -5,15 +5,7 @@
 ('self_healing', 'lane_departure_warning', 'speed_reduction')
 """
 
-from .errors import (
-    CalibrationError,
-    CertificateError,
-    DeepGuardError,
-    EnforcerError,
-    MonitorFault,
-    ProofError,
-    SpecError,
-)
+from .errors import CalibrationError, DeepGuardError, DeepGuardWarning, SpecError
 from .loader import SHIPPED_SPECS, load_spec, parse_spec, parse_yaml_model, shipped_spec_path
 from .model import (
     ACTIONS,
@@ -72,17 +64,14 @@ __all__ = [
     "ActionParams",
     "Bands",
     "CalibrationError",
-    "CertificateError",
     "DeepGuardError",
+    "DeepGuardWarning",
     "EmergencyBrake",
-    "EnforcerError",
     "LaneKeeping",
     "Level",
     "Levels",
-    "MonitorFault",
     "NoCollision",
     "Override",
-    "ProofError",
     "ResolvedBands",
     "Spec",
     "SpecError",

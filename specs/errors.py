@@ -1,8 +1,12 @@
-"""The single exception root of DeepGuard and its branches.
+"""The roots of every DeepGuard error and warning, and the errors of the spec language.
 
->>> from deepguard.specs.errors import DeepGuardError, SpecError
->>> issubclass(SpecError, DeepGuardError)
-True
+This is the lowest layer: each package defines its own errors in its ``errors`` module
+(:mod:`deepguard.enforcer.errors`, :mod:`deepguard.proofs.errors`,
+:mod:`deepguard.monitors.errors`, :mod:`deepguard.testbed.errors`), all under these roots.
+
+>>> from deepguard.specs.errors import DeepGuardError, DeepGuardWarning, SpecError
+>>> issubclass(SpecError, DeepGuardError), issubclass(DeepGuardWarning, UserWarning)
+(True, True)
 """
 
 from __future__ import annotations
@@ -10,6 +14,10 @@ from __future__ import annotations
 
 class DeepGuardError(Exception):
     """Root of every error DeepGuard raises on purpose."""
+
+
+class DeepGuardWarning(UserWarning):
+    """Root of every warning DeepGuard issues (filter them all with this class)."""
 
 
 class SpecError(DeepGuardError, ValueError):
@@ -63,20 +71,3 @@ class SpecError(DeepGuardError, ValueError):
 
 class CalibrationError(DeepGuardError, ValueError):
     """Thresholds cannot be calibrated from the given errors (too few, non-finite, ...)."""
-
-
-class MonitorFault(DeepGuardError):
-    """A monitor could not score a frame; the enforcer maps this to the spec's fail-safe band."""
-
-
-class EnforcerError(DeepGuardError):
-    """The enforcer was used wrongly (e.g. a score given without resolved band thresholds)."""
-
-
-class ProofError(DeepGuardError, ValueError):
-    """The prover or the mutation campaign was asked for something it cannot do (an unknown
-    property, a sample of no mutants)."""
-
-
-class CertificateError(DeepGuardError):
-    """A proof certificate does not match the spec or automaton it claims to cover."""

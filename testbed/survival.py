@@ -53,7 +53,7 @@ def alone_monitors(
     nominal drives: what the survival table scores each signal alone with."""
     import warnings
 
-    from deepguard.specs import CalibrationError
+    from deepguard.specs import CalibrationError, DeepGuardWarning
     from deepguard.specs.v2 import Signal
 
     one_cut = Signal(scale="far", cuts={"B1": far})
@@ -63,7 +63,8 @@ def alone_monitors(
         try:
             monitors[name] = calibrate_signal_monitor(name, stage, inputs, one_cut)
         except CalibrationError as exc:  # e.g. a constant signal: it cannot be scored alone
-            warnings.warn(f"signal {name} left out of the survival table: {exc}", stacklevel=2)
+            message = f"signal {name} left out of the survival table: {exc}"
+            warnings.warn(message, DeepGuardWarning, stacklevel=2)
     return monitors
 
 

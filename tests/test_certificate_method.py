@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 from deepguard.enforcer import compile_spec
-from deepguard.proofs import Certificate, check, make_certificate
+from deepguard.proofs import Certificate, CertificateError, check, make_certificate
 from deepguard.proofs.certificate import METHOD, describe_alphabet
-from deepguard.specs import CertificateError, load_spec, shipped_spec_path
+from deepguard.specs import load_spec, shipped_spec_path
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = [

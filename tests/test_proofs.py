@@ -14,6 +14,7 @@ from deepguard.enforcer import IDENTITY, Automaton, Edit, compile_spec
 from deepguard.proofs import (
     PROPERTY_IDS,
     Certificate,
+    CertificateError,
     check,
     make_certificate,
     run_mutation_campaign,
@@ -21,7 +22,7 @@ from deepguard.proofs import (
     violations,
 )
 from deepguard.proofs.strategies import any_spec_documents, guard_specs
-from deepguard.specs import CertificateError, Spec, SpecError
+from deepguard.specs import Spec, SpecError
 
 
 def test_paper_spec_proves_every_property(paper_automaton: Automaton) -> None:

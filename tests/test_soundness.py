@@ -25,13 +25,14 @@ from deepguard.enforcer import Automaton, Enforcer, compile_spec
 from deepguard.proofs import (
     CATALOGUE,
     PROPERTY_IDS,
+    ProofError,
     check,
     make_certificate,
     run_mutation_campaign,
     violations,
 )
 from deepguard.proofs.strategies import spec_documents
-from deepguard.specs import DeepGuardError, ProofError, Spec, SpecError, load_spec
+from deepguard.specs import DeepGuardError, Spec, SpecError, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the catalogue before issue 10

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from deepguard.enforcer import Enforcer, Guard, compile_spec
-from deepguard.specs import EnforcerError, Verdict, load_spec, shipped_spec_path
+from deepguard.enforcer import Enforcer, EnforcerError, Guard, compile_spec
+from deepguard.specs import Verdict, load_spec, shipped_spec_path
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO = compile_spec(load_spec(ROOT / "examples" / "specs" / "v2-two-signals.yaml"))

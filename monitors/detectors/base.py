@@ -32,6 +32,8 @@ import torch
 from pydantic import ValidationError
 from torch import nn
 
+from deepguard.specs.errors import DeepGuardWarning
+
 from ..calibration import GammaCalibration, calibrate
 from ..errors import CalibrationError, DetectorError, one_line
 from ..preprocess import Preprocessing
@@ -255,7 +257,9 @@ class Detector:
         try:
             self.calibrate(errors)
         except CalibrationError as exc:  # e.g. too few validation frames: no threshold_
-            warnings.warn(f"{self.name}: no threshold calibrated: {exc}", stacklevel=4)
+            warnings.warn(
+                f"{self.name}: no threshold calibrated: {exc}", DeepGuardWarning, stacklevel=4
+            )
             self.calibration_, self.threshold_ = None, None
 
     # ------------------------------------------------------------------ training
