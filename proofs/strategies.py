@@ -1,4 +1,9 @@
-"""Hypothesis strategies for specs, verdict traces and commands (import in tests only).
+"""Hypothesis strategies for specs, verdict traces and commands.
+
+hypothesis is a test dependency (the ``test`` extra), so this module imports it only when a
+strategy is built: importing (or listing) :mod:`deepguard.proofs` never needs it, and a
+strategy built without it raises :class:`ModuleNotFoundError` naming
+``pip install 'deepguard-rt[test]'``.
 
 ``guard_specs()`` draws arbitrary *well-designed* specs: any bands in order (absolute or FAR,
 with or without the warning cut), any timing, any action parameters that keep an emergency
@@ -16,18 +21,44 @@ schema-valid specs that may break anything (random actions, triggers, fault band
 
 from __future__ import annotations
 
-from typing import Any
-
-from hypothesis import strategies as st
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 from deepguard.specs import Spec
+
+if TYPE_CHECKING:
+    from hypothesis.strategies import DrawFn, SearchStrategy
+
+#: What a strategy built without hypothesis says.
+MISSING_HYPOTHESIS = (
+    "deepguard.proofs.strategies needs hypothesis (a test dependency): "
+    "pip install 'deepguard-rt[test]'"
+)
+
+
+def _st() -> ModuleType:
+    """``hypothesis.strategies``, imported now; without hypothesis, an error naming the extra."""
+    try:
+        from hypothesis import strategies
+    except ModuleNotFoundError as exc:
+        raise ModuleNotFoundError(MISSING_HYPOTHESIS, name="hypothesis") from exc
+    return strategies
 
 _L1_EXTRA = ("lane_departure_warning",)
 
 
-@st.composite
-def band_documents(draw: st.DrawFn) -> dict[str, Any]:
-    """The ``bands`` mapping of a valid spec."""
+def band_documents() -> SearchStrategy[dict[str, Any]]:
+    """The ``bands`` mapping of a valid spec.
+
+    >>> from hypothesis import find
+    >>> sorted(find(band_documents(), lambda bands: "warn" in bands))
+    ['B1', 'B2', 'B3', 'scale', 'warn']
+    """
+    return _st().composite(_draw_bands)()
+
+
+def _draw_bands(draw: DrawFn) -> dict[str, Any]:
+    st = _st()
     scale = draw(st.sampled_from(["error", "far"]))
     with_warn = draw(st.booleans())
     n = 4 if with_warn else 3
@@ -53,9 +84,18 @@ def band_documents(draw: st.DrawFn) -> dict[str, Any]:
     return {"scale": scale, **dict(zip(names, values))}
 
 
-@st.composite
-def spec_documents(draw: st.DrawFn) -> dict[str, Any]:
-    """A plain-data spec document (what YAML would give) for a well-designed guard."""
+def spec_documents() -> SearchStrategy[dict[str, Any]]:
+    """Plain-data spec documents (what YAML would give) for well-designed guards.
+
+    >>> from hypothesis import find
+    >>> find(spec_documents(), lambda doc: True)["levels"]["L3"]["actions"][-2:]
+    ['emergency_brake', 'safe_disengagement']
+    """
+    return _st().composite(_draw_spec_document)()
+
+
+def _draw_spec_document(draw: DrawFn) -> dict[str, Any]:
+    st = _st()
     l1 = ["self_healing"] + draw(st.sampled_from([[], ["lane_departure_warning"]]))
     l2 = (
         l1
@@ -100,20 +140,40 @@ def spec_documents(draw: st.DrawFn) -> dict[str, Any]:
     }
 
 
-def guard_specs() -> st.SearchStrategy[Spec]:
-    """Validated :class:`Spec` objects drawn from :func:`spec_documents`."""
+def guard_specs() -> SearchStrategy[Spec]:
+    """Validated :class:`Spec` objects drawn from :func:`spec_documents`.
+
+    >>> from hypothesis import find
+    >>> find(guard_specs(), lambda spec: True).levels.L3.trigger
+    'B3'
+    """
     return spec_documents().map(Spec.model_validate)
 
 
-def commands() -> st.SearchStrategy[tuple[float, float, float]]:
-    """ADS commands (steer, throttle, brake) in CarRacing's ranges."""
+def commands() -> SearchStrategy[tuple[float, float, float]]:
+    """ADS commands (steer, throttle, brake) in CarRacing's ranges.
+
+    >>> from hypothesis import find
+    >>> find(commands(), lambda command: command[2] > 0.5)[2] > 0.5
+    True
+    """
+    st = _st()
     return st.tuples(st.floats(-1, 1), st.floats(0, 1), st.floats(0, 1))
 
 
-@st.composite
-def any_spec_documents(draw: st.DrawFn) -> dict[str, Any]:
+def any_spec_documents() -> SearchStrategy[dict[str, Any]]:
     """Schema-valid spec documents that may break any property: random action sets and
-    triggers per level, random parameters and hand-written overrides."""
+    triggers per level, random parameters and hand-written overrides.
+
+    >>> from hypothesis import find
+    >>> sorted(find(any_spec_documents(), lambda doc: True))[-3:]
+    ['overrides', 'requirements', 'timing']
+    """
+    return _st().composite(_draw_any_spec_document)()
+
+
+def _draw_any_spec_document(draw: DrawFn) -> dict[str, Any]:
+    st = _st()
     document = draw(spec_documents())
     actions = list(_ALL_ACTIONS)
     for name in ("L1", "L2", "L3"):
@@ -157,9 +217,8 @@ _ALL_ACTIONS = (
 _V2_EXTRA = ("lane_departure_warning", "speed_reduction", "firm", "slow_to")
 
 
-@st.composite
-def v2_spec_documents(draw: st.DrawFn) -> dict[str, Any]:
-    """A well-designed v2 spec document: 1-3 signals, 2-4 levels with monotone triggers over
+def v2_spec_documents() -> SearchStrategy[dict[str, Any]]:
+    """Well-designed v2 spec documents: 1-3 signals, 2-4 levels with monotone triggers over
     them (``any``/``all``, optionally anchored to a speed cut), nested actions, a braking and
     disengaging top level. The catalogue must hold on every one of them.
 
@@ -171,6 +230,11 @@ def v2_spec_documents(draw: st.DrawFn) -> dict[str, Any]:
     ...     assert SpecV2.model_validate(doc).levels[-1].actions[-1] == "safe_disengagement"
     >>> test()
     """
+    return _st().composite(_draw_v2_spec_document)()
+
+
+def _draw_v2_spec_document(draw: DrawFn) -> dict[str, Any]:
+    st = _st()
     n_signals = draw(st.integers(1, 3))
     signals = {}
     for k in range(n_signals):
