@@ -15,9 +15,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.1.0"
-
 _EXPORTS = {
+    "__version__": "deepguard.specs.tool",
     "load_spec": "deepguard.specs",
     "parse_spec": "deepguard.specs",
     "shipped_spec_path": "deepguard.specs",
@@ -34,7 +33,7 @@ _EXPORTS = {
     "make_certificate": "deepguard.proofs",
 }
 
-__all__ = ["__version__", *_EXPORTS]
+__all__ = list(_EXPORTS)
 
 
 def __getattr__(name: str) -> Any:

@@ -21,6 +21,8 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from deepguard.specs import DeepGuardError, SpecError
+from deepguard.specs.tool import EXIT_INVALID, EXIT_OK, EXIT_VIOLATED, __version__
+from deepguard.specs.tool import run_standalone as run_standalone  # plugins used it from here
 
 if TYPE_CHECKING:
     from deepguard.specs import Spec
@@ -49,9 +51,6 @@ EXTRA_MODULES: dict[str, tuple[str, ...]] = {
     "testbed": (*_MONITORS, "gymnasium", "Box2D", "matplotlib", "pandas", "sklearn"),
     "udacity": (*_MONITORS, "socketio", "engineio", "eventlet", "websocket"),
 }
-
-EXIT_OK, EXIT_VIOLATED, EXIT_INVALID = 0, 1, 2
-
 
 def install_hint(extra: str) -> str:
     """The command that installs ``extra``.
@@ -268,29 +267,8 @@ def _add_plugin(sub: Any, name: str) -> None:
         p.set_defaults(func=_needs_extra(command, extra), takes_any_arguments=True)
 
 
-def run_standalone(
-    register: Callable[[Any], object],
-    argv: Sequence[str] | None,
-    prog: str = "deepguard",
-    refused: tuple[type[BaseException], ...] = (DeepGuardError,),
-) -> int:
-    """A plugin's commands without the facade (``python -m deepguard.<package>.cli ...``): a
-    ``refused`` error is one line on stderr and exit code 2 (the facade's :func:`main` also
-    turns every other error into one line)."""
-    parser = argparse.ArgumentParser(prog=prog)
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except refused as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_INVALID
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand."""
-    from deepguard import __version__
-
     parser = _Parser(
         prog="deepguard",
         description="DeepGuard: verified runtime safety guards for DNN-driven vehicles",

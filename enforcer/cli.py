@@ -143,7 +143,7 @@ def register(subparsers: Any) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run these commands without the facade (``python -m deepguard.enforcer.cli``)."""
-    from deepguard.cli import run_standalone
+    from deepguard.specs.tool import run_standalone
 
     return run_standalone(register, argv, prog="deepguard")
 

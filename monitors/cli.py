@@ -270,7 +270,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry point (``python -m deepguard.monitors.cli monitor ...``)."""
-    from deepguard.cli import run_standalone
+    from deepguard.specs.tool import run_standalone
 
     return run_standalone(register, argv, prog="deepguard")
 

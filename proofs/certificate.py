@@ -24,6 +24,7 @@ from pydantic import BaseModel, ConfigDict
 
 from deepguard.enforcer import Automaton
 from deepguard.specs import HUMAN_EVENTS
+from deepguard.specs.tool import __version__
 
 from .checker import CheckReport, check
 from .errors import CertificateError
@@ -133,8 +134,6 @@ def make_certificate(report: CheckReport, automaton: Automaton | None = None) ->
     (:func:`describe_alphabet`); an automaton the report is not about raises
     :class:`~deepguard.proofs.CertificateError`.
     """
-    from deepguard import __version__
-
     if automaton is not None and automaton.sha256() != report.automaton_sha256:
         raise CertificateError("the report is about another automaton (sha256 differs)")
     return Certificate(

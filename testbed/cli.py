@@ -387,7 +387,7 @@ def register(subparsers: Any) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry point (``python -m deepguard.testbed.cli``); like the facade, a
     refused input is one line on stderr and exit code 2."""
-    from deepguard.cli import run_standalone
+    from deepguard.specs.tool import run_standalone
 
     return run_standalone(register, argv, prog="deepguard-testbed")
 

@@ -234,8 +234,8 @@ def register(subparsers: Any) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry point (``python -m deepguard.testbed.udacity.cli``); a refused input
     is one line on stderr and exit code 2."""
-    from deepguard.cli import run_standalone
     from deepguard.specs import DeepGuardError
+    from deepguard.specs.tool import run_standalone
 
     return run_standalone(register, argv, prog="deepguard", refused=(DeepGuardError, OSError))
 
