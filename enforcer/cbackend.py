@@ -28,11 +28,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from deepguard.specs import EnforcerError, ResolvedBands
+from deepguard.specs import ResolvedBands
 
 from .automaton import Automaton
 from .codegen_c import BASENAME, generate_c
 from .edits import Command
+from .errors import EnforcerError
 from .readers import MISSING, read_verdict
 from .runtime import Decision, band_labels, signal_bands
 

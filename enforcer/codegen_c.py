@@ -29,10 +29,11 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from deepguard.specs import EnforcerError, ResolvedBands
+from deepguard.specs import ResolvedBands
 
 from .automaton import Automaton
 from .c_templates import HEADER, SOURCE
+from .errors import EnforcerError
 from .runtime import signal_bands
 
 _MODES = {"auto": 0, "disengaged": 1, "manual": 2}

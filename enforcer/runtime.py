@@ -58,11 +58,12 @@ from bisect import bisect_left, bisect_right
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
-from deepguard.specs import EnforcerError, ResolvedBands
+from deepguard.specs import ResolvedBands
 
 from .audit import AuditLog
 from .automaton import Automaton
 from .edits import Command, Edit
+from .errors import EnforcerError
 from .readers import (
     FAIL_SAFE_COMMAND,
     MAX_NOTE_CHARS,

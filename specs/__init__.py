@@ -28,15 +28,7 @@ from .core import (
     Vehicle,
     action_restriction,
 )
-from .errors import (
-    CalibrationError,
-    CertificateError,
-    DeepGuardError,
-    EnforcerError,
-    MonitorFault,
-    ProofError,
-    SpecError,
-)
+from .errors import CalibrationError, DeepGuardError, DeepGuardWarning, SpecError
 from .loader import (
     SHIPPED_SPECS,
     load_spec,
@@ -81,17 +73,14 @@ __all__ = [
     "All",
     "Any_",
     "CalibrationError",
-    "CertificateError",
     "Condition",
     "DeepGuardError",
-    "EnforcerError",
+    "DeepGuardWarning",
     "GuardSpec",
     "LaneKeeping",
     "LevelV2",
-    "MonitorFault",
     "NoCollision",
     "Override",
-    "ProofError",
     "ResolvedBands",
     "Signal",
     "SpecError",

@@ -26,20 +26,14 @@ from deepguard.enforcer import Automaton, Enforcer, compile_spec
 from deepguard.proofs import (
     CATALOGUE,
     PROPERTY_IDS,
+    ProofError,
     check,
     make_certificate,
     run_mutation_campaign,
     violations,
 )
 from deepguard.proofs.strategies import spec_documents
-from deepguard.specs import (
-    DeepGuardError,
-    GuardSpec,
-    ProofError,
-    SpecError,
-    load_spec,
-    spec_from_data,
-)
+from deepguard.specs import DeepGuardError, GuardSpec, SpecError, load_spec, spec_from_data
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the catalogue before issue 10

@@ -17,8 +17,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from deepguard.cli import EXIT_OK, EXIT_VIOLATED, main
-from deepguard.enforcer import Enforcer, compile_spec
-from deepguard.enforcer import Automaton
+from deepguard.enforcer import Automaton, Enforcer, compile_spec
 from deepguard.proofs import check, run_mutation_campaign, violations
 from deepguard.proofs.strategies import v2_spec_documents
 from deepguard.specs import SpecError, SpecV2, Verdict, json_schema, load_spec
