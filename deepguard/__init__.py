@@ -5,7 +5,7 @@ nor gymnasium:
 
 >>> import deepguard, sys
 >>> spec = deepguard.load_spec(deepguard.shipped_spec_path())
->>> enforcer = deepguard.Enforcer(deepguard.compile_spec(spec), bands=spec.bands.resolve())
+>>> enforcer = deepguard.Enforcer(deepguard.compile_spec(spec))
 >>> deepguard.check(enforcer.automaton).holds, "torch" in sys.modules
 (True, False)
 """
@@ -20,7 +20,8 @@ _EXPORTS = {
     "load_spec": "deepguard.specs",
     "parse_spec": "deepguard.specs",
     "shipped_spec_path": "deepguard.specs",
-    "Spec": "deepguard.specs",
+    "GuardSpec": "deepguard.specs",
+    "spec_from_data": "deepguard.specs",
     "Verdict": "deepguard.specs",
     "DeepGuardError": "deepguard.specs",
     "DeepGuardWarning": "deepguard.specs",

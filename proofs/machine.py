@@ -7,7 +7,7 @@ trees from NOMINAL, counterexample traces and per-property results.
 >>> m.order[:5]
 ['NOMINAL', 'L1.heal1', 'L1.r0', 'L2.r0', 'L3']
 >>> render_trace(m.trace("L1.heal2"))
-'NOMINAL --B1--> L1.heal1 --B1--> L1.heal2 [identity]'
+'NOMINAL --novelty=B1--> L1.heal1 --novelty=B1--> L1.heal2 [identity]'
 """
 
 from __future__ import annotations

@@ -238,7 +238,7 @@ def read_spec_v2(automaton: Automaton) -> SpecReading:
     >>> automaton = compile_spec(load_spec(Path("examples/specs/v2-two-signals.yaml")))
     >>> reading = read_spec_v2(automaton)
     >>> automaton.describe_symbol(149), reading.demanded_level[149], reading.dangerous[149]
-    ('novelty=fault uncertainty=fault speed>0.5 reengage', 4, True)
+    ('novelty=fault uncertainty=fault reengage', 4, True)
     """
     spec: GuardSpec = automaton.spec  # type: ignore[assignment]
     alphabet, levels, top = automaton.alphabet, spec.levels, len(spec.levels)
