@@ -25,7 +25,7 @@ from typing import Any, Literal
 import torch
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-from deepguard.specs import Bands, ResolvedBands
+from deepguard.specs import ResolvedBands, Signal
 
 from .calibration import GammaCalibration
 from .detectors.config import DetectorMeta
@@ -61,7 +61,7 @@ class MonitorMeta(BaseModel):
     detector: DetectorMeta
     filter: FilterMeta
     bands: ResolvedBands
-    spec_bands: Bands | None = None
+    spec_bands: Signal | None = None
     calibration: GammaCalibration | None = None
     weights_file: str = WEIGHTS_FILE
     weights_sha256: str

@@ -39,7 +39,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 from scipy import stats
 
-from deepguard.specs import Bands, CalibrationError, ResolvedBands, Spec
+from deepguard.specs import CalibrationError, GuardSpec, ResolvedBands, Signal
 
 from .errors import GammaFitWarning
 
@@ -121,7 +121,7 @@ class GammaCalibration(BaseModel):
         """The expected false-alarm rate of threshold ``error`` (the fit's survival function)."""
         return float(stats.gamma.sf(error, self.shape, loc=self.loc, scale=self.scale))
 
-    def resolve(self, bands: Bands | Spec) -> ResolvedBands:
+    def resolve(self, bands: Signal | GuardSpec) -> ResolvedBands:
         """Resolve a spec's bands (``scale: far`` or ``error``) into score cut points.
 
         >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -239,7 +239,7 @@ def _warn_if_poor(statistic: float, pvalue: float, n: int) -> None:
 
 
 def resolve_bands(
-    bands: Bands | Spec | ResolvedBands, calibration: GammaCalibration | None = None
+    bands: Signal | GuardSpec | ResolvedBands, calibration: GammaCalibration | None = None
 ) -> ResolvedBands:
     """Cut points of a spec's bands; FAR-scaled bands need a calibration.
 
@@ -249,6 +249,8 @@ def resolve_bands(
     """
     if isinstance(bands, ResolvedBands):
         return bands
-    if isinstance(bands, Spec):
-        bands = bands.bands
+    if isinstance(bands, GuardSpec):
+        from .monitor import frame_signal
+
+        bands = frame_signal(bands)
     return bands.resolve(calibration.threshold if calibration is not None else None)

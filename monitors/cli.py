@@ -169,12 +169,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     import torch
 
     from .data import load_frames
-    from .monitor import Monitor
+    from .monitor import Monitor, frame_signal
 
     torch.set_num_threads(args.threads)
     mon = Monitor.load(args.monitor)
     if args.spec:
-        mon.spec_bands = _spec(args.spec).bands
+        mon.spec_bands = frame_signal(_spec(args.spec))
     out = check_output_dir(args.out or args.monitor)
     cal = mon.recalibrate(load_frames(args.data), far=args.far, refit_filter=not args.keep_filter)
     saved = _save(mon, out)

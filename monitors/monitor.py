@@ -38,7 +38,14 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from deepguard.specs import NOMINAL_ZONE, Bands, CalibrationError, ResolvedBands, Spec, Verdict
+from deepguard.specs import (
+    NOMINAL_ZONE,
+    CalibrationError,
+    GuardSpec,
+    ResolvedBands,
+    Signal,
+    Verdict,
+)
 
 from .artifact import METADATA_FILE, WEIGHTS_FILE, MonitorMeta, load_artifact, save_artifact
 from .calibration import GammaCalibration
@@ -65,10 +72,32 @@ class BatchScores(NamedTuple):
     reasons: tuple[str, ...]
 
 
+#: The signal a camera monitor feeds (a v1 spec's one signal; the testbed's camera signal).
+FRAME_SIGNAL = "novelty"
+
+
+def frame_signal(spec: GuardSpec) -> Signal:
+    """The signal of ``spec`` a frame monitor scores: ``novelty``, or the spec's only signal.
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> frame_signal(load_spec(shipped_spec_path("deepguard-aware"))).scale
+    'far'
+    """
+    if FRAME_SIGNAL in spec.signals:
+        return spec.signals[FRAME_SIGNAL]
+    if len(spec.signals) == 1:
+        return next(iter(spec.signals.values()))
+    raise CalibrationError(
+        f"the spec reads {', '.join(spec.signals)}: name the frame monitor's signal "
+        f"{FRAME_SIGNAL!r} or pass its Signal"
+    )
+
+
 class Monitor:
     """Preprocessing + detector + filter + bands, stepped frame by frame.
 
-    ``bands`` may be resolved cut points, or a spec / its ``Bands``; ``scale: far`` bands are
+    ``bands`` may be resolved cut points, a spec :class:`~deepguard.specs.Signal`, or a spec
+    (its ``novelty`` signal, or its only one: :func:`frame_signal`); ``scale: far`` cuts are
     resolved with ``calibration``, by default the policy's (module doc) on the detector's
     ``val_errors_`` (or the detector's ``calibration_`` when there is no filter).
     """
@@ -76,7 +105,7 @@ class Monitor:
     def __init__(
         self,
         detector: Detector,
-        bands: ResolvedBands | Bands | Spec,
+        bands: ResolvedBands | Signal | GuardSpec,
         filter: ScoreFilter | None = None,
         *,
         calibration: GammaCalibration | None = None,
@@ -85,14 +114,14 @@ class Monitor:
             raise DetectorError("a Monitor needs a fitted detector")
         self.detector = detector
         self.filter: ScoreFilter = filter if filter is not None else NoFilter()
-        if isinstance(bands, Spec):
-            bands = bands.bands
-        self.spec_bands: Bands | None = bands if isinstance(bands, Bands) else None
-        if calibration is None and isinstance(bands, Bands) and bands.scale == "far":
+        if isinstance(bands, GuardSpec):
+            bands = frame_signal(bands)
+        self.spec_bands: Signal | None = bands if isinstance(bands, Signal) else None
+        if calibration is None and isinstance(bands, Signal) and bands.scale == "far":
             calibration = self._policy_calibration()
         #: The calibration the FAR bands were resolved with (saved in the metadata).
         self.calibration: GammaCalibration | None = calibration
-        if isinstance(bands, Bands):
+        if isinstance(bands, Signal):
             bands = bands.resolve(calibration.threshold if calibration is not None else None)
         self.bands: ResolvedBands = bands
         self._shape = tuple(detector.preprocessing.input_shape)
@@ -114,7 +143,7 @@ class Monitor:
     def from_detector(
         cls,
         detector: Detector,
-        spec: Spec | Bands | ResolvedBands,
+        spec: GuardSpec | Signal | ResolvedBands,
         *,
         filter: FilterKind = "ar",
         errors: np.ndarray | None = None,

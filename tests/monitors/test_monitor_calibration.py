@@ -71,8 +71,7 @@ def test_resolves_far_bands_of_shipped_spec() -> None:
     spec = load_spec(shipped_spec_path("deepguard-calibrated"))
     cal = calibrate(np.random.default_rng(5).gamma(4.0, 0.01, size=800))
     bands = cal.resolve(spec)
-    b = spec.bands
-    expected = tuple(cal.threshold(f) for f in (b.B1, b.warn, b.B2, b.B3))
+    expected = tuple(cal.threshold(f) for f in spec.signals["novelty"].cuts.values())
     assert bands.cuts == pytest.approx(expected, rel=1e-12)
     assert bands.zones == ("N", "B1", "B1+", "B2", "B3") and bands.source == "far"
     # a score at θ(FAR 0.05) is in B1, just below is nominal

@@ -76,7 +76,7 @@ def test_recalibrate_applies_the_policy_to_the_new_errors(crossfitted, tmp_path:
     assert loaded.filter.meta() == refit.meta()
     assert cal == calibrate(filter_series(refit, errors), far=0.02) == loaded.calibration
     assert loaded.detector.threshold_ == calibrate(errors, far=0.02).thresholds[0][1]
-    assert loaded.bands == CALIBRATED.bands.resolve(cal.threshold)
+    assert loaded.bands == CALIBRATED.signals["novelty"].resolve(cal.threshold)
 
 
 def test_loaded_detector_needs_explicit_errors(crossfitted, tmp_path: Path) -> None:
