@@ -17,8 +17,9 @@ import statistics
 import time
 from importlib.metadata import version
 
+from bench_timing import score_trace
+
 from deepguard.enforcer import Enforcer, compile_spec
-from deepguard.enforcer.bench import score_trace
 from deepguard.specs import load_spec, shipped_spec_path
 
 CHUNK = 1000

@@ -2,7 +2,7 @@
 costs the closed loop.
 
 1. **Per-frame cost**, p50/p99 of ``SignalMonitor.step`` per stage, the clock's own overhead
-   subtracted (:func:`deepguard.enforcer.bench.latency_stats`): the vehicle-state stages stepped
+   subtracted (``bench_timing.latency_stats``): the vehicle-state stages stepped
    over the :class:`~deepguard.monitors.VehicleReading` of a recorded expert drive; MC-dropout
    (T = 8, 16) and a 3-member deep ensemble on the testbed's DAVE-2 stepped over the drive's
    frames; the VAE novelty ``Monitor`` (as ``deepguard bench`` builds it) and one DAVE-2
@@ -151,23 +151,23 @@ def novelty_monitor(frames: Any, epochs: int) -> Any:
 
 # ---------------------------------------------------------------------------- cost
 def time_steps(step: Callable[[Any], Any], inputs: Sequence[Any], overhead_ns: float) -> dict:
-    """p50/p99/mean µs of ``step`` over ``inputs`` (``enforcer.bench.latency_stats``)."""
-    from deepguard.enforcer.bench import _time_calls, latency_stats
+    """p50/p99/mean µs of ``step`` over ``inputs`` (``bench_timing.latency_stats``)."""
+    from bench_timing import latency_stats, time_calls
 
-    return latency_stats(_time_calls(lambda i, x: step(x), list(inputs)), overhead_ns)
+    return latency_stats(time_calls(lambda i, x: step(x), list(inputs)), overhead_ns)
 
 
 def cost_row(monitor: Any, inputs: Sequence[Any], repeats: int, overhead_ns: float) -> dict:
     """``monitor.step`` timed over ``inputs`` ``repeats`` times (reset before each pass, after
     a warm-up); ``faults`` counts faulted verdicts of one pass (0: the normal path timed)."""
-    from deepguard.enforcer.bench import _time_calls, latency_stats
+    from bench_timing import latency_stats, time_calls
 
     for x in inputs[: min(20, len(inputs))]:  # warm-up
         monitor.step(x)
     samples: list[float] = []
     for _ in range(repeats):
         monitor.reset()
-        samples += _time_calls(lambda i, x: monitor.step(x), list(inputs))
+        samples += time_calls(lambda i, x: monitor.step(x), list(inputs))
     monitor.reset()
     faults = sum(bool(getattr(monitor.step(x), "fault", False)) for x in inputs)
     monitor.reset()
@@ -180,11 +180,12 @@ def bench_cost(
     frames: Any, readings: list[Any], monitors: Mapping[str, Any], ads: Any, reading_repeats: int
 ) -> dict[str, Any]:
     """The per-frame cost rows: vehicle stages, frame monitors, one DAVE-2 forward."""
-    from deepguard.enforcer.bench import _clock_overhead_ns
+    from bench_timing import clock_overhead_ns
+
     from deepguard.monitors import SignalMonitor
     from deepguard.testbed.models import ADSDriver
 
-    overhead = _clock_overhead_ns()
+    overhead = clock_overhead_ns()
     rows: dict[str, Any] = {"clock_overhead_ns": overhead}
     for name, make in vehicle_stages().items():
         monitor = SignalMonitor(make(), never_bands(), name=name)
@@ -204,23 +205,24 @@ def bench_cost(
 
 def guard_rows(readings: list[Any], overhead_ns: float) -> dict[str, Any]:
     """What a guarded loop step costs beside its signals, with one vehicle signal (cross-track
-    error): ``guard_decide`` is the signal's step + ``Guard.decide`` (merge, v2 enforcer step);
+    error): ``guard_decide`` is ``Guard.decide`` (the signal's step on the reading, the v2
+    enforcer step);
     ``guard_loop_step`` adds the hand-off to the scoring thread that ``drive`` pays every step
     (``Guard.score_async`` + ``result()``, here with no frame monitor)."""
-    from deepguard.enforcer import Enforcer, Guard, compile_spec
+    from deepguard.enforcer import Enforcer, Guard, OnReading, compile_spec
     from deepguard.monitors import CrossTrackError, SignalMonitor
 
     name = "cross_track_error"
-    guard = Guard({}, Enforcer(compile_spec(guard_spec([name]))))
     signal = SignalMonitor(CrossTrackError(), never_bands(), name=name)
+    guard = Guard({name: OnReading(signal)}, Enforcer(compile_spec(guard_spec([name]))))
     command = (0.1, 0.5, 0.0)
 
     def decide(reading: Any) -> Any:
-        return guard.decide({}, command, 12.0, signals={name: signal.step(reading)})
+        return guard.decide({}, command, 12.0, reading=reading)
 
     def loop_step(reading: Any) -> Any:
         verdicts = guard.score_async(None).result()
-        return guard.decide(verdicts, command, 12.0, signals={name: signal.step(reading)})
+        return guard.decide(verdicts, command, 12.0, reading=reading)
 
     rows = {}
     try:
@@ -283,19 +285,20 @@ def bench_loop_row(
     driver: Any, frame: Mapping[str, Any], vehicle: Mapping[str, Any], steps: int, repeats: int
 ) -> dict[str, Any]:
     """Guarded / unguarded steps per second with one guard, runs alternating A B A B."""
-    from deepguard.enforcer import Enforcer, compile_spec
+    from deepguard.enforcer import Enforcer, Guard, OnReading, compile_spec
     from deepguard.proofs import check
     from deepguard.testbed.loop import DriveConfig, drive
 
     spec = guard_spec([*frame, *vehicle])
     automaton = compile_spec(spec)
-    enforcer = Enforcer(automaton)
+    monitors = {**frame, **{name: OnReading(m) for name, m in vehicle.items()}}
+    guard_of_run = Guard(monitors, Enforcer(automaton))
     plain = DriveConfig(track=LOOP_TRACK, steps=steps)
     guarded = plain.model_copy(update={"guarded": True, "human_delay": steps + 1})
     raw, guard, levels, handovers = [], [], [], []
     for _ in range(repeats):  # alternate, so both see the same machine load
         raw.append(drive(plain, driver).steps_per_second)
-        res = drive(guarded, driver, dict(frame), enforcer, vehicle_signals=dict(vehicle))
+        res = drive(guarded, driver, guard_of_run)
         guard.append(res.steps_per_second)
         levels.append(res.max_level)
         handovers.append(res.handovers)

@@ -13,7 +13,7 @@ is imported (with gymnasium) on the first access to ``deepguard.enforcer.Guarded
 
 from typing import Any
 
-from .adapters import INFO_KEY, Guard, GuardStep
+from .adapters import INFO_KEY, Guard, GuardOutput, OnReading
 from .audit import AuditLog, JsonlSink
 from .automaton import Automaton, StateInfo, Symbol, Table, make_alphabet, symbol_index
 from .compiler import compile_spec, level_edit, zone_levels
@@ -25,7 +25,8 @@ __all__ = [
     "IDENTITY",
     "INFO_KEY",
     "Guard",
-    "GuardStep",
+    "GuardOutput",
+    "OnReading",
     "GuardedEnv",
     "AuditLog",
     "Automaton",

@@ -1,6 +1,6 @@
 """Loop adapters: plug the guard (monitors + enforcer) into any control loop.
 
-``Guard(monitor, enforcer)`` serves hand-written loops (the testbed's ``drive`` steps one);
+``Guard(monitors, enforcer)`` serves hand-written loops (the testbed's ``drive`` steps one);
 :class:`deepguard.enforcer.gym.GuardedEnv` wraps it for gymnasium (it scores each observation,
 edits the agent's action O → O′ before the environment sees it, and reports under one
 ``info[INFO_KEY]`` key). This module loads neither numpy nor gymnasium, so the guard runs in a
@@ -17,24 +17,28 @@ minimal process.
 >>> out.command.throttle, out.decision.level
 (0.0, 3)
 
-A v2 (multi-signal) guard takes ``{signal name: monitor}``; values that are not computed from
-the frame (vehicle state, the ADS's own uncertainty) come with each step as ``signals``:
+A v2 (multi-signal) guard takes ``{signal name: monitor}``. Each step the loop hands the guard
+what the car produced — the camera frame and the vehicle reading (localization, odometry, the
+ADS's own uncertainty) — and the guard asks every monitor: a plain monitor reads the frame, one
+wrapped in :class:`OnReading` reads the vehicle reading:
 
 >>> from pathlib import Path
 >>> class Novelty:
 ...     def reset(self): pass
 ...     def step(self, frame): return 0.01  # a raw score, bisected by the signal's cuts
 >>> two = compile_spec(load_spec(Path("examples/specs/v2-two-signals.yaml")))
->>> guard = Guard({"novelty": Novelty()}, Enforcer(two))
->>> guard.step(None, (0.1, 0.7, 0.0), 8.0, signals={"uncertainty": 0.1}).command
+>>> monitors = {"novelty": Novelty(), "uncertainty": OnReading(field="uncertainty")}
+>>> guard = Guard(monitors, Enforcer(two))
+>>> guard.step(None, (0.1, 0.7, 0.0), 8.0, reading={"uncertainty": 0.1}).command
 Command(steer=0.1, throttle=0.7, brake=0.0)
->>> out = guard.step(None, (0.1, 0.7, 0.0), 8.0)  # no uncertainty: that signal's fault
->>> out.decision.state, out.decision.fault, out.decision.reason.endswith("missing]")
+>>> out = guard.step(None, (0.1, 0.7, 0.0), 8.0)  # no reading: that signal's fault
+>>> out.decision.state, out.decision.fault, "no vehicle reading" in out.decision.reason
 ('stop', True, True)
 """
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -49,41 +53,88 @@ if TYPE_CHECKING:
 INFO_KEY = "deepguard"
 
 
-class GuardStep(NamedTuple):
-    """One guarded step: the verdict (a mapping signal → verdict for a multi-signal guard), the
-    enforcer's decision and O′."""
+class GuardOutput(NamedTuple):
+    """What one guarded step gave: the verdict (for a multi-signal guard a mapping signal →
+    verdict, every signal's), the enforcer's decision and O′."""
 
     verdict: Any
     decision: Decision
     command: Command
 
 
-def _score(monitor: Any, frame: Any) -> Any:
-    """``monitor.step(frame)``; an exception is a faulted verdict, never a crash."""
+class OnReading:
+    """A guard monitor that reads the step's vehicle reading, not the camera frame.
+
+    ``OnReading(monitor)`` gives ``monitor.step(reading)`` (e.g. a
+    :class:`~deepguard.monitors.signals.SignalMonitor` of a vehicle stage);
+    ``OnReading(field="drift")`` gives the reading's ``drift`` (an item of a mapping, else an
+    attribute) as the signal's value. A reading without it raises, which the guard records as
+    that signal's fault.
+
+    >>> OnReading(field="drift").step({"drift": 0.4})
+    0.4
+    """
+
+    def __init__(self, monitor: Any = None, *, field: str | None = None) -> None:
+        if (monitor is None) == (field is None):
+            raise EnforcerError("OnReading takes a monitor or a field, not both or neither")
+        self.monitor, self.field = monitor, field
+
+    @property
+    def bands(self) -> Any:
+        """The wrapped monitor's bands (``None`` for a field)."""
+        return getattr(self.monitor, "bands", None)
+
+    def reset(self) -> None:
+        """Reset the wrapped monitor."""
+        if self.monitor is not None:
+            self.monitor.reset()
+
+    def step(self, reading: Any) -> Any:
+        """The signal's verdict (or value) on ``reading``."""
+        if self.monitor is not None:
+            return self.monitor.step(reading)
+        if reading is None:
+            raise EnforcerError("no vehicle reading this step")
+        if isinstance(reading, Mapping):
+            if self.field not in reading:
+                raise EnforcerError(f"the reading has no {self.field!r}")
+            return reading[self.field]
+        return operator.attrgetter(str(self.field))(reading)
+
+
+def _score(monitor: Any, value: Any) -> Any:
+    """``monitor.step(value)``; an exception is a faulted verdict, never a crash."""
     try:
-        return monitor.step(frame)
+        return monitor.step(value)
     except Exception as exc:  # noqa: BLE001 - a failing monitor must not stop the car
         return Verdict.faulted(f"monitor raised {type(exc).__name__}: {exc}")
 
 
+def enforcer_signal_names(enforcer: Any) -> tuple[str, ...]:
+    """The signals ``enforcer``'s automaton reads; ``()`` for a spec of language v1, whose
+    enforcer takes one verdict, not a mapping. The one v1/v2 difference of the adapters: once
+    every spec has signals (v1 read as one signal ``novelty``), this is ``automaton.signals``.
+
+    >>> enforcer_signal_names(object())
+    ()
+    """
+    return tuple(getattr(getattr(enforcer, "automaton", None), "signals", ()) or ())
+
+
 class Guard:
-    """Monitors + enforcer for any loop: ``step(frame, command, speed, human, signals)`` → O′.
+    """Monitors + enforcer for any loop: ``step(frame, command, speed, human, reading)`` → O′.
 
     ``monitor`` is one monitor (any object with ``step(frame)`` returning a verdict, a score or,
     for a v2 spec, a mapping signal → verdict; and ``reset()``) or, for a v2 enforcer, a
-    mapping ``{signal name: monitor}``: each monitor gives its signal's verdict and the enforcer
-    gets the mapping. A monitor that raises is a fault *of its signal* (the spec's fail-safe),
-    never a crash. A mapping naming a signal the spec does not have, or given to a v1 enforcer,
-    raises :class:`~deepguard.specs.EnforcerError` here, at construction.
-
-    ``signals`` (per step) holds the values of signals not computed from the frame (vehicle
-    state, the ADS's uncertainty): they are merged with the monitors' verdicts. A signal given by
-    both a monitor and ``signals`` is a fault of that signal (both values are refused: the step
-    cannot know which is right, and it never raises); a signal given by neither is a fault of
-    that signal (``missing``); an unknown name in ``signals`` faults every signal (the
-    enforcer's rule). ``signals`` that is not a mapping (e.g. a faulted
-    :class:`~deepguard.specs.Verdict`: the source of the extra signals failed) faults every
-    signal. A v1 enforcer has no other signal, so any non-empty ``signals`` is a fault.
+    mapping ``{signal name: monitor}`` in which a monitor wrapped in :class:`OnReading` reads
+    the step's vehicle ``reading`` and every other one the ``frame``. Every signal comes from
+    its one monitor, so no signal can be given twice. A monitor that raises is a fault *of its
+    signal* (the spec's fail-safe), never a crash; a signal no monitor gives is a fault of that
+    signal (``missing``); a ``reading`` that is a faulted :class:`~deepguard.specs.Verdict`
+    (its source failed) faults every signal read from it. A mapping naming a signal the spec
+    does not have, or given to a v1 enforcer, raises :class:`~deepguard.specs.EnforcerError`
+    here, at construction.
 
     ``human`` is the driver event: ``"takeover"`` when the human takes over after a hand-over
     request, ``"reengage"`` to give control back to the ADS, else ``"none"``.
@@ -91,57 +142,68 @@ class Guard:
 
     def __init__(self, monitor: Any, enforcer: Enforcer) -> None:
         self.monitor, self.enforcer = monitor, enforcer
-        automaton = getattr(enforcer, "automaton", None)
-        self.signal_names: tuple[str, ...] = tuple(getattr(automaton, "signals", ()) or ())
-        self._monitors: tuple[tuple[str, Any], ...] | None = None
+        self.signal_names = enforcer_signal_names(enforcer)
+        self._frame: tuple[tuple[str, Any], ...] | None = None
+        self._reading: tuple[tuple[str, Any], ...] = ()
         self._pool: ThreadPoolExecutor | None = None
         if isinstance(monitor, Mapping):
-            if not self.signal_names:
-                raise EnforcerError(
-                    "a mapping of monitors needs a v2 (multi-signal) enforcer; "
-                    "a v1 guard takes one monitor"
-                )
-            unknown = [name for name in monitor if name not in self.signal_names]
-            if unknown:
-                raise EnforcerError(
-                    f"monitors for unknown signal(s) {unknown}; "
-                    f"the spec's signals: {', '.join(self.signal_names)}"
-                )
-            self._monitors = tuple(monitor.items())
+            self._check_names(monitor)
+            self._frame = tuple((n, m) for n, m in monitor.items() if not _on_reading(m))
+            self._reading = tuple((n, m) for n, m in monitor.items() if _on_reading(m))
+
+    def _check_names(self, monitors: Mapping[str, Any]) -> None:
+        if not self.signal_names:
+            raise EnforcerError(
+                "a mapping of monitors needs a v2 (multi-signal) enforcer; "
+                "a v1 guard takes one monitor"
+            )
+        unknown = [name for name in monitors if name not in self.signal_names]
+        if unknown:
+            raise EnforcerError(
+                f"monitors for unknown signal(s) {unknown}; "
+                f"the spec's signals: {', '.join(self.signal_names)}"
+            )
+
+    @property
+    def monitors(self) -> dict[str, Any]:
+        """Every monitor by signal name (``{}`` for a guard of one monitor)."""
+        return dict((*(self._frame or ()), *self._reading))
+
+    @property
+    def reading_signals(self) -> tuple[str, ...]:
+        """The signals whose monitors read the vehicle reading (:class:`OnReading`)."""
+        return tuple(name for name, _ in self._reading)
 
     def reset(self) -> None:
         """Start a new run (every monitor and the enforcer)."""
-        if self._monitors is None:
+        if self._frame is None:
             self.monitor.reset()
-        else:
-            for _, monitor in self._monitors:
-                monitor.reset()
+        for _, monitor in (*(self._frame or ()), *self._reading):
+            monitor.reset()
         self.enforcer.reset()
 
     def step(
-        self,
-        frame: Any,
-        command: Any,
-        speed: float,
-        human: str = "none",
-        signals: Mapping[str, Any] | Verdict | None = None,
-    ) -> GuardStep:
-        """Score ``frame``, merge ``signals``, edit ``command`` (steer, throttle, brake)."""
-        return self.decide(self.score(frame), command, speed, human=human, signals=signals)
+        self, frame: Any, command: Any, speed: float, human: str = "none", reading: Any = None
+    ) -> GuardOutput:
+        """Score ``frame`` and ``reading`` with the monitors, edit ``command`` (steer, throttle,
+        brake)."""
+        return self.decide(self.score(frame), command, speed, human=human, reading=reading)
 
     def score(self, frame: Any) -> Any:
-        """The monitors' verdict(s) on ``frame`` (never raises: a raising monitor is a fault)."""
-        if self._monitors is None:
+        """The frame monitors' verdict(s) on ``frame`` (never raises: a raising monitor is a
+        fault)."""
+        if self._frame is None:
             return _score(self.monitor, frame)
-        return {name: _score(monitor, frame) for name, monitor in self._monitors}
+        return {name: _score(monitor, frame) for name, monitor in self._frame}
 
     def score_async(self, frame: Any) -> Future[Any]:
         """:meth:`score` on a worker thread of its own, so that the ADS can compute O meanwhile.
 
         Torch and numpy release the GIL, so on two cores the monitor's forward pass and the
-        ADS's run side by side; pass ``future.result()`` to :meth:`decide`. The monitors are
-        stepped in the order of the calls, one frame at a time, so the verdicts are the same as
-        :meth:`step`'s. Call at most one ``score_async`` per :meth:`decide`.
+        ADS's run side by side; pass ``future.result()`` to :meth:`decide` with the reading.
+        The monitors are stepped in the order of the calls, one frame at a time, so the
+        verdicts are the same as :meth:`step`'s. Call at most one ``score_async`` per
+        :meth:`decide`.
 
         >>> from deepguard.enforcer import Enforcer, compile_spec
         >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
@@ -165,16 +227,20 @@ class Guard:
         command: Any,
         speed: float,
         human: str = "none",
-        signals: Mapping[str, Any] | Verdict | None = None,
-    ) -> GuardStep:
-        """The enforcer's half of :meth:`step`: merge ``signals`` into ``verdict``, edit O."""
-        if signals is not None:
-            if self._monitors is None:
-                verdict = self._merge_single(verdict, signals)
-            else:
-                verdict = self._merge(verdict, signals)
+        reading: Any = None,
+    ) -> GuardOutput:
+        """The rest of :meth:`step` given the frame monitors' ``verdict``: the monitors of
+        :class:`OnReading` score ``reading``, the enforcer edits O."""
+        if self._reading and isinstance(verdict, Mapping):  # else: every signal faults
+            verdict = {**verdict, **self.score_reading(reading)}
         decision = self.enforcer.step(verdict, command, speed, human=human)
-        return GuardStep(verdict, decision, decision.command)
+        return GuardOutput(verdict, decision, decision.command)
+
+    def score_reading(self, reading: Any) -> dict[str, Any]:
+        """The verdicts of the monitors that read the vehicle reading (never raises)."""
+        if isinstance(reading, Verdict) and reading.fault:
+            return {name: Verdict.faulted(str(reading.reason)) for name, _ in self._reading}
+        return {name: _score(monitor, reading) for name, monitor in self._reading}
 
     def close(self) -> None:
         """Stop the scoring thread of :meth:`score_async` (a new one starts when needed)."""
@@ -182,38 +248,6 @@ class Guard:
             self._pool.shutdown(wait=True)
             self._pool = None
 
-    def _every_signal_faulted(self, reason: str) -> Any:
-        if not self.signal_names:
-            return Verdict.faulted(reason)
-        return {name: Verdict.faulted(reason) for name in self.signal_names}
 
-    def _merge(self, verdicts: dict[str, Any], signals: Any) -> Any:
-        """The monitors' verdicts with ``signals`` added; a name given twice is its fault."""
-        if not isinstance(signals, Mapping):
-            reason = getattr(signals, "reason", "") if getattr(signals, "fault", False) else ""
-            return self._every_signal_faulted(
-                str(reason) or f"signals must be a mapping, got {type(signals).__name__}"
-            )
-        merged = dict(verdicts)
-        for name, value in signals.items():
-            if name in verdicts:
-                value = Verdict.faulted(f"{name} given by both its monitor and signals")
-            merged[name] = value
-        return merged
-
-    def _merge_single(self, verdict: Any, signals: Any) -> Any:
-        """One monitor's output with ``signals``: a mapping output (or a one-signal v2 spec's
-        verdict) is merged; a v1 spec takes no extra signal, so a non-empty one is a fault."""
-        if isinstance(signals, Mapping) and not signals:
-            return verdict
-        if isinstance(verdict, Mapping):
-            return self._merge(dict(verdict), signals)
-        if len(self.signal_names) == 1:
-            return self._merge({self.signal_names[0]: verdict}, signals)
-        if not self.signal_names:
-            return Verdict.faulted(f"a v1 spec takes no extra signals, got {_names(signals)}")
-        return verdict  # one verdict for a multi-signal spec: the enforcer faults every signal
-
-
-def _names(signals: Any) -> str:
-    return str(list(signals)) if isinstance(signals, Mapping) else type(signals).__name__
+def _on_reading(monitor: Any) -> bool:
+    return isinstance(monitor, OnReading)

@@ -1,4 +1,5 @@
-"""``deepguard log summarize`` and ``deepguard bench``: the enforcer's command line.
+"""``deepguard log summarize`` and ``deepguard bench``: the enforcer's command line (``bench``
+runs the benchmark program ``benchmarks/bench_guard.py`` of the source checkout).
 
 ``register(subparsers)`` adds both commands to an argparse sub-parser set; the facade CLI
 loads it as ``deepguard.enforcer.cli``. Nothing heavy is imported until a command runs.
@@ -18,9 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
-__all__ = ["cmd_bench", "cmd_log_summarize", "main", "register", "render_bench"]
+__all__ = ["bench_program", "cmd_bench", "cmd_log_summarize", "main", "register"]
 
 
 def cmd_log_summarize(args: argparse.Namespace) -> int:
@@ -41,81 +43,41 @@ def cmd_log_summarize(args: argparse.Namespace) -> int:
     return 1 if summary["gaps"] or summary["backwards"] or damaged else 0
 
 
-def _fmt(row: dict[str, Any], *keys: str) -> str:
-    if "skipped" in row or "error" in row:
-        return row.get("skipped") or f"ERROR {row['error']}"
-    return ", ".join(f"{k} {row[k]}" for k in keys if k in row)
+#: The benchmark program ``deepguard bench`` runs (it uses every package, so it is no module of
+#: one: it lives in the source checkout's ``benchmarks/`` folder).
+BENCH_PROGRAM = Path("benchmarks") / "bench_guard.py"
 
 
-def render_bench(results: dict[str, Any]) -> str:
-    """The results as a side-by-side text report.
+def bench_program(start: Path | None = None) -> Path:
+    """The benchmark program of ``deepguard bench``: ``benchmarks/bench_guard.py`` of the
+    working directory, else of the source checkout this package runs from;
+    :class:`~deepguard.specs.EnforcerError` when neither has it (an installed wheel holds no
+    benchmarks).
 
-    >>> r = {"meta": {"machine": "x", "cpus": 2, "python": "3", "wall_s": 1.0},
-    ...      "enforcer": {"skipped": "s"}, "monitors": {"skipped": "s"}, "loop": {"skipped": "s"},
-    ...      "rss": {"skipped": "s"}, "checks": {}}
-    >>> render_bench(r).splitlines()[0]
-    'deepguard bench on x, 2 CPUs, Python 3 (1.0 s)'
+    >>> bench_program().name
+    'bench_guard.py'
     """
-    m = results["meta"]
-    out = [
-        f"deepguard bench on {m['machine']}, {m['cpus']} CPUs, Python {m['python']} "
-        f"({m.get('wall_s')} s)"
-    ]
-    enf = results["enforcer"]
-    if "enforcer" in enf:
-        stats = ("median_us", "p99_us", "mean_us", "audited")
-        out.append(
-            f"per-step latency (µs; clock overhead {enf['clock_overhead_ns']:.0f} ns subtracted):"
-        )
-        out.append(f"  Enforcer.step, in-memory audit   {_fmt(enf['enforcer'], *stats)}")
-        out.append(f"  Enforcer.step, durable JSONL     {_fmt(enf['enforcer_jsonl'], *stats)}")
-        out.append(f"  rtamt {enf['rtamt'].get('formula', '')}  {_fmt(enf['rtamt'], *stats)}")
-        if "speedup_vs_rtamt" in enf:
-            out.append(f"  speed-up vs rtamt: {enf['speedup_vs_rtamt']}x")
-    else:
-        out.append(f"enforcer: {_fmt(enf)}")
-    mons = results["monitors"]
-    out.append("Monitor.step (ms) and batched score_batch (frames/s):")
-    if "skipped" in mons or "error" in mons:
-        out.append(f"  {_fmt(mons)}")
-    else:
-        for name, row in mons.items():
-            out.append(f"  {name:<10} {_fmt(row, 'p50_ms', 'p99_ms', 'batch_frames_per_s')}")
-    loop = results["loop"]
-    keys = ("unguarded_steps_per_s", "guarded_steps_per_s", "ratio", "ratio_median_of_pairs")
-    out.append("loop (best of runs): " + _fmt(loop, *keys))
-    rss = results["rss"]
-    if "enforcer_only" in rss:
-        out.append(
-            "peak RSS: enforcer only " + _fmt(rss["enforcer_only"], "peak_rss_mb", "heavy_modules")
-        )
-        out.append("peak RSS: monitor + enforcer " + _fmt(rss["monitor_enforcer"], "peak_rss_mb"))
-    else:
-        out.append(f"peak RSS: {_fmt(rss)}")
-    for key, check in results["checks"].items():
-        verdict = {True: "met", False: "MISSED", None: "not measured"}[check["met"]]
-        out.append(f"target {key}: {check['value']} (target {check['target']}) {verdict}")
-    return "\n".join(out)
+    roots = (start or Path.cwd(), Path(__file__).resolve().parents[1])
+    for root in roots:
+        if (root / BENCH_PROGRAM).is_file():
+            return root / BENCH_PROGRAM
+    from deepguard.specs import EnforcerError
+
+    raise EnforcerError(
+        f"deepguard bench runs {BENCH_PROGRAM} of a source checkout; none in "
+        f"{', '.join(str(r) for r in roots)} (run it from the repository's root)"
+    )
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """Run the benchmark rows side by side and print them (and write ``--json FILE``)."""
-    from .bench import run_bench
+    """Run the benchmark program (:func:`bench_program`) with the command's options."""
+    import subprocess
 
-    detectors = tuple(args.detectors) if args.detectors else None
-    results = run_bench(
-        quick=args.quick,
-        detectors=detectors,
-        threads=args.threads,
-        loop_threads=args.loop_threads,
-        echo=lambda text: print(text, file=sys.stderr, flush=True),
-    )
-    print(render_bench(results))
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as handle:
-            json.dump(results, handle, indent=2)
-        print(f"results written to {args.json}", file=sys.stderr)
-    return 0
+    options = ["--threads", str(args.threads), "--loop-threads", str(args.loop_threads)]
+    options += ["--quick"] if args.quick else []
+    options += ["--json", args.json] if args.json else []
+    options += ["--detectors", *args.detectors] if args.detectors else []
+    return subprocess.run([sys.executable, str(bench_program()), *options], check=False).returncode
 
 
 def register(subparsers: Any) -> None:

@@ -1,7 +1,8 @@
 """The gymnasium wrapper of the guard: ``GuardedEnv(env, monitor, enforcer, speed_fn)``.
 
-``monitor`` may be one monitor or, for a v2 spec, ``{signal name: monitor}``; ``signals_fn(env)``
-gives the signals not computed from the observation (see :class:`~deepguard.enforcer.Guard`).
+``monitor`` may be one monitor or, for a v2 spec, ``{signal name: monitor}``; its monitors
+wrapped in :class:`~deepguard.enforcer.OnReading` read ``reading_fn(env)``, the vehicle reading
+of the step (see :class:`~deepguard.enforcer.Guard`).
 
 This module imports gymnasium and numpy; :mod:`deepguard.enforcer` does not, it loads this
 module on the first access to ``deepguard.enforcer.GuardedEnv``.
@@ -9,7 +10,7 @@ module on the first access to ``deepguard.enforcer.GuardedEnv``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -35,12 +36,12 @@ class GuardedEnv(gym.Wrapper):
     the vehicle keeps braking and does not disengage. Subclasses may override
     :meth:`vehicle_speed` instead.
 
-    For a v2 (multi-signal) spec, ``monitor`` may be a mapping ``{signal name: monitor}`` (each
-    scores the observation) and ``signals_fn(env)`` returns the other signals' values, e.g.
-    ``{"drift": lateral_drift(env)}``; they are merged as :meth:`Guard.step
-    <deepguard.enforcer.Guard.step>` says. A ``signals_fn`` that raises faults every signal
-    (the fail-safe), it does not stop the episode. Subclasses may override
-    :meth:`extra_signals` instead.
+    For a v2 (multi-signal) spec, ``monitor`` may be a mapping ``{signal name: monitor}``: a
+    plain monitor scores the observation, one wrapped in :class:`~deepguard.enforcer.OnReading`
+    the vehicle reading ``reading_fn(env)`` (e.g. ``{"drift": lateral_drift(env)}`` read by
+    ``OnReading(field="drift")``), as :meth:`Guard.step <deepguard.enforcer.Guard.step>`
+    says. A ``reading_fn`` that raises faults every signal read from it (the fail-safe), it
+    does not stop the episode. Subclasses may override :meth:`vehicle_reading` instead.
 
     >>> import gymnasium as gym, numpy as np
     >>> from deepguard.enforcer import Enforcer, compile_spec
@@ -65,12 +66,12 @@ class GuardedEnv(gym.Wrapper):
         enforcer: Any,
         speed_fn: Callable[[gym.Env], float],
         skip_frames: int = 0,
-        signals_fn: Callable[[gym.Env], Mapping[str, Any]] | None = None,
+        reading_fn: Callable[[gym.Env], Any] | None = None,
     ) -> None:
         super().__init__(env)
         self.guard = Guard(monitor, enforcer)
         self.speed_fn = speed_fn
-        self.signals_fn = signals_fn
+        self.reading_fn = reading_fn
         self.skip_frames = int(skip_frames)
         self._obs: Any = None
         self._event = "none"
@@ -93,15 +94,15 @@ class GuardedEnv(gym.Wrapper):
         """The speed the enforcer is given this step: ``speed_fn(env)``."""
         return float(self.speed_fn(self.env))
 
-    def extra_signals(self) -> Mapping[str, Any] | Verdict | None:
-        """The signals the enforcer is given besides the monitors': ``signals_fn(env)``; a
-        faulted verdict when it raises (every signal then faults)."""
-        if self.signals_fn is None:
+    def vehicle_reading(self) -> Any:
+        """The vehicle reading of this step: ``reading_fn(env)``; a faulted verdict when it
+        raises (every signal read from it then faults)."""
+        if self.reading_fn is None:
             return None
         try:
-            return self.signals_fn(self.env)
-        except Exception as exc:  # noqa: BLE001 - a failing signal source must not stop the car
-            return Verdict.faulted(f"signals_fn raised {type(exc).__name__}: {exc}")
+            return self.reading_fn(self.env)
+        except Exception as exc:  # noqa: BLE001 - a failing reading must not stop the car
+            return Verdict.faulted(f"reading_fn raised {type(exc).__name__}: {exc}")
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -117,9 +118,8 @@ class GuardedEnv(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Guard ``action``, step the env with O′, report under ``info["deepguard"]``."""
-        g = self.guard.step(
-            self._obs, action, self.vehicle_speed(), human=self._event, signals=self.extra_signals()
-        )
+        speed, reading = self.vehicle_speed(), self.vehicle_reading()
+        g = self.guard.step(self._obs, action, speed, human=self._event, reading=reading)
         self._event = "none"
         original = np.asarray(action)
         dtype = original.dtype if original.dtype.kind == "f" else np.float64

@@ -126,18 +126,16 @@ def _train(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- drive
 def _drive_config(args: argparse.Namespace) -> Any:
-    from deepguard.specs import load_spec, shipped_spec_path
+    from deepguard.specs import shipped_spec_path
 
     from .anomalies import AnomalyConfig, Ramp
+    from .guard_builder import camera_only
+    from .guards import load_guard
     from .loop import DriveConfig
 
-    spec = load_spec(shipped_spec_path(args.spec))  # unknown: SpecError naming the shipped ones
-    if args.guarded and getattr(spec, "spec_version", 1) == 2:
-        raise TestbedError(
-            f"drive --guarded --spec {args.spec}: a v2 guard reads several signals; drive takes "
-            "one saved monitor (a v1 spec). Evaluate it with `deepguard evaluate --campaign C "
-            f"--guard {args.spec}` or `deepguard demo`"
-        )
+    shipped_spec_path(args.spec)  # unknown: SpecError naming the shipped ones
+    if args.guarded:  # one saved monitor feeds the camera's novelty only
+        camera_only(load_guard(args.spec), f"drive --guarded --spec {args.spec}")
     ramp = _valid(
         Ramp,
         "--ramp-start/--ramp-steps/--intensity-from/--intensity",
@@ -173,15 +171,13 @@ def _monitor_folder(args: argparse.Namespace, cache: Path) -> Path:
     return folder
 
 
-def _guard(monitor_dir: Path, spec_name: str) -> tuple[Any, Any]:
-    """The saved monitor and an enforcer of the spec with the monitor's bands."""
-    from deepguard.enforcer import Enforcer, compile_spec
+def _guard(monitor_dir: Path, spec_name: str) -> Any:
+    """The guard of the spec fed by the saved monitor (:func:`~.guard_builder.guard_of_spec`)."""
     from deepguard.monitors import Monitor
-    from deepguard.specs import load_spec, shipped_spec_path
 
-    monitor = Monitor.load(monitor_dir)
-    spec = load_spec(shipped_spec_path(spec_name))
-    return monitor, Enforcer(compile_spec(spec), bands=monitor.bands)
+    from .guard_builder import guard_of_spec
+
+    return guard_of_spec(spec_name, Monitor.load(monitor_dir))
 
 
 def _drive(args: argparse.Namespace) -> int:
@@ -194,9 +190,9 @@ def _drive(args: argparse.Namespace) -> int:
     kind = "guarded" if args.guarded else "raw"
     default_log = Path(args.out) / f"{args.model}-t{args.track}-{args.anomaly}-{kind}.csv"
     log = writable_file(args.log or default_log, "--log")
-    monitor, enforcer = _guard(monitor_dir, args.spec) if monitor_dir else (None, None)
+    guard = _guard(monitor_dir, args.spec) if monitor_dir else None
     driver = ADSDriver.load(args.model, cache)
-    res = drive(cfg, driver, monitor=monitor, enforcer=enforcer, log=log, progress=True)
+    res = drive(cfg, driver, guard, log=log, progress=True)
     first = res.misbehaviours[0].step if res.misbehaviours else None
     summary = {
         "log": str(log),

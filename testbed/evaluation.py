@@ -33,7 +33,8 @@ from .artifacts import CampaignArtifacts, campaign_artifacts
 from .cells import CellStore, check_artifacts
 from .config import AnomalySetting, CampaignConfig, demo_config, load_campaign, quick_demo_config
 from .executors import Executor, SerialExecutor, WorkerContext, drive_cells
-from .guards import GuardPlan, guard_parts, load_guards
+from .guard_builder import GuardMonitors, build_guard
+from .guards import GuardPlan, load_guards
 from .report import GuardedTrace, write_report
 from .results import (
     Approach,
@@ -163,7 +164,7 @@ def run_campaign(
     check_artifacts(out, prints)
     guarding = {name: arts.monitors[name] for name in cfg.guarded_by}
     runner = CellRunner(cfg, store, arts.drivers, guarding, guards, arts.signals)
-    context = WorkerContext(cfg, store.root, cache_path, prints)
+    context = WorkerContext(cfg, store.root, cache_path, prints, guards)
     cells = campaign_cells(cfg, tuple(guards))
     drive_cells(executor or SerialExecutor(), cells, runner, context, progress)
     for ads in cfg.ads:
@@ -293,8 +294,8 @@ def _replay(
     survival rows (alarm: the stop level). Returns the levels by cell key."""
     ads, runs = unguarded.ads, unguarded.runs
     calibrated = arts.signals[ads].get(plan.name, {})
-    parts = guard_parts(plan, arts.monitors[detector], calibrated, campaign.cfg.spec)
-    levels = replay_runs(plan, parts.enforcer, runs, unguarded.logs, scores)
+    guard = build_guard(plan, GuardMonitors(arts.monitors[detector], calibrated))
+    levels = replay_runs(plan, guard.enforcer, runs, unguarded.logs, scores)
     campaign.survival += survival_rows(
         f"guard:{plan.name}",
         ads,

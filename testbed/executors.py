@@ -11,13 +11,14 @@ done yet:
 * :class:`RayExecutor` — tasks of a Ray cluster (``--executor ray [--address ADDR]``; the
   ``ray`` extra, imported only here and only then).
 
-A worker loads the artifacts from the cache (never trains: a missing one is an error), checks
-their fingerprints against the driver's, drives with one torch thread, and keeps its artifacts
-for its next cells. A worker killed mid-cell leaves the cell without its ``done.json``: the
-cell is driven again by another worker, up to ``max_retries`` times. Since every cell resets the
-ADS, the monitor and the enforcer, and seeds its track and anomaly by its own inputs, a cell's
-result does not depend on the executor, the worker or the order: the results are those of the
-serial run.
+A worker receives the guards built by the driver (each :class:`~.guards.GuardPlan`: spec and
+compiled automaton, pickled; no worker reads or compiles a spec), loads the other artifacts from
+the cache (never trains: a missing one is an error), checks their fingerprints against the
+driver's, drives with one torch thread, and keeps its artifacts for its next cells. A worker killed
+mid-cell leaves the cell without its ``done.json``: the cell is driven again by another worker, up
+to ``max_retries`` times. Since every cell resets the ADS, the monitor and the enforcer, and seeds
+its track and anomaly by its own inputs, a cell's result does not depend on the executor, the
+worker or the order: the results are those of the serial run.
 
 >>> make_executor("local", workers=1)
 SerialExecutor()
@@ -42,6 +43,8 @@ from .runs import CellRunner, DriveCell
 if TYPE_CHECKING:
     from concurrent.futures import Future
 
+    from .guards import GuardPlan
+
 #: The executors of ``deepguard evaluate --executor``.
 EXECUTORS = ("local", "ray")
 
@@ -57,12 +60,14 @@ Advance = Callable[[DriveCell], None]
 @dataclass(frozen=True)
 class WorkerContext:
     """What a worker needs to drive cells: the campaign, its cells folder, the artifact cache,
-    and the fingerprints of the artifacts the driver built (a worker refuses other ones)."""
+    the fingerprints of the artifacts the driver built (a worker refuses other ones) and the
+    guards the driver built, by name (:func:`~.guards.load_guards`; handed over as they are)."""
 
     cfg: CampaignConfig
     cells: Path
     cache: Path
     fingerprints: dict[str, str] = field(default_factory=dict)
+    guards: dict[str, GuardPlan] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -128,9 +133,13 @@ def worker_runner(context: WorkerContext) -> CellRunner:
     if _RUNNER is not None and _RUNNER[0] == context:
         return _RUNNER[1]
     from .artifacts import ads_signals, load_ads, load_monitor
-    from .guards import load_guards
 
     cfg, cache = context.cfg, context.cache
+    guards = dict(context.guards)
+    if not guards:
+        raise TestbedError(
+            f"worker {os.getpid()}: the driver handed over no built guards (WorkerContext.guards)"
+        )
     drivers = {ads: load_ads(ads, cfg, cache) for ads in cfg.ads}
     monitors = {name: load_monitor(name, cfg, cache) for name in cfg.guarded_by}
     for ads, driver in drivers.items():
@@ -141,7 +150,6 @@ def worker_runner(context: WorkerContext) -> CellRunner:
                 f"worker {os.getpid()}: the cache {cache} holds other {', '.join(changed)} than "
                 "the driver built: the workers must see the driver's --cache"
             )
-    guards = load_guards(cfg.guard_refs)
     signals = {ads: ads_signals(guards, ads, driver, cfg, cache) for ads, driver in drivers.items()}
     runner = CellRunner(cfg, CellStore(context.cells), drivers, monitors, guards, signals)
     _RUNNER = (context, runner)

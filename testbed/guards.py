@@ -19,16 +19,17 @@ is scored on (the campaign's leave-one-anomaly-out rule holds by construction).
 
 >>> plan = load_guard("deepguard-calibrated")
 >>> plan.name, plan.version, plan.frame_signals, plan.vehicle_signals
-('deepguard-calibrated', 1, (), ())
+('deepguard-calibrated', 1, ('novelty',), ())
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -64,9 +65,12 @@ STOPPING_ACTIONS = frozenset({"emergency_brake", "safe_disengagement"})
 UNCERTAINTY_PASSES = 8
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class GuardPlan:
-    """One guard of a campaign: its spec, compiled automaton and the testbed signals it reads."""
+    """One guard of a campaign: its spec, compiled automaton and the testbed signals it reads.
+    Built once (:func:`load_guard`) and handed as it is (pickled) to the campaign's workers;
+    two plans are equal when their names, spec contents and automata are
+    (:attr:`fingerprint`)."""
 
     name: str
     source: str
@@ -95,7 +99,7 @@ class GuardPlan:
         own = [lv.recover_after for lv in self.spec.levels if lv.recover_after is not None]
         return int(max([timing, *own]))
 
-    @property
+    @functools.cached_property
     def fingerprint(self) -> str:
         """sha256 (16 hex digits) of the spec's content and of the automaton: what a guarded
         cell was driven with (editing a FAR cut changes the first, not the second)."""
@@ -103,6 +107,14 @@ class GuardPlan:
 
         body = self.spec.model_dump_json() + self.automaton.sha256()
         return hashlib.sha256(body.encode()).hexdigest()[:16]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, GuardPlan):
+            return NotImplemented
+        return (self.name, self.fingerprint) == (other.name, other.fingerprint)
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.fingerprint))
 
     @property
     def stop_level(self) -> int:
@@ -141,6 +153,31 @@ def guard_source(ref: str) -> Path:
     return path
 
 
+class SignalLayout(NamedTuple):
+    """What a guard spec reads: each signal's band source by name (a v2 ``Signal``; a v1
+    spec's ``Bands``), and whether its enforcer takes mappings signal → verdict / bands."""
+
+    signals: dict[str, Any]
+    by_name: bool
+
+
+def signal_layout(spec: Any) -> SignalLayout:
+    """The signals of a guard spec. The one v1/v2 difference of the testbed's guard code: a
+    spec of language v1 reads one signal, ``novelty``, banded by its ``bands``, and its
+    enforcer takes that signal's verdict and bands as they are (not by name). Once every spec
+    has ``signals`` (v1 read into the v2 model), this is ``SignalLayout(spec.signals, True)``.
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> v1 = signal_layout(load_spec(shipped_spec_path("deepguard")))
+    >>> list(v1.signals), v1.by_name
+    (['novelty'], False)
+    """
+    signals = getattr(spec, "signals", None)
+    if signals:
+        return SignalLayout(dict(signals), True)
+    return SignalLayout({"novelty": spec.bands}, False)
+
+
 def load_guard(ref: str) -> GuardPlan:
     """Load, compile and check the signals of one campaign guard (:class:`TestbedError` for a
     signal the testbed cannot provide; a :class:`~deepguard.specs.SpecError` for a bad spec)."""
@@ -150,7 +187,7 @@ def load_guard(ref: str) -> GuardPlan:
     path = guard_source(ref)
     spec = load_spec(path)
     version = int(getattr(spec, "spec_version", 1))
-    signals = tuple(getattr(spec, "signals", {}) or ()) if version == 2 else ()
+    signals = tuple(signal_layout(spec).signals)
     unknown = [s for s in signals if s not in TESTBED_SIGNALS]
     if unknown:
         known = ", ".join(f"{k} ({v})" for k, v in TESTBED_SIGNALS.items())
@@ -297,59 +334,6 @@ def calibrate_signal_monitor(
         raise CalibrationError(f"{name}: no nominal step could be scored ({reason})")
     monitor.fit_bands(scores[np.isfinite(scores)], signal=signal)
     return monitor
-
-
-def novelty_monitor(monitor: Any, signal: Any) -> Any:
-    """The detector's monitor re-banded for a v2 ``novelty`` signal: the same detector, a copy
-    of its fitted filter and calibration, ``signal``'s cut points (FAR ones resolved with the
-    monitor's calibration)."""
-    from deepguard.monitors import Monitor
-
-    bands = signal.resolve(monitor.calibration.threshold if monitor.calibration else None)
-    return Monitor(
-        monitor.detector, bands, copy.deepcopy(monitor.filter), calibration=monitor.calibration
-    )
-
-
-@dataclass
-class GuardParts:
-    """What :func:`~deepguard.testbed.loop.drive` takes to run one guard: the frame monitor (a
-    mapping for v2), the enforcer and the vehicle signals."""
-
-    monitor: Any
-    enforcer: Any
-    vehicle_signals: dict[str, Any]
-
-
-def guard_parts(
-    plan: GuardPlan, monitor: Any, calibrated: Mapping[str, Any], paper_spec: str
-) -> GuardParts:
-    """The monitors and a fresh enforcer of ``plan`` for one run. ``monitor``: the detector's
-    DeepGuard monitor (banded by the campaign's paper spec ``paper_spec``); ``calibrated``: the
-    ADS's calibrated signal monitors of this guard, by signal name (:func:`calibrated_signals`)."""
-    from deepguard.enforcer import Enforcer
-    from deepguard.monitors import Monitor
-
-    if plan.version == 1:
-        mon = monitor
-        if Path(plan.source) != guard_source(paper_spec):  # same detector, filter, calibration
-            mon = Monitor(
-                monitor.detector,
-                plan.spec,
-                copy.deepcopy(monitor.filter),
-                calibration=monitor.calibration,
-            )
-        return GuardParts(mon, Enforcer(plan.automaton, bands=mon.bands), {})
-    frame: dict[str, Any] = {}
-    for name in plan.frame_signals:
-        frame[name] = (
-            novelty_monitor(monitor, plan.spec.signals[name])
-            if name == "novelty"
-            else calibrated[name]
-        )
-    vehicle = {name: calibrated[name] for name in plan.vehicle_signals}
-    bands = {name: m.bands for name, m in {**frame, **vehicle}.items()}
-    return GuardParts(frame, Enforcer(plan.automaton, bands=bands), vehicle)
 
 
 def calibrated_signals(

@@ -11,6 +11,7 @@ checks, automatic restarts, an optional guard (monitor + enforcer, stepped throu
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from collections.abc import Mapping
@@ -21,7 +22,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from deepguard.enforcer import Guard, GuardStep
+from deepguard.enforcer import Guard, GuardOutput
 from deepguard.monitors.vehicle import reading_from_state
 from deepguard.specs import load_spec, shipped_spec_path
 
@@ -29,7 +30,7 @@ from .anomalies import AnomalyConfig, AnomalyInjector
 from .errors import TestbedError
 from .expert import Expert, ExpertConfig
 from .handover import HandoverProtocol, HumanEvent
-from .recording import RunRecorder
+from .recording import RunRecorder, signal_cells
 from .requirements import RequirementChecks, checks_from_spec
 from .sim import FPS, ROAD_HALF_WIDTH, ZOOM_FRAMES, CarRacingSim, VehicleState
 
@@ -111,7 +112,7 @@ class _StepTrace(NamedTuple):
     intensity: float
     command: Any
     driver: str
-    guarded: GuardStep | None
+    guarded: GuardOutput | None
     applied: Any
     after: VehicleState
     violated: tuple[str, ...]
@@ -121,7 +122,8 @@ class _StepTrace(NamedTuple):
 
 def _verdict_numbers(verdict: Any) -> tuple[float, float]:
     """(loss, score) of a verdict for the log; NaN for what it lacks. A multi-signal guard's
-    verdicts (a mapping signal -> verdict) log their first signal's (the frame monitor's)."""
+    verdicts (a mapping signal -> verdict) log their first signal's (the frame monitor's) in
+    these columns, and every signal's in their own (:func:`~.recording.signal_cells`)."""
     nan = float("nan")
     if isinstance(verdict, Mapping):
         verdict = next(iter(verdict.values()), None)
@@ -179,7 +181,6 @@ class _Run:
     rec: RunRecorder | None
     res: RunResult
     protocol: HandoverProtocol
-    vehicle_signals: Mapping[str, Any] = field(default_factory=dict)
     violated_before: set[str] = field(default_factory=set)
     event: HumanEvent = "none"
 
@@ -197,8 +198,8 @@ class _Run:
             command, who = self.driver.act(obs, speed), self.driver.name
         guarded = None
         if self.guard is not None and pending is not None:
-            signals = self._vehicle_verdicts(state, command)
-            guarded = self._guarded(self.guard, pending.result(), command, speed, step, signals)
+            reading = self._reading(self.guard, state, command)
+            guarded = self._guarded(self.guard, pending.result(), command, speed, step, reading)
         applied = command if guarded is None else np.asarray(guarded.command, dtype=np.float64)
         frame = self.sim.step(applied)
         after = self.sim.state()
@@ -207,21 +208,23 @@ class _Run:
             obs, intensity, command, who, guarded, applied, after, names, new, restart
         )
         if self.rec is not None:
-            self.rec.write(frame=obs, **_log_row(self.sim, trace))
+            cells = signal_cells(self.rec.signals, guarded) if self.rec.signals else {}
+            self.rec.write(frame=obs, **_log_row(self.sim, trace), **cells)
         if restart:
             frame = self.sim.restart(back=self.config.restart_back)
             self.violated_before = set()
             self.driver.reset()
         return frame
 
-    def _vehicle_verdicts(self, state: VehicleState, command: Any) -> dict[str, Any] | None:
-        """The vehicle-state signals' verdicts on the state the frame was taken in and the
-        command just issued (``None`` without vehicle signals). ``SignalMonitor.step`` never
-        raises: an unusable reading is a fault of its signal."""
-        if not self.vehicle_signals:
+    @staticmethod
+    def _reading(guard: Guard, state: VehicleState, command: Any) -> Any:
+        """The vehicle reading the guard's vehicle signals read: the state the frame was
+        taken in (localization and odometry, as a real car has them) with the command just
+        issued; ``None`` for a guard without vehicle signals. An unusable reading is a fault of
+        the signals that read it, never an exception."""
+        if not guard.reading_signals:
             return None
-        reading = reading_from_state(state, float(command[0]), 1.0 / FPS, ROAD_HALF_WIDTH)
-        return {name: mon.step(reading) for name, mon in self.vehicle_signals.items()}
+        return reading_from_state(state, float(command[0]), 1.0 / FPS, ROAD_HALF_WIDTH)
 
     def _guarded(
         self,
@@ -230,11 +233,11 @@ class _Run:
         command: Any,
         speed: float,
         step: int,
-        signals: dict[str, Any] | None = None,
-    ) -> GuardStep:
-        """Decide on the frame's ``verdict`` (and the vehicle signals') and the ADS's or the
-        human's command; tally; answer hand-overs."""
-        g = guard.decide(verdict, tuple(command), speed, human=self.event, signals=signals)
+        reading: Any = None,
+    ) -> GuardOutput:
+        """Decide on the frame's ``verdict`` and the vehicle ``reading`` (the guard's monitors
+        score it) and the ADS's or the human's command; tally; answer hand-overs."""
+        g = guard.decide(verdict, tuple(command), speed, human=self.event, reading=reading)
         d, res = g.decision, self.res
         res.interventions += int(d.intervened)
         res.max_level = max(res.max_level, d.level)
@@ -286,11 +289,13 @@ def nominal_band(band: str, automaton: Any) -> bool:
 
 
 def _recorder(
-    config: DriveConfig, driver: str, monitor: Any, log: str | os.PathLike[str] | None
+    config: DriveConfig, driver: str, guard: Guard | None, log: str | os.PathLike[str] | None
 ) -> RunRecorder | None:
-    """The run's CSV log (``None`` without ``log``), its constant columns filled in."""
+    """The run's CSV log (``None`` without ``log``), its constant columns filled in; a guarded
+    run of a multi-signal guard has every signal's score and band columns too."""
     if log is None:
         return None
+    monitor = None if guard is None or isinstance(guard.monitor, Mapping) else guard.monitor
     threshold = config.threshold
     if threshold is None and monitor is not None and getattr(monitor, "bands", None) is not None:
         threshold = float(monitor.bands.cuts[0])  # θ of B1
@@ -298,6 +303,7 @@ def _recorder(
     return RunRecorder(
         log,
         save_frames=config.save_frames,
+        signals=guard.signal_names if guard is not None and config.guarded else (),
         model=driver,
         detector=detector,
         threshold="" if threshold is None else threshold,
@@ -306,19 +312,28 @@ def _recorder(
     )
 
 
+@functools.cache
+def requirement_checks(spec: str) -> RequirementChecks:
+    """The requirement checks of shipped spec ``spec`` (the paper spec that judges every run),
+    read and compiled once per process.
+
+    >>> requirement_checks("deepguard").names
+    ('SR1', 'SR2')
+    """
+    return checks_from_spec(load_spec(shipped_spec_path(spec)))
+
+
 def _start(
     config: DriveConfig,
     driver: Driver,
-    monitor: Any,
-    enforcer: Any,
+    guard: Guard | None,
     log: str | os.PathLike[str] | None,
     human: Any,
-    vehicle_signals: Mapping[str, Any] | None = None,
 ) -> tuple[_Run, np.ndarray]:
     """Everything a run needs, reset, and the first frame after the zoom-in."""
-    checks = checks_from_spec(load_spec(shipped_spec_path(config.spec)))
-    if config.guarded and (monitor is None or enforcer is None):
-        raise TestbedError("a guarded run needs a monitor and an enforcer")
+    checks = requirement_checks(config.spec)
+    if config.guarded and guard is None:
+        raise TestbedError("a guarded run needs a guard (monitors and an enforcer)")
     human = human or Expert(ExpertConfig())
     inject = AnomalyInjector(config.anomaly)
     sim = CarRacingSim(seed=config.track)
@@ -326,24 +341,19 @@ def _start(
     for _ in range(ZOOM_FRAMES):
         frame = sim.step(np.array([0.0, 0.0, 0.0]))
     driver.reset()
-    frame_monitors = monitor.values() if isinstance(monitor, Mapping) else (monitor,)
-    vehicle_signals = dict(vehicle_signals or {})
-    # a guard's parts; reset even when the run is unguarded
-    for part in (*frame_monitors, *vehicle_signals.values(), enforcer):
-        if part is not None:
-            part.reset()
+    if guard is not None:  # reset even when the run is unguarded
+        guard.reset()
     run = _Run(
         config=config,
         driver=driver,
         human=human,
-        guard=Guard(monitor, enforcer) if config.guarded else None,
+        guard=guard if config.guarded else None,
         checks=checks,
         inject=inject,
         sim=sim,
-        rec=_recorder(config, driver.name, monitor, log),
+        rec=_recorder(config, driver.name, guard, log),
         res=RunResult(steps=config.steps, log=Path(log) if log is not None else None),
         protocol=HandoverProtocol(config.human_delay, config.reengage_after),
-        vehicle_signals=vehicle_signals,
     )
     return run, frame
 
@@ -351,33 +361,32 @@ def _start(
 def drive(
     config: DriveConfig,
     driver: Driver,
-    monitor: Any = None,
-    enforcer: Any = None,
+    guard: Guard | None = None,
     log: str | os.PathLike[str] | None = None,
     progress: bool = False,
     human: Any = None,
-    vehicle_signals: Mapping[str, Any] | None = None,
 ) -> RunResult:
-    """Run ``driver`` for ``config.steps`` steps; guarded when ``config.guarded``.
+    """Run ``driver`` for ``config.steps`` steps; guarded by ``guard`` when ``config.guarded``.
 
     The 50 zoom-in frames are a warm-up (the car stands still, not logged). After a
     misbehaviour of a requirement in ``restart_on`` the car restarts at rest on the centreline.
-    Guarded: a :class:`~deepguard.enforcer.Guard` of ``monitor`` and ``enforcer`` scores the
-    (anomalous) frame — on a thread of its own while the driver computes O
+    Guarded: the :class:`~deepguard.enforcer.Guard` (built by
+    :func:`~deepguard.testbed.guard_builder.build_guard`, or any) scores the (anomalous)
+    frame — on a thread of its own while the driver computes O
     (:meth:`~deepguard.enforcer.Guard.score_async`) — and edits O → O′; the human (the expert by
     default) answers hand-over requests as :class:`~deepguard.testbed.handover.HandoverProtocol`
     says: takes over ``human_delay`` steps after a request, drives ``reengage_after`` steps,
     then re-engages the ADS at a nominal verdict.
 
-    A multi-signal (spec v2) guard: ``monitor`` is a mapping ``{signal: frame monitor}`` (the
-    camera's novelty, the ADS's uncertainty) and ``vehicle_signals`` a mapping ``{signal:
-    SignalMonitor}`` over :class:`~deepguard.monitors.vehicle.VehicleReading`: each step the
-    loop reads the vehicle state the frame was taken in (localization and odometry, as a real
-    car has them) with the command just issued, and the enforcer gets every signal's verdict.
+    A multi-signal (spec v2) guard's monitors of vehicle signals
+    (:class:`~deepguard.enforcer.OnReading`) read, each step, the vehicle state the frame was
+    taken in (localization and odometry, as a real car has them) with the command just issued
+    (:class:`~deepguard.monitors.vehicle.VehicleReading`); the log keeps every signal's score
+    and band.
     """
     from tqdm import tqdm
 
-    run, frame = _start(config, driver, monitor, enforcer, log, human, vehicle_signals)
+    run, frame = _start(config, driver, guard, log, human)
     t0 = time.perf_counter()
     for step in tqdm(range(config.steps), disable=not progress, desc=f"drive {driver.name}"):
         frame = run.step(frame, step)

@@ -121,11 +121,12 @@ def campaign_cells(cfg: CampaignConfig, guards: tuple[str, ...] | None = None) -
 @dataclass
 class CellRunner:
     """Drives cells with one process's artifacts: the ADS drivers by name, the guarding
-    monitors by detector, the guards by spec name (:class:`~.guards.GuardPlan`) and each ADS's
-    calibrated signal monitors (by ADS, then guard, then signal name). Each guarded cell gets
-    an enforcer of its own; the drivers and monitors are reset at the start of every run
-    (:func:`~.loop.drive`), so a cell's result depends only on the cell, not on what the
-    process drove before."""
+    monitors by detector, the built guards by spec name (:class:`~.guards.GuardPlan`: spec and
+    compiled automaton, never recompiled here) and each ADS's calibrated signal monitors (by
+    ADS, then guard, then signal name). Each guarded cell gets a guard of its own
+    (:func:`~.guard_builder.build_guard`: its monitors and a fresh enforcer); the drivers and
+    monitors are reset at the start of every run (:func:`~.loop.drive`), so a cell's result
+    depends only on the cell, not on what the process drove before."""
 
     cfg: CampaignConfig
     store: CellStore
@@ -136,45 +137,41 @@ class CellRunner:
 
     def run(self, cell: DriveCell) -> dict[str, Any]:
         """Drive ``cell`` into the store (unless done); its summary."""
-        from .guards import guard_parts
+        from .guard_builder import GuardMonitors, build_guard
 
         driver = self.drivers[cell.ads]
         if not cell.detector:
-            return drive_cell(
-                self.store, cell.run, self.cfg, ads=cell.ads, driver=driver, save_frames=True
-            )
+            return drive_cell(self.store, cell.run, self.cfg, CellDriver(cell.ads, driver))
         monitor = self.monitors[cell.detector]
         calibrated = self.signals.get(cell.ads, {}).get(cell.guard, {})
-        parts = guard_parts(self.guards[cell.guard], monitor, calibrated, self.cfg.spec)
-        return drive_cell(
-            self.store,
-            cell.run,
-            self.cfg,
-            ads=cell.ads,
-            driver=driver,
-            monitor=parts.monitor,
-            enforcer=parts.enforcer,
-            vehicle_signals=parts.vehicle_signals,
-            detector=cell.detector,
-            threshold=monitor.bands.cuts[0],  # DeepGuard's Table 4 threshold for this detector
-        )
+        guard = build_guard(self.guards[cell.guard], GuardMonitors(monitor, calibrated))
+        # DeepGuard's Table 4 threshold for this detector
+        who = CellDriver(cell.ads, driver, guard, cell.detector, monitor.bands.cuts[0])
+        return drive_cell(self.store, cell.run, self.cfg, who)
+
+
+@dataclass(frozen=True)
+class CellDriver:
+    """Who drives a cell: the ADS (its name and driver) and, for a guarded cell, the guard
+    (:func:`~.guard_builder.build_guard`) with the detector and threshold its log names.
+    Unguarded cells keep their frames (they are scored offline)."""
+
+    ads: str
+    driver: Any
+    guard: Any = None
+    detector: str = ""
+    threshold: float | None = None
+
+    @property
+    def save_frames(self) -> bool:
+        """Whether the run's frames are recorded (unguarded runs)."""
+        return self.guard is None
 
 
 def drive_cell(
-    store: CellStore,
-    run: RecordedRun,
-    cfg: CampaignConfig,
-    *,
-    ads: str,
-    driver: Any,
-    monitor: Any = None,
-    enforcer: Any = None,
-    save_frames: bool = False,
-    detector: str = "",
-    threshold: float | None = None,
-    vehicle_signals: Any = None,
+    store: CellStore, run: RecordedRun, cfg: CampaignConfig, who: CellDriver
 ) -> dict[str, Any]:
-    """Drive one run (guarded when ``monitor`` is given) into its cell; its summary."""
+    """Drive one run (guarded when ``who`` has a guard) into its cell; its summary."""
     from .anomalies import AnomalyConfig, Ramp
     from .loop import DriveConfig, drive
 
@@ -189,26 +186,19 @@ def drive_cell(
         seed=run.track,
     )
     config = DriveConfig(
-        model=ads,
+        model=who.ads,
         track=run.track,
         steps=cfg.steps,
         anomaly=anomaly,
-        guarded=monitor is not None,
+        guarded=who.guard is not None,
         spec=cfg.spec,
-        save_frames=save_frames,
-        detector=detector,
-        threshold=threshold,
+        save_frames=who.save_frames,
+        detector=who.detector,
+        threshold=who.threshold,
     )
     store.start(run.key)
     log = store.path(run.key) / "run.csv"
-    result = drive(
-        config,
-        driver,
-        monitor=monitor,
-        enforcer=enforcer,
-        log=log,
-        vehicle_signals=vehicle_signals,
-    )
+    result = drive(config, who.driver, who.guard, log=log)
     summary = {
         "misbehaviours": [m.step for m in result.misbehaviours],
         "crashes": result.crashes,

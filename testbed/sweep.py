@@ -131,10 +131,9 @@ def guarded_vs_unguarded(
 ) -> dict[str, Any]:
     """The same seed and anomaly, unguarded then guarded: when did the guard escalate, and
     when did the unguarded ADS misbehave?"""
-    from deepguard.enforcer import Enforcer, compile_spec
-    from deepguard.specs import load_spec, shipped_spec_path
+    from .guard_builder import guard_of_spec
 
-    spec = load_spec(shipped_spec_path(spec_name))
+    guard = guard_of_spec(spec_name, monitor)
     logs = (
         (None, None)
         if log_dir is None
@@ -148,7 +147,6 @@ def guarded_vs_unguarded(
         driver,
         log=logs[0],
     )
-    enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
     g = drive(
         DriveConfig(
             model=driver.name,
@@ -159,8 +157,7 @@ def guarded_vs_unguarded(
             spec=spec_name,
         ),
         driver,
-        monitor,
-        enforcer,
+        guard,
         log=logs[1],
     )
     first_bad = raw.misbehaviours[0].step if raw.misbehaviours else None

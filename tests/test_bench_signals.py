@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -20,6 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _module() -> ModuleType:
+    """The benchmark program as a module (its folder on ``sys.path``, as when it is run)."""
+    if str(ROOT / "benchmarks") not in sys.path:
+        sys.path.insert(0, str(ROOT / "benchmarks"))
     spec = importlib.util.spec_from_file_location(
         "bench_signals", ROOT / "benchmarks" / "bench_signals.py"
     )

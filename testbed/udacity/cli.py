@@ -32,21 +32,13 @@ from ..names import MODEL_NAMES
 __all__ = ["cmd_replay", "cmd_serve", "cmd_train", "main", "register"]
 
 
-def _spec(name_or_path: str) -> Any:
-    from deepguard.specs import SHIPPED_SPECS, load_spec, shipped_spec_path
+def _plan(name_or_path: str) -> Any:
+    """The compiled guard of ``--spec`` (a shipped name or a YAML file); refused when it reads
+    more than the camera's ``novelty`` (the bridge feeds one camera monitor)."""
+    from ..guard_builder import camera_only
+    from ..guards import load_guard
 
-    if name_or_path in SHIPPED_SPECS:
-        spec = load_spec(shipped_spec_path(name_or_path))
-    else:
-        spec = load_spec(Path(name_or_path))
-    extra = [s for s in getattr(spec, "signals", {}) or {} if s != "novelty"]
-    if extra:
-        raise TestbedError(
-            f"--spec {name_or_path}: the bridge feeds one camera monitor (signal `novelty`); "
-            f"this guard also reads {', '.join(extra)}, which the bridge does not feed (not "
-            "built yet)"
-        )
-    return spec
+    return camera_only(load_guard(name_or_path), f"--spec {name_or_path} (serve udacity)")
 
 
 def _log_files(args: argparse.Namespace) -> tuple[Path, Path]:
@@ -72,31 +64,32 @@ def _bridge(args: argparse.Namespace, log: Path, audit_path: Path) -> Any:
     """Monitor, ADS, enforcer and logs of ``serve udacity`` (inputs checked first)."""
     import torch
 
-    from deepguard.enforcer import AuditLog, Enforcer, compile_spec
+    from deepguard.enforcer import AuditLog
     from deepguard.monitors import Monitor
 
+    from ..guard_builder import GuardMonitors, build_guard
     from ..recording import RunRecorder
     from .bridge import BridgeConfig, UdacityBridge
     from .driver import ThrottleLaw, UdacityDriver
 
-    spec = _spec(args.spec)
+    plan = _plan(args.spec)
     config = BridgeConfig(max_laps=args.max_laps, speed_unit=args.speed_unit, track=args.track)
     throttle = ThrottleLaw(max_speed=args.max_speed, min_speed=args.min_speed)
     torch.set_num_threads(args.threads)
     monitor = Monitor.load(args.monitor)
     driver = UdacityDriver.load(args.ads, throttle, threads=args.threads)
-    automaton = compile_spec(spec)
-    Enforcer(automaton, bands=monitor.bands)  # the spec's zones and the monitor's bands agree
-    audit = AuditLog.open(audit_path)
+    # the audit log is opened once the guard's monitors are ready (a refusal leaves no file)
+    guard = build_guard(plan, GuardMonitors(monitor, open_audit=lambda: AuditLog.open(audit_path)))
+    camera = guard.monitors.get("novelty", guard.monitor)
     recorder = RunRecorder(
         log,
         model=driver.name,
-        detector=monitor.detector.name,
-        threshold=float(monitor.bands.cuts[0]),
+        detector=camera.detector.name,
+        threshold=float(camera.bands.cuts[0]),
         track=args.track,
     )
-    enforcer = Enforcer(automaton, bands=monitor.bands, audit=audit)
-    return UdacityBridge(driver, monitor, enforcer, recorder=recorder, config=config), audit
+    bridge = UdacityBridge(driver, camera, guard.enforcer, recorder=recorder, config=config)
+    return bridge, guard.enforcer.audit
 
 
 def cmd_serve(args: argparse.Namespace) -> int:

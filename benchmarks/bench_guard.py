@@ -6,33 +6,32 @@ Rows (each skipped, with the reason, when its extra is not installed):
   overhead subtracted), on one random score trace; rtamt runs the persistence check the
   enforcer's self-healing window decides, ``historically[0:k](score > θ)`` with k =
   ``timing.warning_after`` and θ = B1 (the enforcer does more: band abstraction, automaton
-  step, command edit, audit). Also the enforcer with a durable :class:`~.audit.JsonlSink`;
+  step, command edit, audit). Also the enforcer with a durable ``JsonlSink``;
 - ``monitors``: ``Monitor.step`` p50/p99 per detector (each trained one epoch on synthetic
   road-like frames) and batched ``score_batch`` frames/s;
 - ``loop``: guarded / unguarded CarRacing steps per second with a small (untrained) DAVE-2
-  ADS and a VAE monitor trained on frames the expert collects; the human never takes over in
-  the guarded run, so both runs spend every step on the ADS. Runs alternate; the ratio is of
-  the best run of each (other load only slows a run down), the median of pairs is shown too;
+  ADS and a VAE monitor trained on frames the expert collects, guarded by the testbed's one
+  guard builder; the human never takes over in the guarded run, so both runs spend every step
+  on the ADS. Runs alternate; the ratio is of the best run of each (other load only slows a run
+  down), the median of pairs is shown too;
 - ``rss``: peak RSS (``ru_maxrss``) of a fresh process that imports only
-  ``deepguard.enforcer`` + ``deepguard.specs`` and steps 100,000 times, and of one that loads a
-  saved monitor and steps monitor + enforcer.
+  ``deepguard.enforcer`` + ``deepguard.specs`` and steps 100,000 times
+  (``rss_enforcer_only.py``), and of one that loads a saved monitor and steps its guard
+  (``rss_monitor_guard.py``).
 
 Targets (issue 10): enforcer ≤ 2 µs/step median and ≥ 3× faster than rtamt, loop ratio ≥ 0.8,
-enforcer-only peak RSS ≤ 60 MB. This module lives with the enforcer because the command does;
-it imports monitors, testbed, torch, numpy and rtamt only inside the functions that need them.
+enforcer-only peak RSS ≤ 60 MB. A program of this folder, not of a package (it uses every
+package): ``deepguard bench`` runs it, or run it directly.
 
->>> trace = score_trace(5)
->>> len(trace), all(s >= 0 for s in trace)
-(5, True)
+Run: ``python benchmarks/bench_guard.py [--quick] [--json FILE]``.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import math
 import os
 import platform
-import random
 import statistics
 import subprocess
 import sys
@@ -42,6 +41,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from bench_report import render_bench
+from bench_timing import clock_overhead_ns, latency_stats, score_trace, time_calls
+
+#: This folder: the RSS programs run beside this file.
+HERE = Path(__file__).resolve().parent
+
 TARGETS = {
     "enforcer_median_us": 2.0,
     "speedup_vs_rtamt": 3.0,
@@ -50,87 +55,11 @@ TARGETS = {
 }
 COMMAND = (0.05, 0.5, 0.0)
 
-_RSS_ENFORCER_ONLY = """
-import json, random, resource, sys
-from deepguard.enforcer import Enforcer, compile_spec
-from deepguard.specs import load_spec, shipped_spec_path
-spec = load_spec(shipped_spec_path("deepguard"))
-enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
-rng = random.Random(0)
-for i in range({steps}):
-    enforcer.step(rng.uniform(0.0, 0.09), (0.05, 0.5, 0.0), rng.uniform(0.0, 20.0))
-heavy = [m for m in ("numpy", "torch", "gymnasium", "scipy") if m in sys.modules]
-print(json.dumps({{"ru_maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
-                  "audited": enforcer.audit.last_seq, "heavy_modules": heavy}}))
-"""
-
 # ru_maxrss survives fork + exec: a child forked from this (large) process would report this
 # process's peak. A small launcher forks the measured process, so its ru_maxrss is its own.
 _LAUNCHER = (
-    "import subprocess, sys; "
-    "sys.exit(subprocess.run([sys.executable, '-c', sys.argv[1]]).returncode)"
+    "import subprocess, sys; sys.exit(subprocess.run([sys.executable, *sys.argv[1:]]).returncode)"
 )
-
-_RSS_MONITOR = """
-import json, resource, sys
-import numpy as np, torch
-torch.set_num_threads({threads})
-from deepguard.enforcer import Enforcer, compile_spec
-from deepguard.monitors import Monitor
-from deepguard.specs import load_spec, shipped_spec_path
-monitor = Monitor.load({monitor!r})
-enforcer = Enforcer(compile_spec(load_spec(shipped_spec_path("deepguard-calibrated"))),
-                    bands=monitor.bands)
-frames = np.load({frames!r})
-for i in range({steps}):
-    enforcer.step(monitor.step(frames[i % len(frames)]), (0.05, 0.5, 0.0), 8.0)
-print(json.dumps({{"ru_maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
-"""
-
-
-def score_trace(n: int, seed: int = 0) -> list[float]:
-    """Scores that wander through every band: nominal stretches, transients, long anomalies."""
-    rng = random.Random(seed)
-    scores, level = [], 0.03
-    for _ in range(n):
-        if rng.random() < 0.01:
-            level = rng.choice([0.03, 0.03, 0.052, 0.057, 0.063, 0.08])
-        scores.append(max(0.0, level + rng.gauss(0, 0.004)))
-    return scores
-
-
-def _clock_overhead_ns(n: int = 20_000) -> float:
-    clock = time.perf_counter_ns
-    samples = []
-    for _ in range(n):
-        t0 = clock()
-        samples.append(clock() - t0)
-    return statistics.median(samples)
-
-
-def latency_stats(samples_ns: list[float], overhead_ns: float) -> dict[str, float]:
-    """Median, p99 and mean in µs of per-call timings, less the clock's overhead.
-
-    >>> latency_stats([1000.0] * 99 + [3000.0], 0.0)["p99_us"]
-    1.0
-    """
-    us = sorted(max(0.0, s - overhead_ns) / 1000 for s in samples_ns)
-    return {
-        "median_us": round(statistics.median(us), 3),
-        "p99_us": round(us[max(0, math.ceil(0.99 * len(us)) - 1)], 3),  # nearest rank
-        "mean_us": round(statistics.fmean(us), 3),
-        "samples": len(us),
-    }
-
-
-def _time_calls(call: Callable[[int, float], object], scores: list[float]) -> list[float]:
-    clock = time.perf_counter_ns
-    out = []
-    for i, score in enumerate(scores):
-        t0 = clock()
-        call(i, score)
-        out.append(clock() - t0)
-    return out
 
 
 def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
@@ -141,19 +70,19 @@ def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
     spec = load_spec(shipped_spec_path("deepguard"))
     automaton, bands = compile_spec(spec), spec.bands.resolve()
     scores = score_trace(steps)
-    overhead = _clock_overhead_ns()
+    overhead = clock_overhead_ns()
     enforcer = Enforcer(automaton, bands=bands)
     step = enforcer.step
-    _time_calls(lambda i, s: step(s, COMMAND, 8.0), scores[:5000])  # warm up
+    time_calls(lambda i, s: step(s, COMMAND, 8.0), scores[:5000])  # warm up
     enforcer.reset()
-    ours = latency_stats(_time_calls(lambda i, s: step(s, COMMAND, 8.0), scores), overhead)
+    ours = latency_stats(time_calls(lambda i, s: step(s, COMMAND, 8.0), scores), overhead)
     ours["audited"] = enforcer.audit.last_seq
     out: dict[str, Any] = {"clock_overhead_ns": overhead, "steps": steps, "enforcer": ours}
     with tempfile.TemporaryDirectory() as tmp, AuditLog.open(Path(tmp) / "a.jsonl") as log:
         durable = Enforcer(automaton, bands=bands, audit=log)
         jsonl_scores = scores[: min(steps, 50_000)]
         out["enforcer_jsonl"] = latency_stats(
-            _time_calls(lambda i, s: durable.step(s, COMMAND, 8.0), jsonl_scores), overhead
+            time_calls(lambda i, s: durable.step(s, COMMAND, 8.0), jsonl_scores), overhead
         )
         out["enforcer_jsonl"]["audited"] = log.last_seq
     try:
@@ -168,7 +97,7 @@ def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
     monitor.spec = f"out = historically[0:{k}](score > {theta})"
     monitor.parse()
     theirs = latency_stats(
-        _time_calls(lambda i, s: monitor.update(i, [("score", s)]), scores[:rtamt_steps]),
+        time_calls(lambda i, s: monitor.update(i, [("score", s)]), scores[:rtamt_steps]),
         overhead,
     )
     theirs["formula"] = monitor.spec
@@ -238,10 +167,10 @@ def bench_loop(steps: int, repeats: int, workdir: Path, threads: int) -> dict[st
     """Guarded vs unguarded CarRacing loop speed; saves the VAE monitor for the RSS row."""
     import numpy as np
 
-    from deepguard.enforcer import Enforcer, compile_spec
     from deepguard.monitors import Monitor, make_detector
     from deepguard.specs import load_spec, shipped_spec_path
     from deepguard.testbed.data import CollectConfig, collect
+    from deepguard.testbed.guard_builder import guard_of_spec
     from deepguard.testbed.loop import DriveConfig, drive
     from deepguard.testbed.models import ADSDriver, build_model
 
@@ -259,13 +188,13 @@ def bench_loop(steps: int, repeats: int, workdir: Path, threads: int) -> dict[st
 
     torch.set_num_threads(threads)
     driver = ADSDriver(build_model("dave2"), "dave2")
-    enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
+    guard_of_run = guard_of_spec("deepguard-calibrated", monitor)
     plain = DriveConfig(track=1000, steps=steps)
     guarded = DriveConfig(track=1000, steps=steps, guarded=True, human_delay=steps + 1)
     raw, guard = [], []
     for _ in range(repeats):  # alternate, so both see the same machine load
         raw.append(drive(plain, driver).steps_per_second)
-        guard.append(drive(guarded, driver, monitor, enforcer).steps_per_second)
+        guard.append(drive(guarded, driver, guard_of_run).steps_per_second)
     pairs = [g / r for g, r in zip(guard, raw)]
     return {
         "steps": steps,
@@ -284,9 +213,10 @@ def bench_loop(steps: int, repeats: int, workdir: Path, threads: int) -> dict[st
     }
 
 
-def _child(code: str) -> dict[str, Any]:
+def _child(program: str, *args: object) -> dict[str, Any]:
+    """Run the benchmark program ``program`` of this folder in a fresh process; its figures."""
     done = subprocess.run(
-        [sys.executable, "-c", _LAUNCHER, code],
+        [sys.executable, "-c", _LAUNCHER, str(HERE / program), *map(str, args)],
         capture_output=True,
         text=True,
         timeout=240,
@@ -301,16 +231,11 @@ def _child(code: str) -> dict[str, Any]:
 
 def bench_rss(workdir: Path | None, threads: int, steps: int = 100_000) -> dict[str, Any]:
     """Peak RSS of an enforcer-only process and (with a saved monitor) of monitor + enforcer."""
-    out: dict[str, Any] = {"enforcer_only": _child(_RSS_ENFORCER_ONLY.format(steps=steps))}
+    out: dict[str, Any] = {"enforcer_only": _child("rss_enforcer_only.py", steps)}
     out["enforcer_only"]["steps"] = steps
     if workdir is not None and (workdir / "monitor").exists():
-        code = _RSS_MONITOR.format(
-            threads=threads,
-            monitor=str(workdir / "monitor"),
-            frames=str(workdir / "frames.npy"),
-            steps=500,
-        )
-        out["monitor_enforcer"] = _child(code)
+        monitor, frames = workdir / "monitor", workdir / "frames.npy"
+        out["monitor_enforcer"] = _child("rss_monitor_guard.py", monitor, frames, 500, threads)
         out["monitor_enforcer"]["steps"] = 500
     else:
         out["monitor_enforcer"] = {"skipped": "no monitor (the loop row was skipped)"}
@@ -393,3 +318,31 @@ def run_bench(
     results["checks"] = _checks(results)
     results["meta"]["wall_s"] = round(time.perf_counter() - t0, 1)
     return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the rows side by side and print them (and write ``--json FILE``)."""
+    p = argparse.ArgumentParser(prog="deepguard bench", description=__doc__.splitlines()[0])
+    p.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    p.add_argument("--quick", action="store_true", help="fewer steps (a rough figure, ~1 min)")
+    p.add_argument("--threads", type=int, default=2, help="torch threads, monitor rows (2)")
+    p.add_argument("--loop-threads", type=int, default=1, help="torch threads, loop row (1)")
+    p.add_argument("--detectors", nargs="*", metavar="NAME", help="monitor rows (default: all)")
+    args = p.parse_args(argv)
+    results = run_bench(
+        quick=args.quick,
+        detectors=tuple(args.detectors) if args.detectors else None,
+        threads=args.threads,
+        loop_threads=args.loop_threads,
+        echo=lambda text: print(text, file=sys.stderr, flush=True),
+    )
+    print(render_bench(results))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as handle:
+            json.dump(results, handle, indent=2)
+        print(f"results written to {args.json}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
