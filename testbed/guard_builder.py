@@ -86,10 +86,10 @@ def build_guard(plan: GuardPlan, monitors: GuardMonitors) -> Guard:
         for name in (*plan.frame_signals, *plan.vehicle_signals)
     }
     audit = monitors.open_audit() if monitors.open_audit is not None else None
+    bands = {n: m.bands for n, m in chosen.items() if getattr(m, "bands", None) is not None}
     if not layout.by_name:
-        camera = chosen["novelty"]
-        return Guard(camera, Enforcer(plan.automaton, bands=camera.bands, audit=audit))
-    bands = {name: monitor.bands for name, monitor in chosen.items()}
+        enforcer = Enforcer(plan.automaton, bands=bands.get("novelty"), audit=audit)
+        return Guard(chosen["novelty"], enforcer)
     guarded = {
         name: OnReading(monitor) if name in plan.vehicle_signals else monitor
         for name, monitor in chosen.items()

@@ -1,5 +1,5 @@
-"""Multi-signal guards (issue 11, v2): Guard with {signal: monitor}, per-step extra signals,
-faults per signal, and GuardedEnv's signals_fn."""
+"""Multi-signal guards (issue 11, v2): Guard with {signal: monitor}, monitors of the vehicle
+reading (OnReading) beside the frame's, faults per signal, and GuardedEnv's reading_fn."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from deepguard.enforcer import Enforcer, Guard, compile_spec
+from deepguard.enforcer import Enforcer, Guard, OnReading, compile_spec
 from deepguard.specs import EnforcerError, Verdict, load_spec, shipped_spec_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,6 +20,7 @@ V1 = compile_spec(load_spec(shipped_spec_path()))
 NOMINAL_NOVELTY = st.floats(0.0, 0.0499)
 NOMINAL_UNCERTAINTY = st.floats(0.0, 0.199)
 SHARED = Enforcer(TWO), Enforcer(TWO)  # reset by each example (building one takes ~50 ms)
+READ = OnReading(field="uncertainty")  # the uncertainty the car reports with each step
 COMMANDS = st.tuples(st.floats(-1.0, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
 
 
@@ -60,30 +61,34 @@ def test_a_raising_monitor_is_a_recorded_fail_safe_fault_of_its_signal() -> None
 @given(st.lists(st.tuples(NOMINAL_NOVELTY, NOMINAL_UNCERTAINTY, COMMANDS), min_size=1))
 def test_the_guard_is_the_identity_on_nominal_signals(steps: list) -> None:
     novelty = Fixed(*[n for n, _, _ in steps])
-    guard = Guard({"novelty": novelty}, SHARED[0])
+    guard = Guard({"novelty": novelty, "uncertainty": READ}, SHARED[0])
     guard.reset()
     for _, uncertainty, command in steps:
-        out = guard.step(None, command, 8.0, signals={"uncertainty": uncertainty})
+        out = guard.step(None, command, 8.0, reading={"uncertainty": uncertainty})
         assert tuple(out.command) == command and not out.decision.intervened
         assert out.decision.state == "NOMINAL"
 
 
 @pytest.mark.parametrize(
-    ("monitors", "signals", "why"),
+    ("monitors", "reading", "why"),
     [
-        ({"novelty": Fixed(0.01)}, None, "uncertainty: missing"),
-        ({"novelty": Fixed(0.01)}, {}, "uncertainty: missing"),
-        ({"novelty": Fixed(0.01), "uncertainty": Fixed(0.1)}, {"uncertainty": 0.1}, "both"),
-        ({"novelty": Fixed(0.01)}, {"uncertainty": 0.1, "drift": 0.0}, "unknown signal"),
-        ({"novelty": Fixed(0.01)}, Verdict.faulted("CAN bus silent"), "CAN bus silent"),
-        ({"novelty": Fixed(0.01)}, [("uncertainty", 0.1)], "must be a mapping"),
+        ({"novelty": Fixed(0.01)}, {"uncertainty": 0.1}, "uncertainty: missing"),
+        ({"novelty": Fixed(0.01), "uncertainty": READ}, None, "no vehicle reading"),
+        ({"novelty": Fixed(0.01), "uncertainty": READ}, {}, "has no 'uncertainty'"),
+        ({"novelty": Fixed(0.01), "uncertainty": READ}, Verdict.faulted("CAN bus"), "CAN bus"),
+        ({"novelty": Fixed(0.01), "uncertainty": READ}, [("uncertainty", 0.1)], "no attribute"),
+        (
+            {"novelty": Fixed(0.01), "uncertainty": OnReading(Fixed(ValueError("NaN odometry")))},
+            {"uncertainty": 0.1},
+            "NaN odometry",
+        ),
     ],
 )
-def test_missing_doubled_or_unknown_signals_are_faults(
-    monitors: dict, signals: Any, why: str
+def test_a_signal_without_a_monitor_or_a_bad_reading_is_a_fault(
+    monitors: dict, reading: Any, why: str
 ) -> None:
     enforcer = Enforcer(TWO)
-    out = Guard(monitors, enforcer).step(None, (0.0, 0.9, 0.0), 8.0, signals=signals)
+    out = Guard(monitors, enforcer).step(None, (0.0, 0.9, 0.0), 8.0, reading=reading)
     assert _is_fail_safe(out) and why in out.decision.reason
     assert len(enforcer.audit) == 1
 
@@ -101,22 +106,37 @@ def test_missing_doubled_or_unknown_signals_are_faults(
     )
 )
 def test_a_guard_gives_the_enforcers_decisions_on_the_merged_mapping(steps: list) -> None:
-    guard, direct = Guard({"novelty": Fixed(*[n for n, *_ in steps])}, SHARED[0]), SHARED[1]
+    novelty = Fixed(*[n for n, *_ in steps])
+    guard, direct = Guard({"novelty": novelty, "uncertainty": READ}, SHARED[0]), SHARED[1]
     guard.reset()
     direct.reset()
     for novelty, uncertainty, speed, human in steps:
-        out = guard.step(None, (0.0, 0.6, 0.0), speed, human, signals={"uncertainty": uncertainty})
+        out = guard.step(None, (0.0, 0.6, 0.0), speed, human, reading={"uncertainty": uncertainty})
         expected = direct.step(
             {"novelty": novelty, "uncertainty": uncertainty}, (0.0, 0.6, 0.0), speed, human
         )
         assert out.decision == expected
 
 
-def test_one_monitor_of_several_signals_is_merged_with_the_extra_signals() -> None:
-    guard = Guard(Fixed({"novelty": 0.07}), Enforcer(TWO))  # a two-headed monitor
-    out = guard.step(None, (0.0, 0.9, 0.0), 8.0, signals={"uncertainty": 0.1})
+def test_one_monitor_of_several_signals_gives_the_enforcer_its_mapping() -> None:
+    guard = Guard(Fixed({"novelty": 0.07, "uncertainty": 0.1}), Enforcer(TWO))  # two-headed
+    out = guard.step(None, (0.0, 0.9, 0.0), 8.0)
     assert out.decision.band == "novelty=B3 uncertainty=N" and not out.decision.fault
     assert out.decision.state == "stop" and out.command.throttle == 0.0
+
+
+def test_the_reading_monitors_are_stepped_on_the_reading_the_frame_ones_on_the_frame() -> None:
+    class Seen(Fixed):
+        def step(self, frame: object) -> Any:
+            self.got = frame
+            return super().step(frame)
+
+    camera, drift = Seen(0.01), Seen(0.1)
+    guard = Guard({"novelty": camera, "uncertainty": OnReading(drift)}, Enforcer(TWO))
+    assert guard.reading_signals == ("uncertainty",)
+    out = guard.step("frame", (0.0, 0.9, 0.0), 8.0, reading="reading")
+    assert (camera.got, drift.got) == ("frame", "reading") and not out.decision.fault
+    assert set(guard.monitors) == {"novelty", "uncertainty"}
 
 
 def test_a_monitor_mapping_must_name_the_specs_signals_and_needs_a_v2_enforcer() -> None:
@@ -126,24 +146,30 @@ def test_a_monitor_mapping_must_name_the_specs_signals_and_needs_a_v2_enforcer()
         Guard({"novelty": Fixed(0.0)}, Enforcer(V1))
 
 
-def test_a_v1_guard_ignores_no_extra_signal() -> None:
+def test_a_v1_guard_reads_no_vehicle_reading() -> None:
     enforcer = Enforcer(V1)
     guard = Guard(Fixed(Verdict(zone=0, score=0.0, error=0.0)), enforcer)
-    assert guard.step(None, (0.2, 0.7, 0.0), 10.0, signals={}).command == (0.2, 0.7, 0.0)
-    out = guard.step(None, (0.2, 0.7, 0.0), 10.0, signals={"drift": 0.1})
-    assert out.decision.fault and out.decision.state == "L3" and out.command.throttle == 0.0
-    assert "takes no extra signals" in out.decision.reason
+    assert guard.reading_signals == ()
+    out = guard.step(None, (0.2, 0.7, 0.0), 10.0, reading={"drift": 0.1})
+    assert out.command == (0.2, 0.7, 0.0) and not out.decision.fault
+
+
+def test_on_reading_takes_a_monitor_or_a_field() -> None:
+    with pytest.raises(EnforcerError, match="not both or neither"):
+        OnReading()
+    with pytest.raises(EnforcerError, match="not both or neither"):
+        OnReading(Fixed(0.0), field="drift")
 
 
 def test_reset_resets_every_monitor_and_the_enforcer() -> None:
     novelty, uncertainty = Fixed(0.07), Fixed(0.1)
-    guard = Guard({"novelty": novelty, "uncertainty": uncertainty}, Enforcer(TWO))
+    guard = Guard({"novelty": novelty, "uncertainty": OnReading(uncertainty)}, Enforcer(TWO))
     assert guard.step(None, (0.0, 0.5, 0.0), 8.0).decision.state == "stop"
     guard.reset()
     assert (novelty.resets, uncertainty.resets, guard.enforcer.state) == (1, 1, "NOMINAL")
 
 
-def test_the_gymnasium_wrapper_passes_signals_fn_and_survives_it_raising() -> None:
+def test_the_gymnasium_wrapper_passes_reading_fn_and_survives_it_raising() -> None:
     gym = pytest.importorskip("gymnasium")
     import numpy as np
 
@@ -163,14 +189,13 @@ def test_the_gymnasium_wrapper_passes_signals_fn_and_survives_it_raising() -> No
 
     drift = {"uncertainty": 0.1}
 
-    def signals(env: Any) -> dict:
+    def reading(env: Any) -> dict:
         if env.unwrapped.t == 1:  # asked before the second step
             raise OSError("IMU offline")
         return drift
 
-    env = GuardedEnv(
-        Straight(), {"novelty": Fixed(0.01)}, Enforcer(TWO), lambda env: 8.0, signals_fn=signals
-    )
+    monitors = {"novelty": Fixed(0.01), "uncertainty": READ}
+    env = GuardedEnv(Straight(), monitors, Enforcer(TWO), lambda env: 8.0, reading_fn=reading)
     env.reset()
     reports = [env.step(np.array([0.0, 0.6, 0.0]))[4] for _ in range(3)]
     first, second, third = (r["deepguard"] for r in reports)

@@ -31,6 +31,7 @@ from deepguard.testbed.executors import (
     make_executor,
     worker_runner,
 )
+from deepguard.testbed.guards import load_guards
 from deepguard.testbed.runs import DriveCell, campaign_cells
 
 #: A CI-sized campaign: the quick demo's matrix on smaller budgets (about 10 s of training).
@@ -149,7 +150,7 @@ def test_cells_do_not_depend_on_what_the_worker_drove_before(serial, tmp_path: P
     """One worker's runner (artifacts loaded from the cache) drives the cells in reverse
     order: every run log is the serial run's, byte for byte."""
     cache, out = serial
-    context = WorkerContext(TINY, tmp_path / "cells", cache, {})
+    context = WorkerContext(TINY, tmp_path / "cells", cache, {}, load_guards(TINY.guard_refs))
     runner = worker_runner(context)
     cells = campaign_cells(TINY)
     for cell in reversed(cells):
@@ -159,9 +160,47 @@ def test_cells_do_not_depend_on_what_the_worker_drove_before(serial, tmp_path: P
         assert again == (out / "cells" / cell.key / "run.csv").read_bytes(), cell.key
 
 
+def test_a_worker_drives_with_the_built_guards_it_is_handed_and_compiles_none(
+    serial, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The guards travel to a worker pickled (spec + compiled automaton), as a process pool
+    sends them; the worker neither reads nor compiles a spec, and drives the serial cell."""
+    import pickle
+
+    import deepguard.enforcer
+    import deepguard.specs
+    import deepguard.testbed.guards
+
+    cache, out = serial
+    guards = load_guards(TINY.guard_refs)
+    context = pickle.loads(pickle.dumps(WorkerContext(TINY, tmp_path / "cells", cache, {}, guards)))
+    assert context.guards == guards
+
+    def refused(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a worker read or compiled a guard spec")
+
+    for module, name in (
+        (deepguard.enforcer, "compile_spec"),
+        (deepguard.specs, "load_spec"),
+        (deepguard.testbed.guards, "load_guard"),
+        (deepguard.testbed.guards, "load_guards"),
+    ):
+        monkeypatch.setattr(module, name, refused)
+    cell = next(c for c in campaign_cells(TINY, tuple(guards)) if c.detector)
+    worker_runner(context).run(cell)
+    again = (tmp_path / "cells" / cell.key / "run.csv").read_bytes()
+    assert again == (out / "cells" / cell.key / "run.csv").read_bytes()
+
+
+def test_a_worker_without_the_built_guards_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(TestbedError, match="no built guards"):
+        worker_runner(WorkerContext(TINY, tmp_path / "cells", tmp_path / "cache", {}))
+
+
 def test_a_worker_refuses_other_artifacts_than_the_drivers(serial, tmp_path: Path) -> None:
     cache, _ = serial
-    context = WorkerContext(TINY, tmp_path / "cells", cache, {"ads dave2": "0" * 16})
+    guards = load_guards(TINY.guard_refs)
+    context = WorkerContext(TINY, tmp_path / "cells", cache, {"ads dave2": "0" * 16}, guards)
     with pytest.raises(TestbedError, match="other ads dave2"):
         worker_runner(context)
 
@@ -169,7 +208,10 @@ def test_a_worker_refuses_other_artifacts_than_the_drivers(serial, tmp_path: Pat
 def test_a_worker_never_trains(tmp_path: Path) -> None:
     """Artifacts are built by the driver only: a worker whose cache lacks them stops."""
     with pytest.raises(ArtifactMissing):
-        worker_runner(WorkerContext(TINY, tmp_path / "cells", tmp_path / "empty-cache", {}))
+        empty = tmp_path / "empty-cache"
+        worker_runner(
+            WorkerContext(TINY, tmp_path / "cells", empty, {}, load_guards(TINY.guard_refs))
+        )
     assert not (tmp_path / "empty-cache" / "monitors").exists()
 
 

@@ -17,6 +17,7 @@ from deepguard.enforcer import Enforcer
 from deepguard.specs import Verdict
 from deepguard.testbed.config import load_campaign
 from deepguard.testbed.errors import TestbedError
+from deepguard.testbed.guard_builder import GuardMonitors, build_guard
 from deepguard.testbed.guards import (
     TESTBED_SIGNALS,
     calibrate_signal_monitor,
@@ -162,7 +163,6 @@ def test_the_loop_drives_a_multi_signal_guard_with_vehicle_signals(tmp_path: Pat
 
     plan = load_guard(AWARE)
     cte = _calibrated("cte")
-    enforcer = Enforcer(plan.automaton, bands={"cte": cte.bands})
     seen: list[object] = []
 
     class Recording:
@@ -180,18 +180,20 @@ def test_the_loop_drives_a_multi_signal_guard_with_vehicle_signals(tmp_path: Pat
     cfg = DriveConfig(track=1001, steps=40, guarded=True)
     driver = ADSDriver(build_model("dave2"), "dave2")
     log = tmp_path / "run.csv"
-    result = drive(
-        cfg,
-        driver,
-        monitor={"novelty": Calm()},
-        enforcer=enforcer,
-        log=log,
-        vehicle_signals={"cte": Recording(cte)},
-    )
+    monitors = GuardMonitors(Calm(), {"cte": Recording(cte)}, rebanded=False)
+    result = drive(cfg, driver, build_guard(plan, monitors), log=log)
     run = read_run(log)
     assert result.steps == 40 and len(seen) == 40
     assert all(str(b).startswith("novelty=") and "cte=" in str(b) for b in run["band"])
     assert np.isfinite(run["heading_error"]).all()
+    # every signal's score and band has a column of its own; the shared ones are kept
+    for name in ("novelty", "cte"):
+        label = [f"{name}={b}" for b in run[f"band_{name}"]]
+        assert all(part in str(b).split() for part, b in zip(label, run["band"]))
+    assert (run["score_novelty"] == 0.0).all() and (run["score"] == 0.0).all()
+    cte.reset()  # the scores logged are those of the cte monitor on the readings it saw
+    expected = [cte.step(reading).score for reading in list(seen)]
+    assert run["score_cte"] == pytest.approx(expected, rel=1e-5, abs=1e-9)
 
 
 def test_guards_declaring_one_signal_with_other_cut_points_each_get_their_own(tmp_path: Path):
