@@ -3,7 +3,8 @@
 * ``novelty`` comes from a (fake) camera monitor: each frame is a fog density and the monitor
   returns a reconstruction-error-like score; the :class:`~deepguard.enforcer.Guard` calls it.
 * ``drift`` is the vehicle's lateral drift from the lane centre (m): it is vehicle state, not
-  computed from the frame, so it is passed with each step as ``signals={"drift": ...}``.
+  computed from the frame. The car reports it with each step in its vehicle reading
+  (``reading={"drift": ...}``), and the guard's ``OnReading(field="drift")`` monitor reads it.
 
 The spec is speed dependent: a high drift at more than 15 m/s slows the car to 10 m/s; thick
 fog (or a wild drift) stops it and hands over; the "driver" takes over and re-engages once the
@@ -12,7 +13,7 @@ fog has cleared. At the end a camera monitor that raises shows a fault of one si
 Run: ``python examples/multi_signal_loop.py``
 """
 
-from deepguard.enforcer import Enforcer, Guard, compile_spec
+from deepguard.enforcer import Enforcer, Guard, OnReading, compile_spec
 from deepguard.proofs import check
 from deepguard.specs import load_spec
 
@@ -60,7 +61,8 @@ automaton = compile_spec(load_spec(SPEC))
 report = check(automaton)
 print(f"{report.spec_name}: {report.states} states x {report.symbols} symbols, ", end="")
 print("proved" if report.holds else f"VIOLATED: {report.violated}")
-guard = Guard({"novelty": CameraMonitor()}, Enforcer(automaton))
+DRIFT = OnReading(field="drift")  # the drift the car reports in its vehicle reading
+guard = Guard({"novelty": CameraMonitor(), "drift": DRIFT}, Enforcer(automaton))
 
 
 def weather(t: int) -> tuple[float, float]:
@@ -74,7 +76,7 @@ speed, human, last_state = 18.0, "none", ""
 for t in range(240):
     fog, drift = weather(t)
     ads_command = (0.0, 0.6 if speed < 18 else 0.0, 0.0)  # a cruise control at 18 m/s
-    out = guard.step(fog, ads_command, speed, human=human, signals={"drift": drift})
+    out = guard.step(fog, ads_command, speed, human=human, reading={"drift": drift})
     d = out.decision
     steer, throttle, brake = d.command
     speed = max(0.0, speed + 0.5 * throttle - 1.5 * brake - 0.05)  # crude longitudinal model
@@ -99,7 +101,7 @@ class BrokenCamera(CameraMonitor):
         raise RuntimeError("camera frame dropped")
 
 
-broken = Guard({"novelty": BrokenCamera()}, Enforcer(automaton))
-d = broken.step(0.0, (0.0, 0.6, 0.0), 12.0, signals={"drift": 0.1}).decision
+broken = Guard({"novelty": BrokenCamera(), "drift": DRIFT}, Enforcer(automaton))
+d = broken.step(0.0, (0.0, 0.6, 0.0), 12.0, reading={"drift": 0.1}).decision
 print(f"a raising camera monitor: {d.band}, {d.state}, O'={tuple(d.command)}, fault={d.fault}")
 print(f"  reason: {d.reason}")

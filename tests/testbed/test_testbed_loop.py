@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from deepguard.enforcer import Enforcer, compile_spec
+from deepguard.enforcer import Enforcer, Guard, compile_spec
 from deepguard.specs import Verdict
 from deepguard.testbed.anomalies import AnomalyConfig, Ramp
 from deepguard.testbed.errors import TestbedError
@@ -72,7 +72,7 @@ def test_guard_escalates_stops_hands_over_and_reengages(spec, tmp_path) -> None:
     )
     enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
     log = tmp_path / "guarded.csv"
-    res = drive(cfg, Constant(0.0, gas=0.3), BrightnessMonitor(), enforcer, log=log)
+    res = drive(cfg, Constant(0.0, gas=0.3), Guard(BrightnessMonitor(), enforcer), log=log)
     assert res.max_level == 3 and res.handovers >= 1
     assert res.first_level_step[1] <= res.first_level_step[2] <= res.first_level_step[3]
     rows = read_log(log)
@@ -105,7 +105,7 @@ def test_a_raising_monitor_is_a_fault_the_guard_handles(spec, tmp_path) -> None:
 
     enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
     cfg = DriveConfig(steps=30, track=1004, guarded=True)
-    res = drive(cfg, Constant(0.0, 0.5), Exploding(), enforcer, log=tmp_path / "f.csv")
+    res = drive(cfg, Constant(0.0, 0.5), Guard(Exploding(), enforcer), log=tmp_path / "f.csv")
     run = read_run(tmp_path / "f.csv")
     assert len(run["frameId"]) == 30 and res.max_level == 3  # the fail-safe band: L3
     ads = (run["driver"] == "const") & (run["mode"] != "manual")  # the guard in charge
@@ -118,3 +118,15 @@ def test_a_raising_monitor_is_a_fault_the_guard_handles(spec, tmp_path) -> None:
 def test_log_has_the_recorder_columns(tmp_path) -> None:
     drive(DriveConfig(steps=3, track=1005), Constant(0.0), log=tmp_path / "c.csv")
     assert tuple((tmp_path / "c.csv").read_text().splitlines()[0].split(",")) == FIELDS
+
+
+def test_the_paper_spec_is_read_once_not_on_every_run(monkeypatch, tmp_path) -> None:
+    import deepguard.testbed.loop as loop
+
+    reads: list[object] = []
+    real = loop.load_spec
+    monkeypatch.setattr(loop, "load_spec", lambda path: reads.append(path) or real(path))
+    loop.requirement_checks.cache_clear()
+    for track in (1005, 1006):
+        drive(DriveConfig(steps=2, track=track), Constant(0.0))
+    assert len(reads) == 1
