@@ -13,6 +13,10 @@ Importing this package is light (no torch, no gymnasium); the submodules load th
 * :mod:`.recording` — per-run CSV log (:data:`~.recording.FIELDS`) and frames
 * :mod:`.loop` — :func:`~.loop.drive` (one run, checks, restarts, guard, hand-over, log)
 * :mod:`.handover` — the human's side of a hand-over in the closed loop
+* :mod:`.guards` — the compiled guards of a campaign (:class:`~.guards.GuardPlan`) and their
+  signals' calibration; :mod:`.guard_builder` — the one place a guard is built
+  (:func:`~.guard_builder.build_guard`: a plan and its calibrated monitors in, a ready
+  :class:`deepguard.enforcer.Guard` out)
 * :mod:`.guarded` — ``AnomalyEnv``, ``GuardedCarRacing`` (gymnasium; ``GuardedEnv`` and
   ``Guard`` are in :mod:`deepguard.enforcer`)
 * :mod:`.sweep` — misbehaviour-rate sweeps of one driver, ``nominal_monitor``, guarded vs

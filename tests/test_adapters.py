@@ -101,3 +101,35 @@ def test_score_async_gives_step_s_verdicts_in_order_and_faults_a_raising_monitor
     guard.close()
     assert [g.decision for g in got] == [e.decision for e in expected]
     assert got[4].decision.fault and "camera unplugged" in got[4].verdict.reason
+
+
+def test_the_enforcer_package_imports_no_package_above_it_even_inside_functions() -> None:
+    """No cycle through the enforcer: it imports none of the packages above it (monitors,
+    proofs, testbed) at any depth (the benchmark that times monitors and the loop is a program
+    of benchmarks/). Its CLI's stand-alone ``main`` borrows the facade's runner."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "enforcer"
+    found = set()
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            found |= {n.split(".")[1] for n in names if n.startswith("deepguard.")}
+    assert found <= {"specs", "cli"}
+    assert not (root / "bench.py").exists()
+
+
+def test_deepguard_bench_runs_the_benchmark_program_of_the_checkout() -> None:
+    from pathlib import Path
+
+    from deepguard.enforcer.cli import bench_program
+
+    root = Path(__file__).resolve().parents[1]
+    assert bench_program(root) == root / "benchmarks" / "bench_guard.py"
+    done = subprocess.run(
+        [sys.executable, str(bench_program(root)), "--help"], capture_output=True, text=True
+    )
+    assert done.returncode == 0 and "--quick" in done.stdout
