@@ -109,7 +109,7 @@ def test_bad_input_is_refused_before_work(tmp_path: Path, capsys) -> None:
     drive = ["drive", "--cache", cache, "--steps", "5"]
     assert "smog" in _refused([*drive, "--anomaly", "smog"], capsys)
     assert "spec" in _refused([*drive, "--spec", "nope"], capsys)
-    assert "v2 guard" in _refused([*drive, "--guarded", "--spec", "deepguard-aware"], capsys)
+    assert "also reads cte" in _refused([*drive, "--guarded", "--spec", "deepguard-aware"], capsys)
     assert "folder" in _refused([*drive, "--log", str(tmp_path)], capsys)
     assert "Monitor" in _refused([*drive, "--guarded"], capsys)
     assert "steps" in _refused(["collect", "--cache", cache, "--steps", "0"], capsys)
