@@ -320,20 +320,20 @@ def bench_loop_row(
 
 
 def loop_support() -> str:
-    """Why the loop rows cannot run here ('' when ``drive`` takes ``vehicle_signals``)."""
+    """Why the loop rows cannot run here ('' when ``drive`` takes a guard of any monitors)."""
     import inspect
 
     from deepguard.testbed.loop import drive
 
-    if "vehicle_signals" not in inspect.signature(drive).parameters:
-        return "testbed.loop.drive has no vehicle_signals parameter yet"
+    if "guard" not in inspect.signature(drive).parameters:
+        return "testbed.loop.drive takes no Guard"
     return ""
 
 
 def bench_loop(
     driver: Any, monitors: Mapping[str, Any], steps: int, repeats: int, echo: Callable
 ) -> dict[str, Any]:
-    """Every loop row (``{"skipped": why}`` when ``drive`` cannot take vehicle signals)."""
+    """Every loop row (``{"skipped": why}`` when ``drive`` cannot take a guard)."""
     why = loop_support()
     if why:
         return {"skipped": why}
