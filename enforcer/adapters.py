@@ -12,12 +12,12 @@ minimal process.
 ...     def reset(self): pass
 ...     def step(self, frame): return Verdict(zone=4, score=1.0, error=1.0)  # B3
 >>> spec = load_spec(shipped_spec_path())
->>> guard = Guard(FoggyMonitor(), Enforcer(compile_spec(spec), bands=spec.bands.resolve()))
+>>> guard = Guard(FoggyMonitor(), Enforcer(compile_spec(spec)))
 >>> out = guard.step(frame=None, command=(0.0, 1.0, 0.0), speed=10.0)
 >>> out.command.throttle, out.decision.level
 (0.0, 3)
 
-A v2 (multi-signal) guard takes ``{signal name: monitor}``. Each step the loop hands the guard
+A guard of several signals takes ``{signal name: monitor}``. Each step the loop hands the guard
 what the car produced — the camera frame and the vehicle reading (localization, odometry, the
 ADS's own uncertainty) — and the guard asks every monitor: a plain monitor reads the frame, one
 wrapped in :class:`OnReading` reads the vehicle reading:
@@ -114,12 +114,13 @@ def _score(monitor: Any, value: Any) -> Any:
 
 
 def enforcer_signal_names(enforcer: Any) -> tuple[str, ...]:
-    """The signals ``enforcer``'s automaton reads; ``()`` for a spec of language v1, whose
-    enforcer takes one verdict, not a mapping. The one v1/v2 difference of the adapters: once
-    every spec has signals (v1 read as one signal ``novelty``), this is ``automaton.signals``.
+    """The signals ``enforcer``'s automaton reads (``()`` for an enforcer-like object without
+    an automaton, whose monitors' names are then not checked).
 
-    >>> enforcer_signal_names(object())
-    ()
+    >>> from deepguard.enforcer import Enforcer, compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> enforcer_signal_names(Enforcer(compile_spec(load_spec(shipped_spec_path()))))
+    ('novelty',)
     """
     return tuple(getattr(getattr(enforcer, "automaton", None), "signals", ()) or ())
 
@@ -127,16 +128,15 @@ def enforcer_signal_names(enforcer: Any) -> tuple[str, ...]:
 class Guard:
     """Monitors + enforcer for any loop: ``step(frame, command, speed, human, reading)`` → O′.
 
-    ``monitor`` is one monitor (any object with ``step(frame)`` returning a verdict, a score or,
-    for a v2 spec, a mapping signal → verdict; and ``reset()``) or, for a v2 enforcer, a
-    mapping ``{signal name: monitor}`` in which a monitor wrapped in :class:`OnReading` reads
-    the step's vehicle ``reading`` and every other one the ``frame``. Every signal comes from
+    ``monitor`` is one monitor (any object with ``step(frame)`` returning a verdict, a score or
+    a mapping signal → verdict; and ``reset()``) or a mapping ``{signal name: monitor}`` in
+    which a monitor wrapped in :class:`OnReading` reads the step's vehicle ``reading`` and
+    every other one the ``frame``. Every signal comes from
     its one monitor, so no signal can be given twice. A monitor that raises is a fault *of its
     signal* (the spec's fail-safe), never a crash; a signal no monitor gives is a fault of that
     signal (``missing``); a ``reading`` that is a faulted :class:`~deepguard.specs.Verdict`
     (its source failed) faults every signal read from it. A mapping naming a signal the spec
-    does not have, or given to a v1 enforcer, raises :class:`~deepguard.specs.EnforcerError`
-    here, at construction.
+    does not have raises :class:`~deepguard.enforcer.EnforcerError` here, at construction.
 
     ``human`` is the driver event: ``"takeover"`` when the human takes over after a hand-over
     request, ``"reengage"`` to give control back to the ADS, else ``"none"``.
@@ -154,13 +154,8 @@ class Guard:
             self._reading = tuple((n, m) for n, m in monitor.items() if _on_reading(m))
 
     def _check_names(self, monitors: Mapping[str, Any]) -> None:
-        if not self.signal_names:
-            raise EnforcerError(
-                "a mapping of monitors needs a v2 (multi-signal) enforcer; "
-                "a v1 guard takes one monitor"
-            )
         unknown = [name for name in monitors if name not in self.signal_names]
-        if unknown:
+        if unknown and self.signal_names:
             raise EnforcerError(
                 f"monitors for unknown signal(s) {unknown}; "
                 f"the spec's signals: {', '.join(self.signal_names)}"

@@ -61,7 +61,7 @@ def bench_program(start: Path | None = None) -> Path:
     for root in roots:
         if (root / BENCH_PROGRAM).is_file():
             return root / BENCH_PROGRAM
-    from deepguard.specs import EnforcerError
+    from .errors import EnforcerError
 
     raise EnforcerError(
         f"deepguard bench runs {BENCH_PROGRAM} of a source checkout; none in "

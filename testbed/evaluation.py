@@ -327,7 +327,7 @@ def _guarded(
     paired = {(g.setting, g.track): g_logs[g.key] for g in g_runs}
     anomalous = [r for r in runs if r.setting]
     nominal_guarded = [paired[(r.setting, r.track)] for r in runs if not r.setting]
-    stop_speed = plan.spec.vehicle.stop_speed if plan.version == 2 else plan.spec.timing.stop_speed
+    stop_speed = plan.spec.vehicle.stop_speed
     campaign.table5 += prevention_rows_per_anomaly(
         cfg,
         ads,

@@ -31,7 +31,7 @@ from typing import Any
 from deepguard.enforcer import Enforcer, Guard, OnReading
 
 from .errors import TestbedError
-from .guards import GuardPlan, signal_layout
+from .guards import GuardPlan
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ class GuardMonitors:
 
 
 def banded_camera(monitor: Any, source: Any) -> Any:
-    """``monitor`` banded by ``source`` (a v2 ``Signal`` or v1 ``Bands``; FAR cuts resolved with
+    """``monitor`` banded by ``source`` (the spec's ``Signal``; FAR cuts resolved with
     the monitor's calibration): the monitor itself when its bands already are those, else the
     same detector with a copy of its filter and calibration and the new bands."""
     from deepguard.monitors import Monitor
@@ -80,16 +80,12 @@ def _signal_monitor(plan: GuardPlan, name: str, monitors: GuardMonitors, source:
 def build_guard(plan: GuardPlan, monitors: GuardMonitors) -> Guard:
     """A ready guard of ``plan``: every signal's monitor and a fresh enforcer banded by them
     (:class:`TestbedError` for a signal without its monitor)."""
-    layout = signal_layout(plan.spec)
     chosen = {
-        name: _signal_monitor(plan, name, monitors, layout.signals[name])
+        name: _signal_monitor(plan, name, monitors, plan.spec.signals[name])
         for name in (*plan.frame_signals, *plan.vehicle_signals)
     }
     audit = monitors.open_audit() if monitors.open_audit is not None else None
     bands = {n: m.bands for n, m in chosen.items() if getattr(m, "bands", None) is not None}
-    if not layout.by_name:
-        enforcer = Enforcer(plan.automaton, bands=bands.get("novelty"), audit=audit)
-        return Guard(chosen["novelty"], enforcer)
     guarded = {
         name: OnReading(monitor) if name in plan.vehicle_signals else monitor
         for name, monitor in chosen.items()

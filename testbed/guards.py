@@ -18,8 +18,8 @@ tracks). No anomaly is seen by any calibration, so every band is chosen without 
 is scored on (the campaign's leave-one-anomaly-out rule holds by construction).
 
 >>> plan = load_guard("deepguard-calibrated")
->>> plan.name, plan.version, plan.frame_signals, plan.vehicle_signals
-('deepguard-calibrated', 1, ('novelty',), ())
+>>> plan.name, plan.spec.signal_names, plan.frame_signals, plan.vehicle_signals
+('deepguard-calibrated', ('novelty',), ('novelty',), ())
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -76,26 +76,21 @@ class GuardPlan:
     source: str
     spec: Any
     automaton: Any
-    version: int
     frame_signals: tuple[str, ...]
     vehicle_signals: tuple[str, ...]
 
     @property
     def latched_states(self) -> tuple[str, ...]:
-        """States left only by a human event: the top level's (v1: L3) and DISENGAGED, and for
-        v2 every level declared ``latched``."""
-        if self.version == 1:
-            return ("L3", "DISENGAGED")
+        """States left only by a human event: every level declared ``latched`` (a v1 level
+        without self-healing), the top level's and DISENGAGED."""
         levels = self.spec.levels
-        names = [lv.name for lv in levels[:-1] if getattr(lv, "latched", False)]
+        names = [lv.name for lv in levels[:-1] if lv.latched]
         return (*names, levels[-1].name, "DISENGAGED")
 
     @property
     def recover_after(self) -> int:
         """The longest calm stretch any recovering level waits before it is left."""
         timing = self.spec.timing.recover_after
-        if self.version == 1:
-            return int(timing)
         own = [lv.recover_after for lv in self.spec.levels if lv.recover_after is not None]
         return int(max([timing, *own]))
 
@@ -120,19 +115,11 @@ class GuardPlan:
     def stop_level(self) -> int:
         """The lowest level whose actions stop the car (emergency brake or hand-over): a guard
         *stop* is a decision at or above it."""
-        levels = _levels(self.spec)
+        levels = self.spec.levels
         for i, level in enumerate(levels, start=1):
-            if set(level) & STOPPING_ACTIONS:
+            if set(level.actions) & STOPPING_ACTIONS:
                 return i
         return len(levels) + 1
-
-
-def _levels(spec: Any) -> list[tuple[str, ...]]:
-    """Each level's action names, lowest first (v1 and v2)."""
-    levels = spec.levels
-    if not isinstance(levels, Sequence):  # v1: the model of L1, L2, L3
-        levels = [levels.L1, levels.L2, levels.L3]
-    return [tuple(getattr(level, "actions", ())) for level in levels]
 
 
 def guard_source(ref: str) -> Path:
@@ -153,31 +140,6 @@ def guard_source(ref: str) -> Path:
     return path
 
 
-class SignalLayout(NamedTuple):
-    """What a guard spec reads: each signal's band source by name (a v2 ``Signal``; a v1
-    spec's ``Bands``), and whether its enforcer takes mappings signal → verdict / bands."""
-
-    signals: dict[str, Any]
-    by_name: bool
-
-
-def signal_layout(spec: Any) -> SignalLayout:
-    """The signals of a guard spec. The one v1/v2 difference of the testbed's guard code: a
-    spec of language v1 reads one signal, ``novelty``, banded by its ``bands``, and its
-    enforcer takes that signal's verdict and bands as they are (not by name). Once every spec
-    has ``signals`` (v1 read into the v2 model), this is ``SignalLayout(spec.signals, True)``.
-
-    >>> from deepguard.specs import load_spec, shipped_spec_path
-    >>> v1 = signal_layout(load_spec(shipped_spec_path("deepguard")))
-    >>> list(v1.signals), v1.by_name
-    (['novelty'], False)
-    """
-    signals = getattr(spec, "signals", None)
-    if signals:
-        return SignalLayout(dict(signals), True)
-    return SignalLayout({"novelty": spec.bands}, False)
-
-
 def load_guard(ref: str) -> GuardPlan:
     """Load, compile and check the signals of one campaign guard (:class:`TestbedError` for a
     signal the testbed cannot provide; a :class:`~deepguard.specs.SpecError` for a bad spec)."""
@@ -186,8 +148,7 @@ def load_guard(ref: str) -> GuardPlan:
 
     path = guard_source(ref)
     spec = load_spec(path)
-    version = int(getattr(spec, "spec_version", 1))
-    signals = tuple(signal_layout(spec).signals)
+    signals = spec.signal_names
     unknown = [s for s in signals if s not in TESTBED_SIGNALS]
     if unknown:
         known = ", ".join(f"{k} ({v})" for k, v in TESTBED_SIGNALS.items())
@@ -200,7 +161,6 @@ def load_guard(ref: str) -> GuardPlan:
         source=str(path),
         spec=spec,
         automaton=compile_spec(spec),
-        version=version,
         frame_signals=tuple(s for s in signals if s in FRAME_SIGNALS),
         vehicle_signals=tuple(s for s in signals if s in VEHICLE_STAGES),
     )

@@ -276,15 +276,12 @@ class _Run:
 
 
 def nominal_band(band: str, automaton: Any) -> bool:
-    """Whether a decision's ``band`` is all-nominal: v1, the lowest zone; v2 (a label such as
-    ``novelty=N drift=B1``), every signal in its lowest band ``N``.
+    """Whether a decision's ``band`` (a label such as ``novelty=N drift=B1``) is all-nominal:
+    every signal in its lowest band ``N``.
 
     >>> nominal_band("novelty=N drift=N", None), nominal_band("novelty=N drift=B1", None)
     (True, False)
     """
-    zones = getattr(automaton, "zones", ())
-    if zones:
-        return band == zones[0]
     return bool(band) and all(part.endswith("=N") for part in band.split())
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from deepguard.specs import LaneKeeping, NoCollision, Spec
+from deepguard.specs import GuardSpec, LaneKeeping, NoCollision
 
 from .errors import TestbedError
 from .sim import VehicleState
@@ -91,7 +91,7 @@ class RequirementChecks:
         return any(isinstance(c, OutOfBoundCheck) for c in self.violated(state))
 
 
-def checks_from_spec(spec: Spec) -> RequirementChecks:
+def checks_from_spec(spec: GuardSpec) -> RequirementChecks:
     """One check per requirement of ``spec`` (bounds read from the requirement models)."""
     out: list[RequirementCheck] = []
     for name, req in spec.requirements.items():

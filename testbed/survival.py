@@ -14,7 +14,7 @@ survival-aware table (``results.json`` rows ``survival``) sets them side by side
 >>> from deepguard.testbed.guard_builder import GuardMonitors, build_guard
 >>> plan = load_guard("deepguard")
 >>> class Camera:  # a stand-in for the detector's monitor, banded by the spec
-...     bands = plan.spec.bands.resolve()
+...     bands = plan.spec.signals["novelty"].resolve()
 >>> enforcer = build_guard(plan, GuardMonitors(Camera(), rebanded=False)).enforcer
 >>> log = {"steering": np.zeros(3), "throttle": np.full(3, .5), "brake": np.zeros(3),
 ...        "speed": np.full(3, 10.0)}
@@ -36,7 +36,6 @@ from .guards import (
     guard_view,
     readings_of,
     restarted_before,
-    signal_layout,
     signal_scores,
     stage_and_inputs,
 )
@@ -78,15 +77,14 @@ def replay_levels(
 ) -> np.ndarray:
     """The level ``plan``'s ``enforcer`` (reset first; banded as in the guarded runs, e.g.
     :func:`~.guard_builder.build_guard`) takes at every step of a recorded (unguarded) run, stepped
-    open loop with the signals' per-step ``scores`` (``novelty`` alone for a v1 guard), the
+    open loop with the signals' per-step ``scores`` (``novelty`` alone for the paper's guard), the
     run's commands and the speed the frame was taken at. A NaN score is a fault (fail-safe).
     Each restart of the unguarded run (the car put back on the centreline after a
     misbehaviour) starts a new episode: the enforcer is reset, as the hand-over and the
     re-engagement leave it in closed loop, so that a stop latched at one misbehaviour does not
     count as the prediction of the next."""
     enforcer.reset()
-    layout = signal_layout(plan.spec)
-    names = tuple(layout.signals)
+    names = plan.spec.signal_names
     columns = [np.asarray(scores[n], dtype=np.float64) for n in names]
     steer, throttle, brake = (
         np.asarray(log[c], dtype=np.float64) for c in ("steering", "throttle", "brake")
@@ -98,7 +96,7 @@ def replay_levels(
         if i < len(restarted) and restarted[i]:
             enforcer.reset()
         values = [float(c[i]) for c in columns]
-        verdict: Any = dict(zip(names, values)) if layout.by_name else values[0]
+        verdict: Any = dict(zip(names, values))
         command = (float(steer[i]), float(throttle[i]), float(brake[i]))
         levels[i] = enforcer.step(verdict, command, float(speed[i])).level
     return levels
@@ -138,7 +136,7 @@ def replay_runs(
     scores: Mapping[str, Mapping[str, np.ndarray]],
 ) -> dict[str, np.ndarray]:
     """:func:`replay_levels` along each run (``scores``: by signal, then cell key)."""
-    names = tuple(signal_layout(plan.spec).signals)
+    names = plan.spec.signal_names
     return {
         r.key: replay_levels(plan, enforcer, {n: scores[n][r.key] for n in names}, logs[r.key])
         for r in runs

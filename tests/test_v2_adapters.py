@@ -139,11 +139,14 @@ def test_the_reading_monitors_are_stepped_on_the_reading_the_frame_ones_on_the_f
     assert set(guard.monitors) == {"novelty", "uncertainty"}
 
 
-def test_a_monitor_mapping_must_name_the_specs_signals_and_needs_a_v2_enforcer() -> None:
+def test_a_monitor_mapping_must_name_the_specs_signals() -> None:
     with pytest.raises(EnforcerError, match="unknown signal.*'speed'.*novelty, uncertainty"):
         Guard({"novelty": Fixed(0.0), "speed": Fixed(0.0)}, Enforcer(TWO))
-    with pytest.raises(EnforcerError, match="v2"):
-        Guard({"novelty": Fixed(0.0)}, Enforcer(V1))
+    with pytest.raises(EnforcerError, match="unknown signal.*'drift'.*novelty"):
+        Guard({"drift": Fixed(0.0)}, Enforcer(V1))
+    # a v1 spec reads one signal, novelty: its monitor may be given by name too
+    guard = Guard({"novelty": Fixed(0.07)}, Enforcer(V1))
+    assert guard.step(None, (0.0, 0.7, 0.0), 10.0).decision.state == "L3"
 
 
 def test_a_v1_guard_reads_no_vehicle_reading() -> None:
