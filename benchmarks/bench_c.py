@@ -35,11 +35,11 @@ def _c_ns(c: CEnforcer, batch: tuple[Any, ...], n: int) -> float:
     return min(c.bench(*batch, repeat=max(1, 2_000_000 // n)) for _ in range(5))
 
 
-def bench_v1(n: int, rng: random.Random) -> dict[str, float]:
+def bench_paper(n: int, rng: random.Random) -> dict[str, float]:
     """The paper spec: C (bands, scores), Python Enforcer.step."""
     spec = load_spec(shipped_spec_path())
     automaton = compile_spec(spec)
-    bands = spec.bands.resolve()
+    bands = spec.signals["novelty"].resolve()
     scores = [rng.uniform(0.0, 0.08) for _ in range(n)]
     zones = [sum(c <= s for c in bands.cuts) for s in scores]
     speeds = [rng.uniform(0.0, 10.0) for _ in range(n)]
@@ -47,8 +47,8 @@ def bench_v1(n: int, rng: random.Random) -> dict[str, float]:
     c = CEnforcer(automaton, bands)
     none = [0] * n
     row = {
-        "C, bands in": _c_ns(c, (zones, scores, none, speeds, none, commands), n),
-        "C, scores in": _c_ns(c, ([SCORE] * n, scores, none, speeds, none, commands), n),
+        "C, bands in": _c_ns(c, (zones, scores, speeds, none, commands), n),
+        "C, scores in": _c_ns(c, ([SCORE] * n, scores, speeds, none, commands), n),
     }
     python = Enforcer(automaton, bands=bands, audit=_NoAudit())
     start = time.perf_counter()
@@ -60,8 +60,8 @@ def bench_v1(n: int, rng: random.Random) -> dict[str, float]:
     return row
 
 
-def bench_v2(n: int, rng: random.Random) -> dict[str, float]:
-    """The two-signal example: C (bands, scores), Python Enforcer.step (MultiSignalEnforcer)."""
+def bench_two_signals(n: int, rng: random.Random) -> dict[str, float]:
+    """The two-signal example: C (bands, scores), Python Enforcer.step."""
     automaton = compile_spec(load_spec(TWO_SIGNALS))
     cuts = [tuple(s.resolve().cuts) for s in automaton.spec.signals.values()]
     names = automaton.signals
@@ -108,7 +108,10 @@ def bench_rtamt(n: int, rng: random.Random) -> float | None:
 def main(n: int = 200_000) -> None:
     """Print the ns/step table."""
     rng = random.Random(0)
-    rows = {"v1 paper spec (1 score)": bench_v1(n, rng), "v2 two signals": bench_v2(n, rng)}
+    rows = {
+        "paper spec (1 score)": bench_paper(n, rng),
+        "two signals": bench_two_signals(n, rng),
+    }
     rt = bench_rtamt(n, rng)
     print(f"# {platform.machine()} {platform.processor() or ''} python {platform.python_version()}")
     print(f"# C timed inside C over {n} pre-filled steps (best of 5, -O2); ns/step")

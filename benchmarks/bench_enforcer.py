@@ -44,9 +44,9 @@ def main() -> None:
     args = parser.parse_args()
     spec = load_spec(shipped_spec_path("deepguard"))
     scores = score_trace(args.steps)
-    k, theta = spec.timing.warning_after, spec.bands.B1
+    k, theta = spec.timing.warning_after, spec.signals["novelty"].cuts["B1"]
 
-    enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+    enforcer = Enforcer(compile_spec(spec), bands=spec.signals["novelty"].resolve())
     command = (0.05, 0.5, 0.0)
 
     def enforcer_step(i: int, score: float) -> None:

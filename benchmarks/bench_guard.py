@@ -68,7 +68,7 @@ def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
     from deepguard.specs import load_spec, shipped_spec_path
 
     spec = load_spec(shipped_spec_path("deepguard"))
-    automaton, bands = compile_spec(spec), spec.bands.resolve()
+    automaton, bands = compile_spec(spec), spec.signals["novelty"].resolve()
     scores = score_trace(steps)
     overhead = clock_overhead_ns()
     enforcer = Enforcer(automaton, bands=bands)
@@ -90,7 +90,7 @@ def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
     except ImportError:
         out["rtamt"] = {"skipped": "rtamt is not installed (pip install 'deepguard-rt[bench]')"}
         return out
-    k, theta = spec.timing.warning_after, spec.bands.B1
+    k, theta = spec.timing.warning_after, spec.signals["novelty"].cuts["B1"]
     monitor = rtamt.StlDiscreteTimeSpecification()
     monitor.declare_var("score", "float")
     monitor.declare_var("out", "float")

@@ -61,7 +61,7 @@ def step_times(n: int = 2000) -> dict[str, float]:
     """Median µs/step, one signal (v1 paper spec, raw scores) and two signals (v2 mapping)."""
     rng = random.Random(0)
     v1_spec = load_spec(SPECS["paper (v1)"])
-    one = Enforcer(compile_spec(v1_spec), bands=v1_spec.bands.resolve())
+    one = Enforcer(compile_spec(v1_spec), bands=v1_spec.signals["novelty"].resolve())
     two = Enforcer(compile_spec(load_spec(SPECS["two-signal four-level (v2)"])))
     command = (0.1, 0.5, 0.0)
     scores = [rng.choice((0.01, 0.01, 0.01, 0.052)) for _ in range(n)]

@@ -22,7 +22,7 @@ def main(argv: list[str]) -> int:
     """Step the enforcer and print the figures."""
     steps = int(argv[0]) if argv else 100_000
     spec = load_spec(shipped_spec_path("deepguard"))
-    enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+    enforcer = Enforcer(compile_spec(spec), bands=spec.signals["novelty"].resolve())
     rng = random.Random(0)
     for _ in range(steps):
         enforcer.step(rng.uniform(0.0, 0.09), (0.05, 0.5, 0.0), rng.uniform(0.0, 20.0))

@@ -131,13 +131,16 @@ def read_verdict(
                 return 0, reason or "monitor fault"
             verdict = verdict.zone
             if isinstance(verdict, numbers.Real) and not isinstance(verdict, numbers.Integral):
-                return 0, f"band index {describe_value(verdict)} is not an integer"
+                kind = type(verdict).__name__
+                return 0, f"band index {describe_value(verdict)} (a {kind}) is not an integer"
         if isinstance(verdict, str):
             if verdict in zones:
                 return zones.index(verdict), ""
             return 0, f"unknown band {describe_value(verdict)}"
-        if isinstance(verdict, bool) or verdict is None:
-            return 0, f"unusable verdict {describe_value(verdict)}"
+        if isinstance(verdict, bool):
+            return 0, f"a bool ({verdict}) is not a verdict"
+        if verdict is None:
+            return 0, "no verdict"
         if isinstance(verdict, numbers.Integral):  # numpy integers included
             index = int(verdict)
             if 0 <= index < len(zones):

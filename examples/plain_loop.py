@@ -11,7 +11,7 @@ from deepguard.enforcer import Enforcer, compile_spec
 from deepguard.specs import load_spec, shipped_spec_path
 
 spec = load_spec(shipped_spec_path("deepguard"))
-enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+enforcer = Enforcer(compile_spec(spec), bands=spec.signals["novelty"].resolve())
 
 speed = 12.0  # m/s
 human = "none"
@@ -25,7 +25,7 @@ for t in range(220):
     human = "none"
     if decision.handover:
         human = "takeover"  # the driver answers the hand-over request
-    elif decision.mode == "manual" and score < spec.bands.B1:
+    elif decision.mode == "manual" and score < spec.signals["novelty"].cuts["B1"]:
         human = "reengage"  # out of the fog: give control back
     if t % 10 == 0 or decision.state in ("DISENGAGED", "MANUAL") and t % 5 == 0:
         print(

@@ -28,10 +28,10 @@ timing: {warning_after: 10, recover_after: 50, stop_speed: 0.3, fault_band: B3, 
 
 spec = parse_spec(SPEC, source="highway-guard.yaml")
 print(f"valid spec {spec.name!r}, sha256 {spec.sha256()[:16]}")
-print("zones:", " < ".join(spec.bands.zones))
+print("zones:", " < ".join(spec.signals["novelty"].zones))
 
 # Resolve FAR bands with a calibration's threshold function (here a stand-in: θ = 1 - FAR).
-print("cut points:", spec.bands.resolve(lambda far: 1.0 - far).cuts)
+print("cut points:", spec.signals["novelty"].resolve(lambda far: 1.0 - far).cuts)
 
 try:
     parse_spec(SPEC.replace("B2: 0.01", "B2: 0.2"), source="highway-guard.yaml")

@@ -39,7 +39,7 @@ from .oracle_judges import (
     TableJudgement,
     table_is_total,
 )
-from .oracle_reading import NO_HUMAN_EVENT, SpecReading, read_spec_v2
+from .oracle_reading import NO_HUMAN_EVENT, SpecReading, read_guard_spec
 
 __all__ = ["NOT_JUDGED", "PROBES", "Oracle", "OracleReport", "read_spec", "violations"]
 
@@ -94,7 +94,7 @@ def read_spec(automaton: Automaton) -> SpecReading:
     >>> read_spec(compile_spec(load_spec(shipped_spec_path()))).top_level
     3
     """
-    return read_spec_v2(automaton)
+    return read_guard_spec(automaton)
 
 
 class Oracle:

@@ -12,7 +12,7 @@ checker's facts (:mod:`deepguard.proofs.facts`) or from the compiler.
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec
 >>> automaton = compile_spec(load_spec(Path("examples/specs/v2-speed-dependent.yaml")))
->>> reading = read_spec_v2(automaton)
+>>> reading = read_guard_spec(automaton)
 >>> reading.top_level, reading.recovery_bounds, reading.heal_bound, reading.brake_floor
 (3, {1: 25, 2: 25}, 5, 0.8)
 >>> len(reading.healing_states), reading.demanded_level[0]
@@ -229,14 +229,14 @@ def asked_of(restrictions: Sequence[Any], speed: float, probe: Command) -> Asked
 
 
 # -- the reading -------------------------------------------------------------------------------
-def read_spec_v2(automaton: Automaton) -> SpecReading:
+def read_guard_spec(automaton: Automaton) -> SpecReading:
     """Read a v2 automaton's spec (and the symbols of its alphabet) into a :class:`SpecReading`.
 
     >>> from pathlib import Path
     >>> from deepguard.enforcer import compile_spec
     >>> from deepguard.specs import load_spec
     >>> automaton = compile_spec(load_spec(Path("examples/specs/v2-two-signals.yaml")))
-    >>> reading = read_spec_v2(automaton)
+    >>> reading = read_guard_spec(automaton)
     >>> automaton.describe_symbol(149), reading.demanded_level[149], reading.dangerous[149]
     ('novelty=fault uncertainty=fault reengage', 4, True)
     """

@@ -28,7 +28,7 @@ from deepguard.proofs.oracle_reading import (
     fault_floor,
     heal_unless,
     parse_condition,
-    read_spec_v2,
+    read_guard_spec,
 )
 from deepguard.proofs.strategies import v2_spec_documents
 from deepguard.specs import SpecError, SpecV2, load_spec
@@ -157,8 +157,8 @@ def test_a_fault_read_as_a_low_band_and_no_fault_floor_demand_only_what_triggers
         fault_level="NOMINAL",
         levels=(first, *spec.levels[1:]),
     )
-    reading = read_spec_v2(SimpleNamespace(spec=changed, alphabet=automaton.alphabet))
-    today = read_spec_v2(automaton)
+    reading = read_guard_spec(SimpleNamespace(spec=changed, alphabet=automaton.alphabet))
+    today = read_guard_spec(automaton)
     for i, symbol in enumerate(automaton.alphabet):
         if symbol.fault:  # today a fault demands the top level; now what band N asks: none
             assert (today.demanded_level[i], reading.demanded_level[i]) == (3, 0)

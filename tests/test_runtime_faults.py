@@ -78,7 +78,7 @@ def test_numpy_and_other_real_scalars_are_read_as_scores_or_indices(
     verdict: object, zone: int
 ) -> None:
     decision = fresh().step(verdict, GOOD, 10.0)  # type: ignore[arg-type]
-    assert not decision.fault and decision.band == BANDS.zones[zone]
+    assert not decision.fault and decision.band == f"novelty={BANDS.zones[zone]}"
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,7 @@
 # A spec with a design error the prover finds: `fault_band: N` treats a monitor fault (a NaN
 # score, a dead camera) as a nominal verdict, so the command passes unchanged at speed and a
 # stream of faults walks L2 back to NOMINAL. `deepguard check` exits 1 naming fail_safe_fault
-# (and outcome_safety) with the one-step trace NOMINAL --N+fault--> NOMINAL [identity].
+# (and outcome_safety) with the one-step trace NOMINAL --novelty=fault--> NOMINAL [identity].
 name: broken-fault-as-nominal
 requirements:
   SR1: {kind: lane_keeping, max_cross_track_error: 3.0}
