@@ -65,4 +65,4 @@ def test_compile_c_for_a_two_signal_spec(tmp_path: Path) -> None:
     spec = str(ROOT / "examples" / "specs" / "v2-two-signals.yaml")
     assert main(["compile", spec, "--format", "c", "--out", str(tmp_path)]) == EXIT_OK
     header = (tmp_path / "deepguard_guard.h").read_text()
-    assert "#define DG_N_SIGNALS 2" in header and "spec language v2" in header
+    assert "#define DG_N_SIGNALS 2" in header and "#define DG_SPEC_VERSION 2" in header

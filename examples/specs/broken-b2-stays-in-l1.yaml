@@ -3,7 +3,7 @@
 # once L1 is active, so speed reduction (L2) is never applied after a B1 warning: a B2 verdict
 # at speed passes throttle 0.9 unchanged. Escalation order still holds (B2 never gets a lower
 # level than B1), which is why the first catalogue certified it. `deepguard check` exits 1
-# naming level_response with the trace NOMINAL --B1--> L1.heal1 --B2--> L1.r0.
+# naming level_response with the trace NOMINAL --novelty=B1--> L1.heal1 --novelty=B2--> L1.r0.
 name: broken-b2-stays-in-l1
 requirements:
   SR1: {kind: lane_keeping, max_cross_track_error: 3.0}

@@ -3,7 +3,7 @@
 # single nominal step although timing.recover_after asks for 10, so a flickering B2 verdict
 # lifts the speed limit every other frame. Bounded recovery (an upper bound) still holds, which
 # is why the first catalogue certified it. `deepguard check` exits 1 naming recovery_dwell with
-# the trace NOMINAL --B2--> L2.r0 --N--> NOMINAL.
+# the trace NOMINAL --novelty=B2--> L2.r0 --novelty=N--> NOMINAL.
 name: broken-early-recovery
 requirements:
   SR1: {kind: lane_keeping, max_cross_track_error: 3.0}

@@ -1,7 +1,8 @@
 # violates: takeover_honoured
 # A spec with a design error the prover finds: an override ignores the human's takeover while
 # the car brakes in L3, so the human who grabs the wheel never gets control. `deepguard check`
-# exits 1 naming takeover_honoured with the trace NOMINAL --B3--> L3 --B3+takeover--> L3.
+# exits 1 naming takeover_honoured with the trace
+# NOMINAL --novelty=B3--> L3 --novelty=B3 takeover--> L3.
 name: broken-ignores-takeover
 requirements:
   SR1: {kind: lane_keeping, max_cross_track_error: 3.0}

@@ -3,7 +3,7 @@
 # enforcer passes every command through) on a B1 verdict while stopped, although no human took
 # over. Afterwards a B3 verdict at 15 m/s passes throttle 0.9 unchanged. `deepguard check` exits
 # 1 naming manual_only_by_takeover (and outcome_safety) with the one-step trace
-# NOMINAL --B1+stopped--> MANUAL.
+# NOMINAL --novelty=B1 stopped--> MANUAL.
 name: broken-manual-without-takeover
 requirements:
   SR1: {kind: lane_keeping, max_cross_track_error: 3.0}

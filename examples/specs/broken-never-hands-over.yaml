@@ -2,7 +2,7 @@
 # A spec with a design error the prover finds: L3 lists safe_disengagement, but overrides keep
 # a stopped car in L3 under every band, so the guard itself never requests the hand-over
 # (DISENGAGED is reachable only after a human `reengage`). `deepguard check` exits 1 naming
-# safe_disengagement with the trace NOMINAL --N+fault--> L3 --N+stopped--> L3.
+# safe_disengagement with the trace NOMINAL --novelty=B3--> L3 --novelty=N stopped--> L3.
 name: broken-never-hands-over
 requirements:
   SR1: {kind: lane_keeping, max_cross_track_error: 3.0}

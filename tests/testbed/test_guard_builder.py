@@ -72,13 +72,13 @@ def test_drive_serve_campaigns_sweeps_and_the_benchmarks_use_the_builder() -> No
         assert _calls(ROOT / path, {builder}), path
 
 
-def test_a_v1_plan_gets_the_camera_monitor_and_its_bands() -> None:
+def test_the_paper_plan_gets_the_camera_monitor_and_its_bands() -> None:
     plan = load_guard("deepguard")
-    bands = plan.spec.bands.resolve()
+    bands = plan.spec.signals["novelty"].resolve()
     camera = Camera(bands)
     guard = build_guard(plan, GuardMonitors(camera))
-    assert guard.monitor is camera  # its bands are the plan's: the monitor as it is
-    assert guard.enforcer.bands == bands and guard.reading_signals == ()
+    assert guard.monitors == {"novelty": camera}  # its bands are the plan's: the monitor as it is
+    assert guard.enforcer.bands == {"novelty": bands} and guard.reading_signals == ()
     guard.reset()
     assert camera.resets == 1
 
@@ -107,8 +107,8 @@ def test_one_saved_camera_monitor_feeds_only_a_novelty_guard() -> None:
 
 def test_the_camera_monitor_is_kept_when_its_bands_are_the_plans() -> None:
     plan = load_guard("deepguard")
-    camera = Camera(plan.spec.bands.resolve())
-    assert banded_camera(camera, plan.spec.bands) is camera
+    camera = Camera(plan.spec.signals["novelty"].resolve())
+    assert banded_camera(camera, plan.spec.signals["novelty"]) is camera
 
 
 def test_the_audit_log_is_opened_once_the_monitors_are_ready() -> None:
@@ -121,7 +121,7 @@ def test_the_audit_log_is_opened_once_the_monitors_are_ready() -> None:
     with pytest.raises(TestbedError):  # no cte monitor
         build_guard(aware, GuardMonitors(Camera(), open_audit=open_audit, rebanded=False))
     assert opened == []
-    camera = Camera(paper.spec.bands.resolve())
+    camera = Camera(paper.spec.signals["novelty"].resolve())
     build_guard(paper, GuardMonitors(camera, open_audit=open_audit))
     assert opened == [1]
 

@@ -61,7 +61,7 @@ def test_wrapper_brakes_on_b3_stops_and_hands_over(spec) -> None:
         if info[INFO_KEY]["handover"]:
             break
     assert info[INFO_KEY]["handover"]  # only once the car stood still
-    assert env.vehicle_speed() <= spec.timing.stop_speed
+    assert env.vehicle_speed() <= spec.vehicle.stop_speed
     env.human_event("takeover")
     _, _, _, _, info = env.step(np.array([0.0, 0.2, 0.0]))
     assert info[INFO_KEY]["mode"] == "manual"

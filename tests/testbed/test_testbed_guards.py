@@ -34,7 +34,7 @@ AWARE = "deepguard-aware"
 
 def test_the_shipped_combined_guard_reads_novelty_from_frames_and_drift_from_the_vehicle():
     plan = load_guard(AWARE)
-    assert plan.version == 2
+    assert plan.spec.spec_version == 2
     assert plan.frame_signals == ("novelty",)
     assert plan.vehicle_signals == ("cte",)
     assert plan.stop_level == 4
@@ -239,7 +239,7 @@ def test_after_a_restart_the_guard_reads_the_restarted_car_not_the_crash():
 
 def test_a_stop_latched_at_one_misbehaviour_does_not_predict_the_next_after_the_restart():
     plan = load_guard("deepguard")
-    enforcer = Enforcer(plan.automaton, bands=plan.spec.bands.resolve())
+    enforcer = Enforcer(plan.automaton, bands=plan.spec.signals["novelty"].resolve())
     n = 6
     log = {
         "steering": np.zeros(n),

@@ -70,7 +70,7 @@ def test_guard_escalates_stops_hands_over_and_reengages(spec, tmp_path) -> None:
     cfg = DriveConfig(
         steps=450, track=1002, anomaly=fog, guarded=True, human_delay=5, reengage_after=40
     )
-    enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+    enforcer = Enforcer(compile_spec(spec), bands=spec.signals["novelty"].resolve())
     log = tmp_path / "guarded.csv"
     res = drive(cfg, Constant(0.0, gas=0.3), Guard(BrightnessMonitor(), enforcer), log=log)
     assert res.max_level == 3 and res.handovers >= 1
@@ -103,7 +103,7 @@ def test_a_raising_monitor_is_a_fault_the_guard_handles(spec, tmp_path) -> None:
         def step(self, frame: np.ndarray) -> Verdict:
             raise RuntimeError("CUDA out of memory")
 
-    enforcer = Enforcer(compile_spec(spec), bands=spec.bands.resolve())
+    enforcer = Enforcer(compile_spec(spec), bands=spec.signals["novelty"].resolve())
     cfg = DriveConfig(steps=30, track=1004, guarded=True)
     res = drive(cfg, Constant(0.0, 0.5), Guard(Exploding(), enforcer), log=tmp_path / "f.csv")
     run = read_run(tmp_path / "f.csv")
