@@ -56,13 +56,14 @@ from __future__ import annotations
 import math
 from bisect import bisect_left, bisect_right
 from collections.abc import Mapping, Sequence
-from typing import Any, NamedTuple
+from typing import Any
 
 from deepguard.specs import ResolvedBands
 
 from .audit import AuditLog
 from .automaton import Automaton
-from .edits import Command, Edit
+from .decision import Decision, band_labels
+from .edits import Command
 from .errors import EnforcerError
 from .readers import (
     FAIL_SAFE_COMMAND,
@@ -88,38 +89,6 @@ _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
 _FAST_SEQUENCES = frozenset({tuple, list, Command})  # read in the step itself
 _INF = math.inf
 _new = tuple.__new__  # builds NamedTuples from a tuple without argument parsing
-
-
-class Decision(NamedTuple):
-    """What the enforcer decided in one step."""
-
-    step: int
-    state: str
-    level: int
-    mode: str
-    band: str
-    fault: bool
-    command: Command
-    edit: Edit
-    intervened: bool
-    reason: str
-
-    @property
-    def warning(self) -> bool:
-        """Lane-departure warning raised."""
-        return self.edit.warning
-
-    @property
-    def handover(self) -> bool:
-        """Hand-over to the human requested."""
-        return self.edit.handover
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON form."""
-        record = self._asdict()
-        record["command"] = list(self.command)
-        record["edit"] = self.edit._asdict()
-        return record
 
 
 def signal_bands(
@@ -372,15 +341,6 @@ class Enforcer:
             except Exception:  # noqa: BLE001 - a custom audit object; AuditLog never raises
                 self.audit_errors += 1
         return decision
-
-
-def band_labels(signals: tuple[str, ...], zones: tuple[tuple[str, ...], ...]) -> tuple[str, ...]:
-    """``Decision.band`` per signal-values index: ``novelty=B2 uncertainty=N``."""
-    labels = [""]
-    for name, names in zip(signals, zones):
-        values = [f"{name}={z}" for z in names] + [f"{name}=fault"]
-        labels = [f"{a} {v}".strip() for a in labels for v in values]
-    return tuple(labels)
 
 
 def _cells(automaton: Automaton, table: Any) -> tuple[tuple[tuple[Any, ...], ...], ...]:

@@ -21,7 +21,7 @@ from deepguard.specs import (
     parse_spec,
     shipped_spec_path,
 )
-from deepguard.specs.loader import MAX_DEPTH, MAX_NODES, MAX_SPEC_BYTES
+from deepguard.specs.yaml_documents import MAX_DEPTH, MAX_NODES, MAX_SPEC_BYTES
 
 PAPER = shipped_spec_path("deepguard").read_text()
 
