@@ -65,6 +65,16 @@ def demanded_levels(spec: GuardSpec, alphabet: tuple[Symbol, ...]) -> tuple[int,
     return tuple(result)
 
 
+def heal_state_names(spec: GuardSpec) -> tuple[str, ...]:
+    """The self-healing states of the first level, in order (``L1.heal1`` ...).
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> heal_state_names(load_spec(shipped_spec_path()))[:2]
+    ('L1.heal1', 'L1.heal2')
+    """
+    return tuple(f"{spec.levels[0].name}.heal{k}" for k in range(1, spec.heal_steps() + 1))
+
+
 def level_edit(spec: GuardSpec, number: int, speed: int) -> Edit:
     """The edit level ``number`` (1-based) applies in speed zone ``speed``.
 
@@ -85,9 +95,8 @@ class _Builder:
         self.heal_unless = spec.heal_unless()
         self.disengages = "safe_disengagement" in spec.levels[-1].actions
         self.recover = {n: spec.recover_bound(n) for n in range(1, self.top)}
-        first = self.names[0]
         states = [StateInfo("NOMINAL", 0, "auto")]
-        states += [StateInfo(f"{first}.heal{k}", 1, "auto") for k in range(1, self.heal + 1)]
+        states += [StateInfo(name, 1, "auto") for name in heal_state_names(spec)]
         for n, bound in self.recover.items():
             name = self.names[n - 1]
             if bound is None:

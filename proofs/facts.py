@@ -9,7 +9,7 @@ semantics (triggers, fault bands, actions), never from the machine's edges:
   demanded), danger (top demanded or faulted), no_heal (the first level's ``heal_unless``
   holds: v1's warning cut B1+), context (the speed zone edits may depend on);
 * per spec — the level names and actions, the declared edit of a level in a symbol's context,
-  the brake edit (throttle 0, the top level's brake floor), the self-healing bound, the
+  the brake edit (throttle 0, the top level's brake floor), the self-healing bound and states, the
   recovery bound of every recovering level, the top state, whether the top level disengages.
 
 >>> from deepguard.enforcer import compile_spec
@@ -56,6 +56,7 @@ class GuardFacts:
     declared: Callable[[int, int], Edit]
     brake: Edit
     heal_bound: int
+    heal_states: frozenset[str]
     recover: dict[int, int]
     top_state: str
     disengages: bool
@@ -69,7 +70,7 @@ class GuardFacts:
 
 def guard_facts(automaton: Automaton) -> GuardFacts:
     """The facts of an automaton, read from its spec (not from its edges)."""
-    from deepguard.enforcer.compiler import demanded_levels, read_bands
+    from deepguard.enforcer.compiler import demanded_levels, heal_state_names, read_bands
 
     a = automaton
     spec = a.spec
@@ -109,6 +110,7 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
         declared=lambda number, sym: edits[number, a.alphabet[sym].speed],
         brake=Edit(max_throttle=0.0, min_brake=_brake_floor(spec, edits, top, n_speeds)),
         heal_bound=spec.heal_steps(),
+        heal_states=frozenset(heal_state_names(spec)),
         recover={n: bound for n in range(1, top) if (bound := spec.recover_bound(n)) is not None},
         top_state=spec.levels[-1].name,
         disengages="safe_disengagement" in spec.levels[-1].actions,

@@ -168,7 +168,6 @@ class Machine:
         """Band N, no fault, no human event (stopped or not)."""
         return self.symbols(lambda i: self.fx[i].nominal and self.fx[i].human == "none")
 
-    @staticmethod
-    def healing(state: str) -> bool:
-        """A self-healing state (``L1.heal3``; v2: ``<first level>.heal3``)."""
-        return ".heal" in state
+    def healing(self, state: str) -> bool:
+        """A self-healing state of the first level (``L1.heal3``)."""
+        return state in self.facts.heal_states
