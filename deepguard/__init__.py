@@ -31,6 +31,7 @@ _EXPORTS = {
     "Automaton": "deepguard.enforcer",
     "Command": "deepguard.enforcer",
     "check": "deepguard.proofs",
+    "prove": "deepguard.proofs",
     "make_certificate": "deepguard.proofs",
 }
 

@@ -15,7 +15,15 @@ from typing import Any
 
 from .adapters import INFO_KEY, Guard, GuardOutput, OnReading
 from .audit import AuditLog, JsonlSink
-from .automaton import Automaton, StateInfo, Symbol, Table, make_alphabet, symbol_index
+from .automaton import (
+    Automaton,
+    ProofStamp,
+    StateInfo,
+    Symbol,
+    Table,
+    make_alphabet,
+    symbol_index,
+)
 from .compiler import compile_spec, demanded_levels, level_edit
 from .edits import IDENTITY, Command, Edit
 from .errors import EnforcerError
@@ -35,6 +43,7 @@ __all__ = [
     "Decision",
     "Edit",
     "Enforcer",
+    "ProofStamp",
     "EnforcerError",
     "StateInfo",
     "JsonlSink",

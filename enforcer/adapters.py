@@ -113,6 +113,38 @@ def _score(monitor: Any, value: Any) -> Any:
         return Verdict.faulted(f"monitor raised {type(exc).__name__}: {exc}")
 
 
+def require_proof(enforcer: Any, allow_unproved: bool, where: str) -> None:
+    """Refuse ``enforcer`` unless its automaton was proved (:func:`deepguard.proofs.prove`):
+    :class:`~deepguard.enforcer.EnforcerError` naming why, or — with ``allow_unproved`` — a
+    :class:`~deepguard.specs.DeepGuardWarning` and an ``unproved`` note in its audit log.
+
+    >>> from deepguard.enforcer import Enforcer, compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> try:
+    ...     require_proof(Enforcer(compile_spec(load_spec(shipped_spec_path()))), False, "here")
+    ... except EnforcerError as err:
+    ...     print(str(err).split(":")[0])
+    here runs proved guards only
+    """
+    automaton = getattr(enforcer, "automaton", None)
+    status = getattr(automaton, "proof_status", None)
+    proved, why = status() if callable(status) else (False, "it has no compiled automaton")
+    if proved:
+        return
+    name = getattr(getattr(automaton, "spec", None), "name", "?")
+    text = f"{where} runs proved guards only: guard {name!r} {why}"
+    if not allow_unproved:
+        raise EnforcerError(f"{text} (pass allow_unproved=True to run it anyway)")
+    import warnings
+
+    from deepguard.specs import DeepGuardWarning
+
+    warnings.warn(f"{text}; running it because allow_unproved=True", DeepGuardWarning, 2)
+    audit = getattr(enforcer, "audit", None)
+    if hasattr(audit, "note"):
+        audit.note("unproved", spec=name, why=why, where=where)
+
+
 def enforcer_signal_names(enforcer: Any) -> tuple[str, ...]:
     """The signals ``enforcer``'s automaton reads (``()`` for an enforcer-like object without
     an automaton, whose monitors' names are then not checked).

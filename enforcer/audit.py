@@ -186,6 +186,8 @@ class AuditLog:
         if keep is not None and keep < 0:
             raise ValueError(f"keep must be >= 0 or None, got {keep}")
         self.records: deque[Decision] = deque(maxlen=keep)
+        #: the records of :meth:`note` (not decisions)
+        self.notes: list[dict[str, Any]] = []
         self.sink = sink
         self.fsync: FsyncPolicy = fsync
         self.on_sink_error = on_sink_error
@@ -271,6 +273,27 @@ class AuditLog:
                 self._failed(exc, decision)
             else:
                 self._write(line, durable, decision)
+        return seq
+
+    def note(self, kind: str, **fields: Any) -> int:
+        """Record an event that is not a decision (``kind``, e.g. ``unproved``: a guard that
+        was not proved runs by the user's explicit choice); kept in :attr:`notes`. Never
+        raises; returns its sequence number.
+
+        >>> log = AuditLog()
+        >>> log.note("unproved", spec="mine", violated=["transparency"]), log.notes[0]["kind"]
+        (1, 'unproved')
+        """
+        seq = self.last_seq = self.last_seq + 1
+        record = {"kind": kind, "seq": seq, "wall_time": time.time(), **fields}
+        self.notes.append(record)
+        if self.sink is not None:
+            try:
+                line = json.dumps(record, default=str) + "\n"
+            except Exception as exc:  # noqa: BLE001 - never into the control loop
+                self._failed(exc, None)
+            else:
+                self._write(line, self.fsync != "never", None)
         return seq
 
     @staticmethod

@@ -95,6 +95,16 @@ def symbol_index(
     return (index * n_speeds + speed) * 3 + human
 
 
+class ProofStamp(NamedTuple):
+    """What :func:`deepguard.proofs.prove` found about one automaton: proved or not, the
+    properties violated (the first one's message), and the automaton's sha256 it is about."""
+
+    automaton_sha256: str
+    proved: bool
+    violated: tuple[str, ...] = ()
+    message: str = ""
+
+
 @dataclass(frozen=True)
 class Table:
     """The runtime form: ``next_state[s][a]`` and ``output[s][a]`` (an index into ``edits``)."""
@@ -125,6 +135,8 @@ class Automaton:
     level_names: tuple[str, ...]
     demand: tuple[int, ...]
     initial: str = "NOMINAL"
+    #: the stamp of :func:`deepguard.proofs.prove` (``None``: never checked)
+    proof: ProofStamp | None = field(default=None, compare=False, repr=False)
     _index: dict[str, int] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -219,6 +231,24 @@ class Automaton:
             reasons=tuple(map(tuple, why)),
         )
 
+    def proof_status(self) -> tuple[bool, str]:
+        """(proved, why not): whether :func:`deepguard.proofs.prove` proved *this* automaton (a
+        stamp of another automaton, e.g. copied onto a mutant, does not count).
+
+        >>> from deepguard.enforcer import compile_spec
+        >>> from deepguard.specs import load_spec, shipped_spec_path
+        >>> compile_spec(load_spec(shipped_spec_path())).proof_status()
+        (False, 'never checked (deepguard.proofs.prove)')
+        """
+        stamp = self.proof
+        if stamp is None:
+            return False, "never checked (deepguard.proofs.prove)"
+        if stamp.automaton_sha256 != self.sha256():
+            return False, "its proof is about another automaton"
+        if not stamp.proved:
+            return False, f"violates {stamp.violated[0]}: {stamp.message}"
+        return True, ""
+
     # -- identity --------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form: states, alphabet, zones and every transition with its edit."""
@@ -275,5 +305,6 @@ class Automaton:
         ]
 
     def replace_edges(self, edges: tuple[tuple[str, int, str, Edit, str], ...]) -> Automaton:
-        """A copy (of the same class) with other transitions (mutation testing, tools)."""
-        return replace(self, edges=edges, _index={})
+        """A copy (of the same class) with other transitions (mutation testing, tools); it is
+        not proved (its stamp is dropped)."""
+        return replace(self, edges=edges, proof=None, _index={})

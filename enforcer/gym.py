@@ -1,6 +1,6 @@
 """The gymnasium wrapper of the guard: ``GuardedEnv(env, monitor, enforcer, speed_fn)``.
 
-``monitor`` may be one monitor or, for a v2 spec, ``{signal name: monitor}``; its monitors
+``monitor`` may be one monitor or ``{signal name: monitor}``; its monitors
 wrapped in :class:`~deepguard.enforcer.OnReading` read ``reading_fn(env)``, the vehicle reading
 of the step (see :class:`~deepguard.enforcer.Guard`).
 
@@ -18,7 +18,7 @@ import numpy as np
 
 from deepguard.specs import Verdict
 
-from .adapters import INFO_KEY, Guard
+from .adapters import INFO_KEY, Guard, require_proof
 
 
 class GuardedEnv(gym.Wrapper):
@@ -36,7 +36,13 @@ class GuardedEnv(gym.Wrapper):
     the vehicle keeps braking and does not disengage. Subclasses may override
     :meth:`vehicle_speed` instead.
 
-    For a v2 (multi-signal) spec, ``monitor`` may be a mapping ``{signal name: monitor}``: a
+    **Only a proved guard runs**: the enforcer's automaton must carry the stamp of
+    :func:`deepguard.proofs.prove` (every property of the catalogue holds); otherwise the
+    wrapper refuses it, naming the first violated property, unless ``allow_unproved=True`` —
+    then it warns (:class:`~deepguard.specs.DeepGuardWarning`) and records an ``unproved`` note
+    in the enforcer's audit log.
+
+    For a guard of several signals, ``monitor`` may be a mapping ``{signal name: monitor}``: a
     plain monitor scores the observation, one wrapped in :class:`~deepguard.enforcer.OnReading`
     the vehicle reading ``reading_fn(env)`` (e.g. ``{"drift": lateral_drift(env)}`` read by
     ``OnReading(field="drift")``), as :meth:`Guard.step <deepguard.enforcer.Guard.step>`
@@ -45,13 +51,15 @@ class GuardedEnv(gym.Wrapper):
 
     >>> import gymnasium as gym, numpy as np
     >>> from deepguard.enforcer import Enforcer, compile_spec
+    >>> from deepguard.proofs import prove
     >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
     >>> class Quiet:
     ...     def reset(self): pass
     ...     def step(self, frame): return Verdict(zone=0, score=0.0, error=0.0)
     >>> def speed(env): return env.unwrapped.car.hull.linearVelocity.length
     >>> spec = load_spec(shipped_spec_path())
-    >>> env = GuardedEnv(gym.make("CarRacing-v3"), Quiet(), Enforcer(compile_spec(spec)), speed)
+    >>> enforcer = Enforcer(prove(compile_spec(spec)))
+    >>> env = GuardedEnv(gym.make("CarRacing-v3"), Quiet(), enforcer, speed)
     >>> _ = env.reset(seed=1)
     >>> _, _, _, _, info = env.step(np.array([0.0, 0.5, 0.0]))
     >>> info["deepguard"]["state"], info["deepguard"]["intervened"]
@@ -67,8 +75,11 @@ class GuardedEnv(gym.Wrapper):
         speed_fn: Callable[[gym.Env], float],
         skip_frames: int = 0,
         reading_fn: Callable[[gym.Env], Any] | None = None,
+        *,
+        allow_unproved: bool = False,
     ) -> None:
         super().__init__(env)
+        require_proof(enforcer, allow_unproved, "GuardedEnv")
         self.guard = Guard(monitor, enforcer)
         self.speed_fn = speed_fn
         self.reading_fn = reading_fn

@@ -87,6 +87,7 @@ class _Summary:
         self.by_state: Counter[str] = Counter()
         self.by_level: Counter[str] = Counter()
         self.by_band: Counter[str] = Counter()
+        self.notes: Counter[str] = Counter()
         self.by_reason: Counter[str] = Counter()
         self.escalations: list[dict[str, Any]] = []
         self.handovers: list[dict[str, Any]] = []
@@ -115,6 +116,10 @@ class _Summary:
                 {"session": self.sessions, "seq": seq, "after": self.expected - 1}
             )
         self.expected = seq + 1
+        kind = record.get("kind", "decision")
+        if kind != "decision":  # a note (e.g. an unproved guard run by choice)
+            self.notes[str(kind)] += 1
+            return
         self.decisions += 1
         self.by_state[str(record.get("state"))] += 1
         self.by_level[str(record.get("level"))] += 1
@@ -156,6 +161,7 @@ class _Summary:
             "gaps": self.gaps,
             "backwards": self.backwards,
             "torn_lines": self.torn,
+            "notes": dict(self.notes),
             "first_wall_time": self.first_time,
             "last_wall_time": self.last_time,
         }
@@ -214,6 +220,10 @@ def render_summary(summary: dict[str, Any]) -> str:
     ]
     if s["backwards"]:
         out.append(f"sequence going back without an open header: {len(s['backwards'])}")
+    for kind, count in s.get("notes", {}).items():
+        out.append(
+            f"notes {kind}: {count}" + (" (a guard ran unproved)" if kind == "unproved" else "")
+        )
     torn = s["torn_lines"]
     out.append(f"unreadable lines: {len(torn)}")
     out += [

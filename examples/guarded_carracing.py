@@ -13,6 +13,7 @@ import numpy as np
 
 from deepguard.enforcer import Enforcer, Guard, compile_spec
 from deepguard.monitors import Monitor, make_detector
+from deepguard.proofs import prove
 from deepguard.specs import load_spec, shipped_spec_path
 from deepguard.testbed import ArtifactMissing
 from deepguard.testbed.anomalies import AnomalyConfig, Ramp
@@ -40,7 +41,7 @@ except Exception:  # noqa: BLE001 - any missing/old artifact: train a small one
     detector = make_detector("vae", epochs=3, progress=False)
     detector.fit(np.stack(frames[ZOOM_FRAMES:]))
     monitor = Monitor.from_detector(detector, spec, filter="ar")
-enforcer = Enforcer(compile_spec(spec), bands=monitor.bands)
+enforcer = Enforcer(prove(compile_spec(spec)), bands=monitor.bands)  # only proved guards run
 
 # 2. the gymnasium wrapper: fog rises, the guard edits O into O'. GuardedCarRacing is
 #    deepguard.enforcer.GuardedEnv with CarRacing's speed and its zoom-in skipped; for another

@@ -21,6 +21,7 @@ from .checker import (
     PropertyResult,
     TraceStep,
     check,
+    prove,
     render_trace,
 )
 from .errors import CertificateError, ProofError
@@ -43,6 +44,7 @@ __all__ = [
     "PropertyResult",
     "TraceStep",
     "check",
+    "prove",
     "enumerate_mutants",
     "make_certificate",
     "render_trace",

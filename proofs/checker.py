@@ -127,3 +127,43 @@ def check(
         results=results,
         warnings=lint(machine),
     )
+
+
+def prove(automaton: Automaton, *, allow_unproved: bool = False) -> Automaton:
+    """``automaton`` stamped with the verdict of the whole catalogue (:class:`~deepguard.enforcer.
+    ProofStamp`): what the runtime's entry points (``GuardedEnv``, ``deepguard drive``,
+    ``serve udacity``, campaigns) require before they run a guard. A violated property raises
+    :class:`~deepguard.proofs.ProofError` naming the first one, unless ``allow_unproved``: the
+    stamp then records the violations (and the entry points print and audit them).
+
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> prove(compile_spec(load_spec(shipped_spec_path()))).proof_status()
+    (True, '')
+    >>> from pathlib import Path
+    >>> broken = compile_spec(load_spec(Path("examples/specs/broken-never-hands-over.yaml")))
+    >>> try:
+    ...     prove(broken)
+    ... except ProofError as err:
+    ...     print(str(err).split(" is violated")[0])
+    guard 'broken-never-hands-over' is not proved: safe_disengagement
+    """
+    from dataclasses import replace
+
+    from deepguard.enforcer import ProofStamp
+
+    report = check(automaton)
+    first = next((r for r in report.results if not r.holds), None)
+    stamp = ProofStamp(
+        automaton_sha256=automaton.sha256(),
+        proved=first is None,
+        violated=report.violated,
+        message="" if first is None else first.message,
+    )
+    if first is not None and not allow_unproved:
+        raise ProofError(
+            f"guard {automaton.spec.name!r} is not proved: {first.id} is violated "
+            f"({first.message}); run `deepguard check` for the trace, or allow it explicitly "
+            "(--unproved / allow_unproved=True)"
+        )
+    return replace(automaton, proof=stamp)

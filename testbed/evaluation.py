@@ -58,6 +58,9 @@ from .runs import (
 )
 from .survival import replay_runs, score_signals
 from .tables import (
+    PreventionCriteria,
+    PreventionRuns,
+    ScoredRuns,
     prediction_rows,
     prevention_rows_per_anomaly,
     score_by_outcome,
@@ -245,13 +248,12 @@ def _score_unguarded(
                 theta_so,
             )
         for approach, (scores, theta) in approaches.items():
-            row, curve = prediction_rows(
-                approach, ads, name, runs, scores, flags, theta, campaign.cfg.protocol
-            )
+            scored = ScoredRuns(runs, scores, flags)
+            row, curve = prediction_rows(approach, ads, name, scored, theta, campaign.cfg.protocol)
             campaign.table4.append(row)
             campaign.ttm += curve
             campaign.survival += survival_rows(
-                approach, ads, name, runs, scores, flags, theta, campaign.cfg.protocol
+                approach, ads, name, scored, theta, campaign.cfg.protocol
             )
     return dg_scores
 
@@ -273,9 +275,7 @@ def _signals_alone(
             name,
             ads,
             "",
-            runs,
-            scores[name],
-            unguarded.flags,
+            ScoredRuns(runs, scores[name], unguarded.flags),
             float(mon.bands.cuts[0]),
             campaign.cfg.protocol,
         )
@@ -300,9 +300,7 @@ def _replay(
         f"guard:{plan.name}",
         ads,
         detector,
-        runs,
-        levels,
-        unguarded.flags,
+        ScoredRuns(runs, levels, unguarded.flags),
         float(plan.stop_level),
         campaign.cfg.protocol,
     )
@@ -327,21 +325,26 @@ def _guarded(
     paired = {(g.setting, g.track): g_logs[g.key] for g in g_runs}
     anomalous = [r for r in runs if r.setting]
     nominal_guarded = [paired[(r.setting, r.track)] for r in runs if not r.setting]
-    stop_speed = plan.spec.vehicle.stop_speed
+    paired_runs = PreventionRuns(
+        unguarded=[unguarded.logs[r.key] for r in anomalous],
+        guarded=[paired[(r.setting, r.track)] for r in anomalous],
+        predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
+        nominal_guarded=nominal_guarded,
+    )
+    criteria = PreventionCriteria(
+        spec=plan.name,
+        recover_after=plan.recover_after,
+        near_miss_cte=near_miss_cte(campaign.paper),
+        stop_speed=plan.spec.vehicle.stop_speed,
+        latched_states=plan.latched_states,
+    )
     campaign.table5 += prevention_rows_per_anomaly(
         cfg,
         ads,
         name,
-        unguarded=[unguarded.logs[r.key] for r in anomalous],
-        guarded=[paired[(r.setting, r.track)] for r in anomalous],
-        nominal_guarded=nominal_guarded,
-        predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
-        recover_after=plan.recover_after,
+        paired_runs,
+        criteria,
         labels=[r.setting.label for r in anomalous if r.setting],
-        spec=plan.name,
-        near_miss_cte=near_miss_cte(campaign.paper),
-        stop_speed=stop_speed,
-        latched_states=plan.latched_states,
     )
     if anomalous:
         first = paired[(anomalous[0].setting, anomalous[0].track)]

@@ -4,6 +4,7 @@ CarRacing's speed and zoom-in (wrap ``AnomalyEnv`` inside it). This module impor
 
 >>> import numpy as np
 >>> from deepguard.enforcer import Enforcer, compile_spec
+>>> from deepguard.proofs import prove
 >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
 >>> from deepguard.testbed.anomalies import AnomalyConfig, Ramp
 >>> from deepguard.testbed.sim import make_env
@@ -12,7 +13,8 @@ CarRacing's speed and zoom-in (wrap ``AnomalyEnv`` inside it). This module impor
 ...     def step(self, frame): return Verdict(zone=4, score=1.0, error=1.0)
 >>> spec = load_spec(shipped_spec_path())
 >>> fog = AnomalyConfig(kind="fog", ramp=Ramp(start=0))
->>> env = GuardedCarRacing(AnomalyEnv(make_env(), fog), Foggy(), Enforcer(compile_spec(spec)))
+>>> enforcer = Enforcer(prove(compile_spec(spec)))
+>>> env = GuardedCarRacing(AnomalyEnv(make_env(), fog), Foggy(), enforcer)
 >>> _ = env.reset(seed=1)
 >>> _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0]))
 >>> info["deepguard"]["level"], info["deepguard"]["edited_action"].tolist()
@@ -74,6 +76,19 @@ class GuardedCarRacing(GuardedEnv):
     the zoom-in run unguarded after each reset (pass ``skip_frames=0`` to guard them too)."""
 
     def __init__(
-        self, env: gym.Env, monitor: Any, enforcer: Any, skip_frames: int = ZOOM_FRAMES
+        self,
+        env: gym.Env,
+        monitor: Any,
+        enforcer: Any,
+        skip_frames: int = ZOOM_FRAMES,
+        *,
+        allow_unproved: bool = False,
     ) -> None:
-        super().__init__(env, monitor, enforcer, speed_fn=car_speed, skip_frames=skip_frames)
+        super().__init__(
+            env,
+            monitor,
+            enforcer,
+            speed_fn=car_speed,
+            skip_frames=skip_frames,
+            allow_unproved=allow_unproved,
+        )

@@ -14,6 +14,7 @@ Logs are the columns of a run log (:func:`deepguard.testbed.recording.read_run`)
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -190,39 +191,75 @@ def _nominal_columns(nominal_guarded: Sequence[Log], fps: float) -> dict[str, An
     }
 
 
+@dataclass(frozen=True)
+class PreventionRuns:
+    """The run logs one Table 5 row is computed from: the anomalous runs driven ``unguarded``
+    and ``guarded`` (paired by position: same seed and ramp), whether the guard replayed along
+    each unguarded run left level 0 (``predicted``), and the ``nominal_guarded`` runs.
+
+    >>> quiet = {"misbehaviour": np.zeros(3, int)}
+    >>> runs = PreventionRuns([quiet, quiet], [quiet, quiet], [True, False])
+    >>> len(runs.select([1]).unguarded), runs.select([1]).predicted
+    (1, [False])
+    """
+
+    unguarded: Sequence[Log]
+    guarded: Sequence[Log]
+    predicted: Sequence[bool]
+    nominal_guarded: Sequence[Log] = ()
+
+    def select(self, indices: Sequence[int]) -> PreventionRuns:
+        """The anomalous runs at ``indices`` (in that order), with every nominal guarded run."""
+        return PreventionRuns(
+            unguarded=[self.unguarded[i] for i in indices],
+            guarded=[self.guarded[i] for i in indices],
+            predicted=[self.predicted[i] for i in indices],
+            nominal_guarded=self.nominal_guarded,
+        )
+
+
+@dataclass(frozen=True)
+class PreventionCriteria:
+    """How Table 5 judges the runs of one guard: its ``spec`` name (the rows' ``spec``), its
+    ``recover_after`` and ``latched_states`` (:func:`edits_without_cause`), its
+    ``stop_speed`` (:func:`guard_stops`) and ``near_miss_cte``: the |cross-track error| from
+    which an unguarded survivor is a near miss.
+
+    >>> PreventionCriteria("deepguard-aware", 25, near_miss_cte=2.0, stop_speed=0.5).latched_states
+    ('L3', 'DISENGAGED')
+    """
+
+    spec: str
+    recover_after: int
+    near_miss_cte: float
+    stop_speed: float
+    latched_states: tuple[str, ...] = ("L3", "DISENGAGED")
+
+
 def prevention_row(
     cfg: CampaignConfig,
     ads: str,
     detector: str,
-    unguarded: Sequence[Log],
-    guarded: Sequence[Log],
-    nominal_guarded: Sequence[Log],
-    predicted: Sequence[bool],
-    recover_after: int,
+    runs: PreventionRuns,
+    criteria: PreventionCriteria,
     *,
-    spec: str,
     anomaly: str = "all",
-    near_miss_cte: float,
-    stop_speed: float,
-    latched_states: tuple[str, ...] = ("L3", "DISENGAGED"),
 ) -> PreventionRow:
-    """Table 5 for one ADS × guard ``spec`` × detector from paired unguarded / guarded
-    anomalous runs (``anomaly``: which anomalies they cover) and the nominal guarded runs.
+    """Table 5 for one ADS × guard ``criteria.spec`` × detector from ``runs`` (``anomaly``:
+    which anomalies they cover).
 
     - A misbehaviour of the unguarded run (at step m) is *prevented* when the guarded run has
       none within the anomaly window around m; *by hand-over* when the guarded run was in mode
-      DISENGAGED/MANUAL somewhere in that stretch, *on the road* otherwise. ``predicted``:
-      whether the guard, replayed along each unguarded run, left level 0; ``prevented_pct`` and its
-      split count the predicted misbehaviours, ``prevented_of_all_pct`` every prevented
+      DISENGAGED/MANUAL somewhere in that stretch, *on the road* otherwise. ``predicted_pct``:
+      of the misbehaviours, those of ``runs.predicted`` runs; ``prevented_pct`` and its split
+      count the predicted misbehaviours, ``prevented_of_all_pct`` every prevented
       misbehaviour (predicted or not) over all misbehaviours.
     - A *survivor* is an anomalous run whose unguarded run has no misbehaviour; a *near miss*
       when the largest |cross-track error| of that unguarded run reaches ``near_miss_cte``.
-    - A *guard stop* (:func:`guard_stops`): a step of the guarded run in mode DISENGAGED or
-      MANUAL, or with a hand-over, or where the guard edited the command to brake with the car
-      at ``stop_speed`` or slower. ``needless_stop_pct``: survivors whose guarded run has a
-      guard stop / survivors; ``needless_stop_clear_pct``: the same over the survivors that are
-      not near misses. ``needless_edit_pct``: survivors whose guarded car was slowed or stopped
-      (level ≥ 2) / survivors.
+    - A *guard stop* (:func:`guard_stops`) at ``stop_speed``. ``needless_stop_pct``:
+      survivors whose guarded run has a guard stop / survivors; ``needless_stop_clear_pct``:
+      the same over the survivors that are not near misses. ``needless_edit_pct``: survivors
+      whose guarded car was slowed or stopped (level ≥ 2) / survivors.
     - ``autonomous_distance_share``: over the survivors, the distance the guarded car drove in
       mode ``auto`` (speed / fps summed) / the distance of the unguarded runs; None without
       survivors.
@@ -230,21 +267,33 @@ def prevention_row(
       counts episodes of edited commands, ``nominal_warnings_per_km`` rising edges of the
       ``warning`` column, per km driven; ``edits_without_cause`` sums
       :func:`edits_without_cause` over every guarded run.
+
+    >>> quiet = {"misbehaviour": np.zeros(50, int), "cte": np.zeros(50),
+    ...          "level": np.zeros(50, int), "mode": np.array(["auto"] * 50),
+    ...          "speed": np.full(50, 10.0), "handover": np.zeros(50, int),
+    ...          "intervened": np.zeros(50, int), "edited_brake": np.zeros(50),
+    ...          "state": np.array(["NOMINAL"] * 50), "band": np.array(["N"] * 50)}
+    >>> row = prevention_row(CampaignConfig(), "dave2", "vae",
+    ...                      PreventionRuns([quiet], [quiet], [False]),
+    ...                      PreventionCriteria("deepguard-aware", 25, 2.0, 0.5))
+    >>> row.survivors, row.needless_stop_pct, row.autonomous_distance_share
+    (1, 0.0, 1.0)
     """
     fps = cfg.protocol.fps
     half = cfg.protocol.frames(cfg.protocol.anomaly_seconds)
+    c = criteria
     uncaused = sum(
-        edits_without_cause(log, recover_after, latched_states)
-        for log in [*guarded, *nominal_guarded]
+        edits_without_cause(log, c.recover_after, c.latched_states)
+        for log in [*runs.guarded, *runs.nominal_guarded]
     )
     return PreventionRow(
         ads=ads,
         detector=detector,
-        spec=spec,
+        spec=c.spec,
         anomaly=anomaly,
-        **_misbehaviour_columns(unguarded, guarded, predicted, half),
-        **_survivor_columns(unguarded, guarded, near_miss_cte, stop_speed, fps),
-        **_nominal_columns(nominal_guarded, fps),
+        **_misbehaviour_columns(runs.unguarded, runs.guarded, runs.predicted, half),
+        **_survivor_columns(runs.unguarded, runs.guarded, c.near_miss_cte, c.stop_speed, fps),
+        **_nominal_columns(runs.nominal_guarded, fps),
         edits_without_cause=uncaused,
     )
 
@@ -253,42 +302,31 @@ def prevention_rows_per_anomaly(
     cfg: CampaignConfig,
     ads: str,
     detector: str,
-    unguarded: Sequence[Log],
-    guarded: Sequence[Log],
-    nominal_guarded: Sequence[Log],
-    predicted: Sequence[bool],
-    recover_after: int,
+    runs: PreventionRuns,
+    criteria: PreventionCriteria,
     *,
     labels: Sequence[str],
-    spec: str,
-    near_miss_cte: float,
-    stop_speed: float,
-    latched_states: tuple[str, ...] = ("L3", "DISENGAGED"),
 ) -> list[PreventionRow]:
     """The ``anomaly="all"`` row of :func:`prevention_row`, then one row per anomaly label
-    (``labels``: each anomalous run's label, in the order of ``unguarded``) over that label's
-    runs and every nominal guarded run."""
-    if not len(labels) == len(unguarded) == len(guarded) == len(predicted):
+    (``labels``: each anomalous run's label, in the order of ``runs.unguarded``) over that
+    label's runs and every nominal guarded run.
+
+    >>> quiet = {"misbehaviour": np.zeros(50, int), "cte": np.zeros(50),
+    ...          "level": np.zeros(50, int), "mode": np.array(["auto"] * 50),
+    ...          "speed": np.full(50, 10.0), "handover": np.zeros(50, int),
+    ...          "intervened": np.zeros(50, int), "edited_brake": np.zeros(50),
+    ...          "state": np.array(["NOMINAL"] * 50), "band": np.array(["N"] * 50)}
+    >>> rows = prevention_rows_per_anomaly(
+    ...     CampaignConfig(), "dave2", "vae", PreventionRuns([quiet] * 2, [quiet] * 2, [False] * 2),
+    ...     PreventionCriteria("deepguard-aware", 25, 2.0, 0.5), labels=["fog@1", "rain@1"])
+    >>> [(row.anomaly, row.survivors) for row in rows]
+    [('all', 2), ('fog@1', 1), ('rain@1', 1)]
+    """
+    pairs = (labels, runs.unguarded, runs.guarded, runs.predicted)
+    if len({len(seq) for seq in pairs}) != 1:
         raise ValueError("labels, unguarded, guarded and predicted must pair up one per run")
-    common = {
-        "spec": spec,
-        "near_miss_cte": near_miss_cte,
-        "stop_speed": stop_speed,
-        "latched_states": latched_states,
-    }
-    rows = [
-        prevention_row(
-            cfg, ads, detector, unguarded, guarded, nominal_guarded, predicted, recover_after,
-            **common,
-        )
-    ]  # fmt: skip
+    rows = [prevention_row(cfg, ads, detector, runs, criteria)]
     for label in dict.fromkeys(labels):
         mine = [i for i, lab in enumerate(labels) if lab == label]
-        rows.append(
-            prevention_row(
-                cfg, ads, detector, [unguarded[i] for i in mine], [guarded[i] for i in mine],
-                nominal_guarded, [predicted[i] for i in mine], recover_after,
-                anomaly=label, **common,
-            )
-        )  # fmt: skip
+        rows.append(prevention_row(cfg, ads, detector, runs.select(mine), criteria, anomaly=label))
     return rows

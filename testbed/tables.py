@@ -15,13 +15,24 @@ log (:func:`deepguard.testbed.recording.read_run`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .metrics import RunTrace, WindowProtocol, evaluate, frame_metrics, ttm_curve
+from .metrics import (
+    PredictionMetrics,
+    RunTrace,
+    WindowProtocol,
+    evaluate,
+    frame_metrics,
+    ttm_curve,
+)
 from .prevention import (
     Log,
+    PreventionCriteria,
+    PreventionRuns,
     edits_without_cause,
     guard_stops,
     prevention_row,
@@ -32,6 +43,9 @@ from .runs import RecordedRun
 
 __all__ = [
     "Log",
+    "PreventionCriteria",
+    "PreventionRuns",
+    "ScoredRuns",
     "edits_without_cause",
     "guard_stops",
     "prediction_rows",
@@ -43,21 +57,50 @@ __all__ = [
 ]
 
 
+@dataclass(frozen=True)
+class ScoredRuns:
+    """Recorded ``runs`` with one approach's per-frame ``scores`` and the runs' misbehaviour
+    ``flags`` (both by cell key).
+
+    >>> runs = [RecordedRun(None, 1, "n")]
+    >>> scored = ScoredRuns(runs, {"n": np.zeros(3)}, {"n": np.zeros(3, bool)})
+    >>> scored.traces(runs)[0].scores.tolist()
+    [0.0, 0.0, 0.0]
+    """
+
+    runs: Sequence[RecordedRun]
+    scores: Mapping[str, np.ndarray]
+    flags: Mapping[str, np.ndarray]
+
+    def traces(self, chosen: Iterable[RecordedRun]) -> list[RunTrace]:
+        """The score and misbehaviour trace of each of the ``chosen`` runs."""
+        return [RunTrace(self.scores[r.key], self.flags[r.key]) for r in chosen]
+
+
 def prediction_rows(
     approach: Approach,
     ads: str,
     detector: str,
-    runs: Sequence[RecordedRun],
-    scores: Mapping[str, np.ndarray],
-    flags: Mapping[str, np.ndarray],
+    scored: ScoredRuns,
     threshold: float,
     protocol: WindowProtocol,
 ) -> tuple[PredictionRow, list[TTMRow]]:
-    """Table 4's row and the TTM curve of one approach whose per-frame ``scores`` (by cell
-    key) are compared with ``threshold``; anomalous runs give the positives, nominal ones the
-    negatives."""
-    anomalous = [RunTrace(scores[r.key], flags[r.key]) for r in runs if r.setting]
-    nominal = [RunTrace(scores[r.key], flags[r.key]) for r in runs if not r.setting]
+    """Table 4's row and the TTM curve of one approach whose per-frame scores (``scored``)
+    are compared with ``threshold``; anomalous runs give the positives, nominal ones the
+    negatives.
+
+    >>> from deepguard.testbed.config import AnomalySetting
+    >>> runs = [RecordedRun(AnomalySetting(kind="fog"), 1, "a"), RecordedRun(None, 1, "n")]
+    >>> crash = np.zeros(40, bool); crash[30] = True
+    >>> scored = ScoredRuns(runs, {"a": np.full(40, 0.9), "n": np.zeros(40)},
+    ...                     {"a": crash, "n": np.zeros(40, bool)})
+    >>> p = WindowProtocol(fps=10, reaction_seconds=0.5, anomaly_seconds=1, normal_seconds=1)
+    >>> row, curve = prediction_rows("DeepGuard", "dave2", "vae", scored, 0.5, p)
+    >>> row.tp, row.fp
+    (1, 0)
+    """
+    anomalous = scored.traces(r for r in scored.runs if r.setting)
+    nominal = scored.traces(r for r in scored.runs if not r.setting)
     windows = evaluate(anomalous, nominal, threshold, protocol)
     frames = frame_metrics(anomalous, nominal, threshold, protocol)
     who = {"approach": approach, "ads": ads, "detector": detector}
@@ -138,13 +181,11 @@ def survival_rows(
     approach: Approach,
     ads: str,
     detector: str,
-    runs: Sequence[RecordedRun],
-    scores: Mapping[str, np.ndarray],
-    flags: Mapping[str, np.ndarray],
+    scored: ScoredRuns,
     threshold: float,
     protocol: WindowProtocol,
 ) -> list[SurvivalRow]:
-    """Survival-aware prediction of one approach whose per-frame ``scores`` (by cell key) are
+    """Survival-aware prediction of one approach whose per-frame scores (``scored``) are
     compared with ``threshold``: positives are the anomaly windows before each misbehaviour of
     the anomalous runs that misbehave; negatives are the normal windows of the nominal runs
     *and* of the anomalous runs the ADS survives (no misbehaviour flag at all), with the window
@@ -160,36 +201,57 @@ def survival_rows(
     >>> scores = {"fails": np.full(40, 0.9), "copes": np.full(40, 0.9),
     ...           "nominal": np.zeros(40)}
     >>> p = WindowProtocol(fps=10, reaction_seconds=0.5, anomaly_seconds=1, normal_seconds=1)
-    >>> row = survival_rows("DeepGuard", "dave2", "vae", runs, scores, flags, 0.5, p)[0]
+    >>> scored = ScoredRuns(runs, scores, flags)
+    >>> row = survival_rows("DeepGuard", "dave2", "vae", scored, 0.5, p)[0]
     >>> row.anomaly, (row.tp, row.fp, row.tn, row.fn), row.precision
     ('all', (1, 1, 4, 0), 0.5)
     """
     who = {"approach": approach, "ads": ads, "detector": detector, "threshold": threshold}
+    runs, flags = scored.runs, scored.flags
     nominal = [r for r in runs if not r.setting]
-    groups = {"all": [r for r in runs if r.setting]}
-    groups.update({label: [r for r in groups["all"] if r.setting.label == label]
-                   for label in _labels(runs)})  # fmt: skip
-
-    def traces(chosen: Sequence[RecordedRun]) -> list[RunTrace]:
-        return [RunTrace(scores[r.key], flags[r.key]) for r in chosen]
-
     rows = []
-    for anomaly, anomalous in groups.items():
-        failing = traces([r for r in anomalous if _failed(flags[r.key])])
-        survivors = traces([r for r in anomalous if not _failed(flags[r.key])])
-        m = evaluate(failing, survivors + traces(nominal), threshold, protocol)
-        first = evaluate(
-            [_first_episode(t) for t in failing], survivors + traces(nominal), threshold, protocol
-        )
+    for anomaly, anomalous in _anomaly_groups(runs).items():
+        failing = scored.traces([r for r in anomalous if _failed(flags[r.key])])
+        survivors = scored.traces([r for r in anomalous if not _failed(flags[r.key])])
+        negatives = survivors + scored.traces(nominal)
+        m = evaluate(failing, negatives, threshold, protocol)
+        first = evaluate([_first_episode(t) for t in failing], negatives, threshold, protocol)
+        counts = {"failing_runs": len(failing), "survivor_runs": len(survivors)}
         rows.append(
             SurvivalRow(
-                **who, anomaly=anomaly, auc_prc=m.auc_prc, precision=m.precision, tpr=m.tpr,
-                fpr=m.fpr, tp=m.tp, fp=m.fp, tn=m.tn, fn=m.fn, failing_runs=len(failing),
-                survivor_runs=len(survivors), nominal_runs=len(nominal),
-                first_onset_auc_prc=first.auc_prc, first_onset_tpr=first.tpr,
+                **who,
+                anomaly=anomaly,
+                **_survival_metrics(m, first),
+                **counts,
+                nominal_runs=len(nominal),
             )
-        )  # fmt: skip
+        )
     return rows
+
+
+def _anomaly_groups(runs: Sequence[RecordedRun]) -> dict[str, list[RecordedRun]]:
+    """The anomalous runs of ``runs`` (``"all"``), then those of each anomaly label."""
+    groups = {"all": [r for r in runs if r.setting]}
+    for label in _labels(runs):
+        groups[label] = [r for r in groups["all"] if r.setting and r.setting.label == label]
+    return groups
+
+
+def _survival_metrics(m: PredictionMetrics, first: PredictionMetrics) -> dict[str, Any]:
+    """A survival row's measures: ``m`` over every misbehaviour, ``first`` over the first of
+    each failing run."""
+    return {
+        "auc_prc": m.auc_prc,
+        "precision": m.precision,
+        "tpr": m.tpr,
+        "fpr": m.fpr,
+        "tp": m.tp,
+        "fp": m.fp,
+        "tn": m.tn,
+        "fn": m.fn,
+        "first_onset_auc_prc": first.auc_prc,
+        "first_onset_tpr": first.tpr,
+    }
 
 
 def _first_episode(trace: RunTrace) -> RunTrace:
@@ -234,8 +296,9 @@ def survivor_rows(
     rows = []
     for label in _labels(runs):
         keys = [r.key for r in runs if r.setting and r.setting.label == label]
-        firsts = [int(np.flatnonzero(np.asarray(flags[k], bool))[0]) for k in keys
-                  if _failed(flags[k])]  # fmt: skip
+        firsts = [
+            int(np.flatnonzero(np.asarray(flags[k], bool))[0]) for k in keys if _failed(flags[k])
+        ]
         after = [first - full for first in firsts if first >= full]
         latest = max(after) if after else None
         rows.append(

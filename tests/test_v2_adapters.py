@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from deepguard.enforcer import Enforcer, EnforcerError, Guard, OnReading, compile_spec
+from deepguard.proofs import prove
 from deepguard.specs import Verdict, load_spec, shipped_spec_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -198,7 +199,9 @@ def test_the_gymnasium_wrapper_passes_reading_fn_and_survives_it_raising() -> No
         return drift
 
     monitors = {"novelty": Fixed(0.01), "uncertainty": READ}
-    env = GuardedEnv(Straight(), monitors, Enforcer(TWO), lambda env: 8.0, reading_fn=reading)
+    env = GuardedEnv(
+        Straight(), monitors, Enforcer(prove(TWO)), lambda env: 8.0, reading_fn=reading
+    )
     env.reset()
     reports = [env.step(np.array([0.0, 0.6, 0.0]))[4] for _ in range(3)]
     first, second, third = (r["deepguard"] for r in reports)

@@ -10,6 +10,7 @@ import pytest
 
 from deepguard.enforcer import INFO_KEY, Enforcer, Guard, compile_spec
 from deepguard.enforcer.gym import GuardedEnv
+from deepguard.proofs import prove
 from deepguard.specs import Verdict
 from deepguard.testbed.guarded import AnomalyEnv, GuardedCarRacing
 from deepguard.testbed.sim import ZOOM_FRAMES, car_speed, make_env
@@ -31,7 +32,7 @@ class Scripted:
 
 def test_wrapper_is_transparent_when_nominal(spec) -> None:
     raw = make_env()
-    wrapped = GuardedCarRacing(make_env(), Scripted([0]), Enforcer(compile_spec(spec)), 0)
+    wrapped = GuardedCarRacing(make_env(), Scripted([0]), Enforcer(prove(compile_spec(spec))), 0)
     raw.reset(seed=7)
     obs, _ = wrapped.reset(seed=7)
     for i in range(30):
@@ -47,7 +48,9 @@ def test_wrapper_is_transparent_when_nominal(spec) -> None:
 
 
 def test_wrapper_brakes_on_b3_stops_and_hands_over(spec) -> None:
-    env = GuardedCarRacing(make_env(), Scripted([0] * 60 + [4] * 400), Enforcer(compile_spec(spec)))
+    env = GuardedCarRacing(
+        make_env(), Scripted([0] * 60 + [4] * 400), Enforcer(prove(compile_spec(spec)))
+    )
     env.reset(seed=3)
     for _ in range(60):
         env.step(np.array([0.0, 1.0, 0.0]))
@@ -69,7 +72,9 @@ def test_wrapper_brakes_on_b3_stops_and_hands_over(spec) -> None:
 
 
 def test_an_unknown_speed_keeps_braking_and_never_disengages(spec) -> None:
-    env = GuardedEnv(make_env(), Scripted([4]), Enforcer(compile_spec(spec)), lambda e: math.nan)
+    env = GuardedEnv(
+        make_env(), Scripted([4]), Enforcer(prove(compile_spec(spec))), lambda e: math.nan
+    )
     env.reset(seed=3)
     for _ in range(300):  # long enough for the car to stop (see the test above)
         _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0]))
@@ -80,7 +85,7 @@ def test_an_unknown_speed_keeps_braking_and_never_disengages(spec) -> None:
 
 def test_the_speed_function_is_required(spec) -> None:
     with pytest.raises(TypeError):
-        GuardedEnv(make_env(), Scripted([0]), Enforcer(compile_spec(spec)))  # type: ignore[call-arg]
+        GuardedEnv(make_env(), Scripted([0]), Enforcer(prove(compile_spec(spec))))  # type: ignore[call-arg]
 
 
 def test_guarded_env_is_one_class_subclassable_and_a_gym_wrapper() -> None:
@@ -92,7 +97,7 @@ def test_guarded_env_is_one_class_subclassable_and_a_gym_wrapper() -> None:
 
 def test_carracing_version_skips_the_zoom_and_reads_the_car(spec) -> None:
     mon = Scripted([0])
-    env = GuardedCarRacing(make_env(), mon, Enforcer(compile_spec(spec)))
+    env = GuardedCarRacing(make_env(), mon, Enforcer(prove(compile_spec(spec))))
     obs, _ = env.reset(seed=4)
     raw = make_env()
     raw.reset(seed=4)
@@ -107,7 +112,7 @@ def test_carracing_version_skips_the_zoom_and_reads_the_car(spec) -> None:
 
 
 def test_plain_loop_guard(spec) -> None:
-    guard = Guard(Scripted([0, 4]), Enforcer(compile_spec(spec)))
+    guard = Guard(Scripted([0, 4]), Enforcer(prove(compile_spec(spec))))
     frame = np.zeros((96, 96, 3), np.uint8)
     assert tuple(guard.step(frame, (0.1, 0.7, 0.0), 5.0).command) == (0.1, 0.7, 0.0)
     out = guard.step(frame, (0.1, 0.7, 0.0), 5.0)
@@ -119,7 +124,7 @@ def test_skip_frames_and_anomaly_env(spec) -> None:
 
     fog = AnomalyConfig(kind="fog", ramp=Ramp(start=0, duration=1))
     mon = Scripted([0])
-    env = GuardedCarRacing(AnomalyEnv(make_env(), fog), mon, Enforcer(compile_spec(spec)), 3)
+    env = GuardedCarRacing(AnomalyEnv(make_env(), fog), mon, Enforcer(prove(compile_spec(spec))), 3)
     obs, _ = env.reset(seed=2)
     assert env.env.t == 3 and obs.mean() > 150  # foggy
     env.step(np.array([0.0, 0.1, 0.0]))
