@@ -22,67 +22,13 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
-from .errors import TestbedError
+from .cli_drive import register_drive, warn_unproved
+from .cli_inputs import _cache, _cache_option, _valid, writable_file, writable_folder
 from .names import MODEL_NAMES
 
-_Config = TypeVar("_Config")
-
-
-# --------------------------------------------------------------------------- input checks
-def writable_folder(path: str | os.PathLike[str], what: str) -> Path:
-    """``path`` as a folder this command may create or write into; :class:`TestbedError`
-    when it, or the nearest of its parents that exists, is a file or is not writable.
-
-    >>> import tempfile, pathlib
-    >>> f = pathlib.Path(tempfile.mkdtemp()) / "f"
-    >>> _ = f.write_text("")
-    >>> try:
-    ...     writable_folder(f / "out", "--out")
-    ... except TestbedError as exc:
-    ...     print(str(exc).endswith("f is a file, not a folder"))
-    True
-    """
-    folder = Path(path)
-    for existing in (folder, *folder.parents):
-        if not existing.exists():
-            continue
-        if not existing.is_dir():
-            raise TestbedError(f"{what} {folder}: {existing} is a file, not a folder")
-        if not os.access(existing, os.W_OK):
-            raise TestbedError(f"{what} {folder}: {existing} is not writable")
-        break
-    return folder
-
-
-def writable_file(path: str | os.PathLike[str], what: str) -> Path:
-    """``path`` as a file this command may write (its folder as :func:`writable_folder`)."""
-    file = Path(path)
-    if file.is_dir():
-        raise TestbedError(f"{what} {file} is a folder, not a file")
-    writable_folder(file.parent, what)
-    return file
-
-
-def _cache(path: str | None) -> Path:
-    """The artifact cache (``--cache``, else the default), created and writable."""
-    from .data import cache_dir
-
-    return writable_folder(cache_dir(path), "--cache")
-
-
-def _valid(config: type[_Config], what: str, /, **values: Any) -> _Config:
-    """``config(**values)``, a pydantic ValidationError turned into one line."""
-    from pydantic import ValidationError
-
-    try:
-        return config(**values)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(map(str, first["loc"])) or what
-        message = str(first["msg"]).removeprefix("Value error, ")
-        raise TestbedError(f"{what}: {where}: {message}") from None
+__all__ = ["main", "register", "warn_unproved", "writable_file", "writable_folder"]
 
 
 # --------------------------------------------------------------------------- collect, train
@@ -124,90 +70,6 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-# --------------------------------------------------------------------------- drive
-def _drive_config(args: argparse.Namespace) -> Any:
-    from deepguard.specs import shipped_spec_path
-
-    from .anomalies import AnomalyConfig, Ramp
-    from .guard_builder import camera_only
-    from .guards import load_guard
-    from .loop import DriveConfig
-
-    shipped_spec_path(args.spec)  # unknown: SpecError naming the shipped ones
-    if args.guarded:  # one saved monitor feeds the camera's novelty only
-        camera_only(load_guard(args.spec), f"drive --guarded --spec {args.spec}")
-    ramp = _valid(
-        Ramp,
-        "--ramp-start/--ramp-steps/--intensity-from/--intensity",
-        start=args.ramp_start,
-        duration=args.ramp_steps,
-        lo=args.intensity_from,
-        hi=args.intensity,
-    )
-    anomaly = _valid(
-        AnomalyConfig, "--anomaly", kind=args.anomaly, seed=args.anomaly_seed, ramp=ramp
-    )
-    return _valid(
-        DriveConfig,
-        "drive",
-        model=args.model,
-        track=args.track,
-        steps=args.steps,
-        anomaly=anomaly,
-        guarded=args.guarded,
-        spec=args.spec,
-        save_frames=args.save_frames,
-        detector=args.detector or "",
-        human_delay=args.human_delay,
-    )
-
-
-def _monitor_folder(args: argparse.Namespace, cache: Path) -> Path:
-    folder = Path(args.monitor) if args.monitor else cache / f"monitor-{args.detector or 'vae'}"
-    if not folder.is_dir():
-        raise TestbedError(
-            f"--guarded needs a saved Monitor (--monitor DIR; {folder} does not exist)"
-        )
-    return folder
-
-
-def _guard(monitor_dir: Path, spec_name: str) -> Any:
-    """The guard of the spec fed by the saved monitor (:func:`~.guard_builder.guard_of_spec`)."""
-    from deepguard.monitors import Monitor
-
-    from .guard_builder import guard_of_spec
-
-    return guard_of_spec(spec_name, Monitor.load(monitor_dir))
-
-
-def _drive(args: argparse.Namespace) -> int:
-    from .loop import drive
-    from .models import ADSDriver
-
-    cfg = _drive_config(args)
-    cache = _cache(args.cache)
-    monitor_dir = _monitor_folder(args, cache) if args.guarded else None
-    kind = "guarded" if args.guarded else "raw"
-    default_log = Path(args.out) / f"{args.model}-t{args.track}-{args.anomaly}-{kind}.csv"
-    log = writable_file(args.log or default_log, "--log")
-    guard = _guard(monitor_dir, args.spec) if monitor_dir else None
-    driver = ADSDriver.load(args.model, cache)
-    res = drive(cfg, driver, guard, log=log, progress=True)
-    first = res.misbehaviours[0].step if res.misbehaviours else None
-    summary = {
-        "log": str(log),
-        "steps": res.steps,
-        "misbehaviours": len(res.misbehaviours),
-        "crashes": res.crashes,
-        "first_misbehaviour_step": first,
-        "max_level": res.max_level,
-        "handovers": res.handovers,
-        "steps_per_second": round(res.steps_per_second, 1),
-    }
-    print(json.dumps(summary))
-    return 0
-
-
 # --------------------------------------------------------------------------- demo, evaluate
 def _print_tables(results: Any) -> None:
     from .report import T4_COLUMNS, markdown_table
@@ -231,6 +93,8 @@ def _evaluate(cfg: Any, args: argparse.Namespace) -> int:
     if getattr(args, "guard", None):  # the guards of --guard beside the campaign's own
         guards = tuple(dict.fromkeys((*cfg.guard_refs, *args.guard)))
         cfg = type(cfg).model_validate({**cfg.model_dump(), "guards": guards})
+    if getattr(args, "unproved", False):
+        cfg = type(cfg).model_validate({**cfg.model_dump(), "allow_unproved": True})
 
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     folder = writable_folder(args.out or Path("runs") / cfg.name, "--out")
@@ -265,10 +129,6 @@ def _evaluate_campaign(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- the parsers
-def _cache_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--cache", default=None, help="artifact cache (default runs/cache)")
-
-
 def _executor_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--executor",
@@ -290,6 +150,12 @@ def _executor_options(p: argparse.ArgumentParser) -> None:
         default=[],
         metavar="SPEC",
         help="also evaluate this guard (a shipped spec name or a spec YAML path; repeatable)",
+    )
+    p.add_argument(
+        "--unproved",
+        action="store_true",
+        help="evaluate guards even if `deepguard check` rejects their specs (printed, audited, "
+        "listed in results.json meta.unproved_guards)",
     )
     p.add_argument("--no-progress", action="store_true")
 
@@ -314,37 +180,6 @@ def _register_data(sub: Any) -> None:
     p.add_argument("--max-samples", type=int, default=None)
     p.add_argument("--tag", default="default")
     p.set_defaults(func=_train)
-
-
-def _register_drive(sub: Any) -> None:
-    p = sub.add_parser("drive", help="one closed-loop run; writes a CSV log")
-    _cache_option(p)
-    p.add_argument("--model", choices=MODEL_NAMES, default="dave2")
-    p.add_argument("--track", type=int, default=1000, help="track seed (unseen: >= 1000)")
-    p.add_argument("--steps", type=int, default=1000)
-    p.add_argument(
-        "--anomaly",
-        default="none",
-        help="none, rain, fog, snow, night, daynight or a+b combinations",
-    )
-    p.add_argument("--intensity", type=float, default=1.0, help="final intensity in [0, 1]")
-    p.add_argument("--intensity-from", type=float, default=0.0)
-    p.add_argument("--ramp-start", type=int, default=100)
-    p.add_argument("--ramp-steps", type=int, default=300)
-    p.add_argument("--anomaly-seed", type=int, default=0)
-    p.add_argument("--guarded", action="store_true")
-    p.add_argument(
-        "--monitor",
-        default=None,
-        help="directory of a saved Monitor (default <cache>/monitor-<detector>)",
-    )
-    p.add_argument("--detector", default=None, help="detector name for the log")
-    p.add_argument("--spec", default="deepguard-calibrated")
-    p.add_argument("--human-delay", type=int, default=25)
-    p.add_argument("--save-frames", action="store_true")
-    p.add_argument("--out", default="runs/drive")
-    p.add_argument("--log", default=None)
-    p.set_defaults(func=_drive)
 
 
 def _register_evaluation(sub: Any) -> None:
@@ -376,7 +211,7 @@ def register(subparsers: Any) -> None:
     """Add ``collect``, ``train-ads``, ``drive``, ``demo`` and ``evaluate`` to an argparse
     sub-parser group. Each sets ``func`` (``args.func(args)`` returns the exit code)."""
     _register_data(subparsers)
-    _register_drive(subparsers)
+    register_drive(subparsers)
     _register_evaluation(subparsers)
 
 

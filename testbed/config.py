@@ -104,6 +104,11 @@ class CampaignConfig(BaseModel):
         "(v1 or v2; a relative path is read from the working directory, else from the campaign "
         "file's folder); empty: the paper guard `spec` alone",
     )
+    allow_unproved: bool = Field(
+        False,
+        description="run guards whose spec `deepguard check` rejects (each is printed, noted "
+        "in its audit logs and listed in results.json under meta.unproved_guards)",
+    )
     calibration_tracks: tuple[int, ...] = Field(
         (500, 501, 502),
         description="tracks of the ADS's own nominal drives that calibrate the vehicle-state and "

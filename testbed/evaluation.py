@@ -22,6 +22,7 @@ The campaign's definitions are importable from here too (``CampaignConfig``, ``l
 from __future__ import annotations
 
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,6 +116,7 @@ class _Campaign:
                 self.cfg,
                 seconds,
                 near_miss_cte=near_miss_cte(self.paper),
+                unproved_guards={n: g.unproved for n, g in self.guards.items() if g.unproved},
             ),
         )
 
@@ -158,7 +160,15 @@ def run_campaign(
     cache_path = cache_dir(cache)
     store = CellStore(out / "cells")
     (out / "campaign.json").write_text(cfg.model_dump_json(indent=1))
-    guards = load_guards(cfg.guard_refs)  # a bad guard spec fails before any training
+    # a bad guard spec, or one that does not prove, fails before any training
+    guards = load_guards(cfg.guard_refs, allow_unproved=cfg.allow_unproved)
+    for name, plan in guards.items():
+        if plan.unproved:
+            print(
+                f"warning: guard {name!r} is not proved ({plan.unproved}); it runs because "
+                "the campaign allows unproved guards",
+                file=sys.stderr,
+            )
     paper = load_spec(shipped_spec_path(cfg.spec))  # its requirements judge every run
     campaign = _Campaign(cfg, store, guards, paper, progress)
     arts = campaign_artifacts(cfg, cache_path, progress, guards)

@@ -28,7 +28,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from deepguard.enforcer import Enforcer, Guard, OnReading
+from deepguard.enforcer import AuditLog, Enforcer, Guard, OnReading
 
 from .errors import TestbedError
 from .guards import GuardPlan
@@ -84,7 +84,9 @@ def build_guard(plan: GuardPlan, monitors: GuardMonitors) -> Guard:
         name: _signal_monitor(plan, name, monitors, plan.spec.signals[name])
         for name in (*plan.frame_signals, *plan.vehicle_signals)
     }
-    audit = monitors.open_audit() if monitors.open_audit is not None else None
+    audit = monitors.open_audit() if monitors.open_audit is not None else AuditLog()
+    if plan.unproved:  # run by the user's explicit choice: on record
+        audit.note("unproved", spec=plan.name, why=plan.unproved)
     bands = {n: m.bands for n, m in chosen.items() if getattr(m, "bands", None) is not None}
     guarded = {
         name: OnReading(monitor) if name in plan.vehicle_signals else monitor
@@ -112,10 +114,17 @@ def camera_only(plan: GuardPlan, what: str) -> GuardPlan:
     return plan
 
 
-def guard_of_spec(ref: str, camera: Any, open_audit: Callable[[], Any] | None = None) -> Guard:
+def guard_of_spec(
+    ref: str,
+    camera: Any,
+    open_audit: Callable[[], Any] | None = None,
+    *,
+    allow_unproved: bool = False,
+) -> Guard:
     """The guard of spec ``ref`` (a shipped name or a YAML path) fed by one saved camera
-    monitor: ``drive --guarded``, ``serve udacity``, the sweeps and the loop benchmark."""
+    monitor: ``drive --guarded``, ``serve udacity``, the sweeps and the loop benchmark. The spec
+    must prove (:func:`~.guards.load_guard`), unless ``allow_unproved``."""
     from .guards import load_guard
 
-    plan = camera_only(load_guard(ref), f"--spec {ref}")
+    plan = camera_only(load_guard(ref, allow_unproved=allow_unproved), f"--spec {ref}")
     return build_guard(plan, GuardMonitors(camera=camera, open_audit=open_audit))

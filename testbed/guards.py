@@ -112,6 +112,13 @@ class GuardPlan:
         return hash((self.name, self.fingerprint))
 
     @property
+    def unproved(self) -> str:
+        """Why the guard is not proved (``""``: it is; a plan is unproved only when loaded
+        with ``allow_unproved``)."""
+        proved, why = self.automaton.proof_status()
+        return "" if proved else why
+
+    @property
     def stop_level(self) -> int:
         """The lowest level whose actions stop the car (emergency brake or hand-over): a guard
         *stop* is a decision at or above it."""
@@ -140,10 +147,38 @@ def guard_source(ref: str) -> Path:
     return path
 
 
-def load_guard(ref: str) -> GuardPlan:
-    """Load, compile and check the signals of one campaign guard (:class:`TestbedError` for a
-    signal the testbed cannot provide; a :class:`~deepguard.specs.SpecError` for a bad spec)."""
+#: proof stamps by automaton sha256: a guard loaded again (tests, sweeps) is not re-proved
+_STAMPS: dict[str, Any] = {}
+
+
+def proved_automaton(spec: Any, *, allow_unproved: bool = False) -> Any:
+    """``spec`` compiled and stamped by :func:`deepguard.proofs.prove` (a
+    :class:`~deepguard.proofs.ProofError` naming the first violated property, unless
+    ``allow_unproved``); the proof of an automaton already proved in this process is reused.
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> proved_automaton(load_spec(shipped_spec_path())).proof_status()
+    (True, '')
+    """
+    from dataclasses import replace
+
     from deepguard.enforcer import compile_spec
+    from deepguard.proofs import prove
+
+    automaton = compile_spec(spec)
+    stamp = _STAMPS.get(automaton.sha256())
+    if stamp is None or (not stamp.proved and not allow_unproved):
+        stamp = prove(automaton, allow_unproved=allow_unproved).proof
+        _STAMPS[automaton.sha256()] = stamp
+    return replace(automaton, proof=stamp)
+
+
+def load_guard(ref: str, *, allow_unproved: bool = False) -> GuardPlan:
+    """Load, compile, prove and check the signals of one campaign guard
+    (:class:`TestbedError` for a signal the testbed cannot provide; a
+    :class:`~deepguard.specs.SpecError` for a bad spec; a
+    :class:`~deepguard.proofs.ProofError` for a spec that does not prove, unless
+    ``allow_unproved``: then :attr:`GuardPlan.unproved` says why)."""
     from deepguard.specs import load_spec
 
     path = guard_source(ref)
@@ -160,21 +195,22 @@ def load_guard(ref: str) -> GuardPlan:
         name=spec.name,
         source=str(path),
         spec=spec,
-        automaton=compile_spec(spec),
+        automaton=proved_automaton(spec, allow_unproved=allow_unproved),
         frame_signals=tuple(s for s in signals if s in FRAME_SIGNALS),
         vehicle_signals=tuple(s for s in signals if s in VEHICLE_STAGES),
     )
 
 
-def load_guards(refs: Sequence[str]) -> dict[str, GuardPlan]:
-    """The guards of a campaign by name, in order (names must be unique).
+def load_guards(refs: Sequence[str], *, allow_unproved: bool = False) -> dict[str, GuardPlan]:
+    """The guards of a campaign by name, in order (names must be unique); each proved, as
+    :func:`load_guard` says.
 
     >>> list(load_guards(["deepguard-calibrated", "deepguard"]))
     ['deepguard-calibrated', 'deepguard-paper']
     """
     plans: dict[str, GuardPlan] = {}
     for ref in refs:
-        plan = load_guard(ref)
+        plan = load_guard(ref, allow_unproved=allow_unproved)
         if plan.name in plans:
             raise TestbedError(f"two campaign guards are named {plan.name!r}: rename one spec")
         plans[plan.name] = plan

@@ -205,6 +205,8 @@ class Meta(_Row):
     versions: dict[str, str]
     deeproad_features: str
     near_miss_cte: float | None = None
+    #: guards run although they do not prove (``allow_unproved``): name -> why
+    unproved_guards: dict[str, str] = {}
 
 
 class CampaignResults(_Row):
@@ -231,7 +233,12 @@ class CampaignResults(_Row):
         return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
 
 
-def campaign_meta(cfg: CampaignConfig, seconds: float, near_miss_cte: float | None = None) -> Meta:
+def campaign_meta(
+    cfg: CampaignConfig,
+    seconds: float,
+    near_miss_cte: float | None = None,
+    unproved_guards: dict[str, str] | None = None,
+) -> Meta:
     """The :class:`Meta` of a campaign ``cfg`` that took ``seconds``; ``near_miss_cte``: the
     |cross-track error| (m) from which a survivor counts as a near miss in Table 5.
 
@@ -260,4 +267,5 @@ def campaign_meta(cfg: CampaignConfig, seconds: float, near_miss_cte: float | No
         versions={n: installed(n) for n in VERSIONED},
         deeproad_features=DEEPROAD_FEATURES,
         near_miss_cte=near_miss_cte,
+        unproved_guards=dict(unproved_guards or {}),
     )

@@ -104,7 +104,7 @@ def campaign_cells(cfg: CampaignConfig, guards: tuple[str, ...] | None = None) -
     if guards is None:
         from .guards import load_guards
 
-        guards = tuple(load_guards(cfg.guard_refs))
+        guards = tuple(load_guards(cfg.guard_refs, allow_unproved=cfg.allow_unproved))
     unguarded = [DriveCell(ads, "", s, t) for ads in cfg.ads for s, t in cfg.runs]
     cells: list[DriveCell] = []
     for ads in cfg.ads:

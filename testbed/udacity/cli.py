@@ -32,13 +32,18 @@ from ..names import MODEL_NAMES
 __all__ = ["cmd_replay", "cmd_serve", "cmd_train", "main", "register"]
 
 
-def _plan(name_or_path: str) -> Any:
-    """The compiled guard of ``--spec`` (a shipped name or a YAML file); refused when it reads
-    more than the camera's ``novelty`` (the bridge feeds one camera monitor)."""
+def _plan(name_or_path: str, allow_unproved: bool = False) -> Any:
+    """The compiled, proved guard of ``--spec`` (a shipped name or a YAML file); refused when
+    it does not prove (unless ``--unproved``) or reads more than the camera's ``novelty`` (the
+    bridge feeds one camera monitor)."""
+    from ..cli import warn_unproved
     from ..guard_builder import camera_only
     from ..guards import load_guard
 
-    return camera_only(load_guard(name_or_path), f"--spec {name_or_path} (serve udacity)")
+    plan = load_guard(name_or_path, allow_unproved=allow_unproved)
+    plan = camera_only(plan, f"--spec {name_or_path} (serve udacity)")
+    warn_unproved(plan)
+    return plan
 
 
 def _log_files(args: argparse.Namespace) -> tuple[Path, Path]:
@@ -72,7 +77,7 @@ def _bridge(args: argparse.Namespace, log: Path, audit_path: Path) -> Any:
     from .bridge import BridgeConfig, UdacityBridge
     from .driver import ThrottleLaw, UdacityDriver
 
-    plan = _plan(args.spec)
+    plan = _plan(args.spec, args.unproved)
     config = BridgeConfig(max_laps=args.max_laps, speed_unit=args.speed_unit, track=args.track)
     throttle = ThrottleLaw(max_speed=args.max_speed, min_speed=args.min_speed)
     torch.set_num_threads(args.threads)
@@ -185,6 +190,11 @@ def _register_serve(subparsers: Any) -> None:
     s.add_argument("--ads", required=True, help="folder written by train-udacity")
     s.add_argument("--monitor", required=True, help="monitor folder (deepguard monitor train)")
     s.add_argument("--spec", required=True, help="guard spec: shipped name or YAML file")
+    s.add_argument(
+        "--unproved",
+        action="store_true",
+        help="serve the guard even if `deepguard check` rejects its spec (printed, audited)",
+    )
     s.add_argument("--port", type=int, default=4567, help="port on 127.0.0.1 (4567)")
     s.add_argument("--log", default=None, help="run CSV (default runs/udacity/<time>.csv)")
     s.add_argument("--audit", default=None, help="audit log (default <log>.audit.jsonl)")
