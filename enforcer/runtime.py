@@ -202,7 +202,22 @@ class Enforcer:
         self._step = 0
 
     def _read(self, verdicts: Any) -> tuple[list[int], list[bool], str, bool]:
-        """(bands, faulted, note, whole-step fault) of every signal; never raises."""
+        """(bands, faulted, note, whole-step fault) of every signal; never raises: a mapping
+        whose ``get``, iteration or keys misbehave (a sensor bus that times out) faults every
+        signal."""
+        try:
+            return self._read_mapping(verdicts)
+        except Exception as exc:  # noqa: BLE001 - anything unusable is a fault, never an exception
+            n = len(self._signals)
+            kind = type(exc).__name__
+            return (
+                [0] * n,
+                [True] * n,
+                f"unreadable signals {describe_value(verdicts)} ({kind})",
+                True,
+            )
+
+    def _read_mapping(self, verdicts: Any) -> tuple[list[int], list[bool], str, bool]:
         signals = self._signals
         if not isinstance(verdicts, Mapping):
             if not self._single:
@@ -220,7 +235,7 @@ class Enforcer:
             faulted.append(bool(why))
             if why:
                 note = join_notes(note, f"{name}: {why}")
-        unknown = [k for k in verdicts if k not in signals]
+        unknown = [k for k in verdicts if not (type(k) is str and k in signals)]
         if unknown:
             return (
                 bands,
@@ -252,11 +267,14 @@ class Enforcer:
             return None
         if type(verdicts) is dict and len(verdicts) == len(self._signals):
             index = 0
-            for name, cuts, base in self._fast:
-                value = verdicts.get(name)
-                if type(value) is not float or cuts is None or value - value != 0.0:
-                    return None
-                index = index * base + bisect_right(cuts, value)
+            try:
+                for name, cuts, base in self._fast:
+                    value = verdicts.get(name)  # a key whose __eq__ raises: the slow path
+                    if type(value) is not float or cuts is None or value - value != 0.0:
+                        return None
+                    index = index * base + bisect_right(cuts, value)
+            except Exception:  # noqa: BLE001 - read again, never raising, by _read
+                return None
             return index
         return None
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from collections.abc import Mapping
 from fractions import Fraction
 
 import numpy as np
@@ -221,3 +222,59 @@ def test_well_formed_steps_stay_fast() -> None:
             enforcer.step(0.01 if i % 3 else 0.06, GOOD, 8.0)
         per_step.append((time.perf_counter() - t0) / 2000)
     assert sorted(per_step)[2] < 20e-6  # 10x the target: fails only if the fast path is gone
+
+
+# -- mappings of signals that misbehave (a sensor bus timing out): a fault, never a raise ------
+class _BusTimeout(Mapping):
+    def __getitem__(self, key: object) -> object:
+        raise TimeoutError("sensor bus")
+
+    def __iter__(self):  # noqa: ANN204
+        raise TimeoutError("sensor bus")
+
+    def __len__(self) -> int:
+        return -1
+
+
+class _RaisingKey(str):
+    def __eq__(self, other: object) -> bool:
+        raise RuntimeError("key __eq__")
+
+    def __hash__(self) -> int:
+        return hash("novelty")
+
+
+class _ArrayKey:
+    def __eq__(self, other: object) -> object:
+        return np.array([True, False])
+
+    def __hash__(self) -> int:
+        return 1
+
+
+class _RaisingFault:
+    zone = 1
+
+    @property
+    def fault(self) -> bool:
+        raise RuntimeError("fault flag unreadable")
+
+
+@pytest.mark.parametrize(
+    "verdicts",
+    [
+        _BusTimeout(),
+        {_RaisingKey("novelty"): 0.0, "uncertainty": 0.0},
+        {_ArrayKey(): 1, "novelty": 0.0, "uncertainty": 0.1},
+        {"novelty": _RaisingFault(), "uncertainty": 0.1},
+    ],
+    ids=["mapping-raises", "key-eq-raises", "key-eq-array", "fault-flag-raises"],
+)
+def test_a_misbehaving_signal_mapping_is_a_recorded_fault(verdicts: object) -> None:
+    from pathlib import Path
+
+    two = compile_spec(load_spec(Path(__file__).parents[1] / "examples/specs/v2-two-signals.yaml"))
+    enforcer = Enforcer(two)
+    decision = enforcer.step(verdicts, GOOD, 10.0)
+    assert decision.fault and decision.state == "stop" and decision.command.throttle == 0.0
+    assert enforcer.audit.records[-1] is decision
