@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
@@ -55,7 +56,14 @@ from .filters import ARFilter, Mode, NoFilter, ScoreFilter, filter_from_meta
 from .frames import check_frame, check_frames
 from .policy import FilterKind, calibrate_monitor, calibrate_scores
 
-__all__ = ["METADATA_FILE", "WEIGHTS_FILE", "BatchScores", "Monitor", "MonitorMeta"]
+__all__ = [
+    "METADATA_FILE",
+    "WEIGHTS_FILE",
+    "BatchScores",
+    "FilterSettings",
+    "Monitor",
+    "MonitorMeta",
+]
 
 
 class BatchScores(NamedTuple):
@@ -70,6 +78,24 @@ class BatchScores(NamedTuple):
     bands: np.ndarray
     faults: np.ndarray
     reasons: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class FilterSettings:
+    """How :meth:`Monitor.from_detector` fits a monitor's score filter
+    (:func:`~deepguard.monitors.fit_score_filter`): its ``kind``; for ``"ar"`` the forecast
+    ``horizon``, the ``mode`` and the largest lag ``maxlag`` of the fit; for ``"window_max"``
+    its ``window``.
+
+    >>> FilterSettings("ar", horizon=2)
+    FilterSettings(kind='ar', horizon=2, mode='max', maxlag=10, window=5)
+    """
+
+    kind: FilterKind = "ar"
+    horizon: int = 1
+    mode: Mode = "max"
+    maxlag: int = 10
+    window: int = 5
 
 
 #: The signal a camera monitor feeds (a v1 spec's one signal; the testbed's camera signal).
@@ -145,24 +171,47 @@ class Monitor:
         detector: Detector,
         spec: GuardSpec | Signal | ResolvedBands,
         *,
-        filter: FilterKind = "ar",
+        filter: FilterKind | FilterSettings = "ar",
         errors: np.ndarray | None = None,
-        horizon: int = 1,
-        mode: Mode = "max",
-        maxlag: int = 10,
-        window: int = 5,
+        horizon: int | None = None,
+        mode: Mode | None = None,
     ) -> Monitor:
         """A monitor calibrated by the policy (module doc): the filter fitted on nominal
         ``errors`` (default: the detector's ``val_errors_``, in recording order), the FAR bands
-        by the Gamma of the filtered series at ``detector.config.far``."""
+        by the Gamma of the filtered series at ``detector.config.far``.
+
+        ``filter`` is a filter kind, with the AR ``horizon`` and ``mode`` beside it (default 1
+        and ``"max"``), or a :class:`FilterSettings` that holds them all (then without
+        ``horizon`` and ``mode``).
+
+        >>> import numpy as np, torch
+        >>> _ = torch.set_num_threads(1)
+        >>> from deepguard.specs import load_spec, shipped_spec_path
+        >>> from deepguard.monitors import make_detector
+        >>> frames = np.random.default_rng(0).integers(0, 255, (200, 24, 24, 3), dtype=np.uint8)
+        >>> det = make_detector("sae", crop=(0, 0, 0, 0), resize=(12, 12), epochs=2,
+        ...                     val_fraction=0.3, progress=False).fit(frames)
+        >>> spec = load_spec(shipped_spec_path("deepguard-calibrated"))
+        >>> by_kind = Monitor.from_detector(det, spec, filter="ar", horizon=2)
+        >>> by_settings = Monitor.from_detector(det, spec, filter=FilterSettings("ar", horizon=2))
+        >>> by_kind.calibration == by_settings.calibration
+        True
+        """
+        given = {k: v for k, v in (("horizon", horizon), ("mode", mode)) if v is not None}
+        if isinstance(filter, FilterSettings):
+            if given:
+                raise TypeError("give horizon and mode inside the FilterSettings, not beside it")
+            settings = filter
+        else:
+            settings = FilterSettings(filter, **given)
         flt, cal = calibrate_monitor(
             detector,
             errors,
-            filter=filter,
-            horizon=horizon,
-            mode=mode,
-            maxlag=maxlag,
-            window=window,
+            filter=settings.kind,
+            horizon=settings.horizon,
+            mode=settings.mode,
+            maxlag=settings.maxlag,
+            window=settings.window,
         )
         return cls(detector, spec, flt, calibration=cal)
 

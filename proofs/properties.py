@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 
 from deepguard.enforcer import IDENTITY, Edit
 
@@ -25,6 +26,18 @@ from .catalogue import Property
 from .machine import Machine, PropertyResult, Tree
 
 Step = Callable[[str, int, str, Edit], bool]
+Message = Callable[[str, int, str, Edit], str]
+
+
+@dataclass(frozen=True)
+class StepCheck:
+    """What :func:`scan_steps` asks of each transition (state, sym, dst, edit): it violates
+    the property when ``bad``, said by the message ``why``; ``skip``: not a case at all (the
+    doctest of :func:`scan_steps` builds one)."""
+
+    bad: Step
+    why: Message
+    skip: Step | None = None
 
 
 def scan_steps(
@@ -32,30 +45,41 @@ def scan_steps(
     prop: Property,
     states: Iterable[str],
     symbols: Iterable[int],
-    bad: Step,
-    why: Callable[[str, int, str, Edit], str],
+    check: StepCheck,
     *,
-    skip: Step | None = None,
     parent: Tree | None = None,
 ) -> PropertyResult:
     """Check every transition (state, sym, dst, edit) of ``states`` × ``symbols``, in order:
-    those ``skip`` accepts are not cases; the first that is ``bad`` fails with message ``why``
-    and the trace to its state followed by that step."""
+    those ``check.skip`` accepts are not cases; the first that is ``check.bad`` fails with
+    message ``check.why`` and the trace to its state followed by that step (shortest in
+    ``parent``'s tree, by default the machine's).
+
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> from .catalogue import CATALOGUE
+    >>> m = Machine(compile_spec(load_spec(shipped_spec_path())))
+    >>> prop = next(p for p in CATALOGUE if p.id == "transparency")
+    >>> moves = StepCheck(bad=lambda state, sym, dst, edit: dst != m.initial,
+    ...                   why=lambda state, sym, dst, edit: f"{state} moves to {dst}")
+    >>> result = scan_steps(m, prop, [m.initial], m.nominal_symbols(), moves)
+    >>> result.holds, result.cases > 0
+    (True, True)
+    """
     symbols = list(symbols)
     cases = 0
     for state in states:
         row = m.succ[state]
         for sym in symbols:
             for dst, edit in row[sym]:
-                if skip is not None and skip(state, sym, dst, edit):
+                if check.skip is not None and check.skip(state, sym, dst, edit):
                     continue
                 cases += 1
-                if bad(state, sym, dst, edit):
+                if check.bad(state, sym, dst, edit):
                     return PropertyResult(
                         prop,
                         False,
                         cases,
-                        why(state, sym, dst, edit),
+                        check.why(state, sym, dst, edit),
                         m.trace(state, (sym, dst, edit), parent=parent),
                     )
     return PropertyResult(prop, True, cases)
@@ -68,9 +92,12 @@ def transparency(m: Machine, prop: Property) -> PropertyResult:
         prop,
         [m.initial],
         m.nominal_symbols(),
-        lambda state, sym, dst, edit: dst != m.initial or edit != IDENTITY,
-        lambda state, sym, dst, edit: (
-            f"nominal symbol {m.symbol(sym)} moves NOMINAL to {dst} with edit '{edit.describe()}'"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: dst != m.initial or edit != IDENTITY,
+            why=lambda state, sym, dst, edit: (
+                f"nominal symbol {m.symbol(sym)} moves NOMINAL to {dst} with edit "
+                f"'{edit.describe()}'"
+            ),
         ),
     )
 
@@ -105,10 +132,12 @@ def no_deescalation(m: Machine, prop: Property) -> PropertyResult:
         prop,
         unmanual(m),
         anomalous,
-        lambda state, sym, dst, edit: m.level[dst] < m.level[state],
-        lambda state, sym, dst, edit: (
-            f"under anomalous {m.symbol(sym)}, {state} (level "
-            f"{m.level[state]}) de-escalates to {dst} (level {m.level[dst]})"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: m.level[dst] < m.level[state],
+            why=lambda state, sym, dst, edit: (
+                f"under anomalous {m.symbol(sym)}, {state} (level "
+                f"{m.level[state]}) de-escalates to {dst} (level {m.level[dst]})"
+            ),
         ),
     )
 
@@ -204,17 +233,17 @@ def actions_applied(m: Machine, prop: Property) -> PropertyResult:
         prop,
         m.order,
         m.plain_first,
-        lambda state, sym, dst, edit: not edit.covers(declared_edit(m, m.level[dst], sym)),
-        why,
-        skip=skip,
+        StepCheck(
+            bad=lambda state, sym, dst, edit: not edit.covers(declared_edit(m, m.level[dst], sym)),
+            why=why,
+            skip=skip,
+        ),
     )
 
 
 def unmanual(m: Machine) -> list[str]:
     """The reachable automatic and disengaged states, in breadth-first order."""
     return [s for s in m.order if m.mode[s] != "manual"]
-
-
 
 
 def level_response(m: Machine, prop: Property) -> PropertyResult:
@@ -225,10 +254,12 @@ def level_response(m: Machine, prop: Property) -> PropertyResult:
         prop,
         unmanual(m),
         others,
-        lambda state, sym, dst, edit: m.level[dst] < m.fx[sym].demand,
-        lambda state, sym, dst, edit: (
-            f"{m.symbol(sym)} in {state} leads to {dst} (level {m.level[dst]}) although its "
-            f"input triggers {m.facts.level_names[m.fx[sym].demand - 1]}"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: m.level[dst] < m.fx[sym].demand,
+            why=lambda state, sym, dst, edit: (
+                f"{m.symbol(sym)} in {state} leads to {dst} (level {m.level[dst]}) although its "
+                f"input triggers {m.facts.level_names[m.fx[sym].demand - 1]}"
+            ),
         ),
     )
 
@@ -309,10 +340,12 @@ def same_step_reaction(m: Machine, prop: Property) -> PropertyResult:
         prop,
         unmanual(m),
         reacting,
-        lambda state, sym, dst, edit: not edit.covers(brake),
-        lambda state, sym, dst, edit: (
-            f"{m.symbol(sym)} in {state} outputs '{edit.describe()}' "
-            f"instead of throttle 0 and brake >= {floor:g}"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: not edit.covers(brake),
+            why=lambda state, sym, dst, edit: (
+                f"{m.symbol(sym)} in {state} outputs '{edit.describe()}' "
+                f"instead of throttle 0 and brake >= {floor:g}"
+            ),
         ),
     )
 
@@ -328,13 +361,15 @@ def fail_safe_fault(m: Machine, prop: Property) -> PropertyResult:
         prop,
         m.order,
         faulted,
-        lambda state, sym, dst, edit: not edit.covers(brake),
-        lambda state, sym, dst, edit: (
-            f"a monitor fault ({m.symbol(sym)}) in {state} outputs "
-            f"'{edit.describe()}' instead of throttle 0 and brake >= {floor:g} "
-            f"({m.facts.fault_rule})"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: not edit.covers(brake),
+            why=lambda state, sym, dst, edit: (
+                f"a monitor fault ({m.symbol(sym)}) in {state} outputs "
+                f"'{edit.describe()}' instead of throttle 0 and brake >= {floor:g} "
+                f"({m.facts.fault_rule})"
+            ),
+            skip=lambda state, sym, dst, edit: m.mode[dst] == "manual",
         ),
-        skip=lambda state, sym, dst, edit: m.mode[dst] == "manual",
     )
 
 

@@ -22,7 +22,7 @@ from deepguard.enforcer import Edit
 
 from .catalogue import Property
 from .machine import Machine, PropertyResult
-from .properties import scan_steps, unmanual
+from .properties import StepCheck, scan_steps, unmanual
 
 
 def recovery_depth(m: Machine, symbols: list[int]) -> dict[str, float]:
@@ -171,9 +171,11 @@ def handover_exit(m: Machine, prop: Property) -> PropertyResult:
         prop,
         [s for s in m.order if s in allowed],
         [sym for sym in range(m.n_symbols) if m.alphabet[sym].human == "none"],
-        lambda state, sym, dst, edit: dst not in allowed[state],
-        lambda state, sym, dst, edit: (
-            f"{state} is left to {dst} on {m.symbol(sym)} without a human event"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: dst not in allowed[state],
+            why=lambda state, sym, dst, edit: (
+                f"{state} is left to {dst} on {m.symbol(sym)} without a human event"
+            ),
         ),
     )
 
@@ -186,10 +188,12 @@ def manual_only_by_takeover(m: Machine, prop: Property) -> PropertyResult:
         prop,
         unmanual(m),
         others,
-        lambda state, sym, dst, edit: m.mode[dst] == "manual",
-        lambda state, sym, dst, edit: (
-            f"{state} enters {dst} (commands pass through unedited) on "
-            f"{m.symbol(sym)} without a takeover event"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: m.mode[dst] == "manual",
+            why=lambda state, sym, dst, edit: (
+                f"{state} enters {dst} (commands pass through unedited) on "
+                f"{m.symbol(sym)} without a takeover event"
+            ),
         ),
     )
 
@@ -202,9 +206,11 @@ def takeover_honoured(m: Machine, prop: Property) -> PropertyResult:
         prop,
         m.order,
         takeovers,
-        lambda state, sym, dst, edit: m.mode[dst] != "manual",
-        lambda state, sym, dst, edit: (
-            f"a takeover ({m.symbol(sym)}) in {state} leads to {dst}, not MANUAL"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: m.mode[dst] != "manual",
+            why=lambda state, sym, dst, edit: (
+                f"a takeover ({m.symbol(sym)}) in {state} leads to {dst}, not MANUAL"
+            ),
         ),
     )
 
@@ -223,11 +229,13 @@ def safe_disengagement(m: Machine, prop: Property) -> PropertyResult:
         prop,
         [s for s in m.order if m.level[s] == top and m.mode[s] != "manual"],
         stopped,
-        lambda state, sym, dst, edit: not edit.handover or not edit.covers(brake),
-        lambda state, sym, dst, edit: (
-            f"the car is stopped in {state} ({m.symbol(sym)}) but the step outputs "
-            f"'{edit.describe()}' instead of the hand-over request with throttle 0 "
-            f"and brake >= {floor:g}"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: not edit.handover or not edit.covers(brake),
+            why=lambda state, sym, dst, edit: (
+                f"the car is stopped in {state} ({m.symbol(sym)}) but the step outputs "
+                f"'{edit.describe()}' instead of the hand-over request with throttle 0 "
+                f"and brake >= {floor:g}"
+            ),
         ),
     )
 
@@ -291,11 +299,13 @@ def outcome_safety(m: Machine, prop: Property) -> PropertyResult:
         prop,
         order,
         danger,
-        lambda state, sym, dst, edit: not edit.covers(brake),
-        lambda state, sym, dst, edit: (
-            f"{m.symbol(sym)} while moving, in {state} (reached without a takeover), "
-            f"outputs '{edit.describe()}': throttle is not cut to 0 with brake >= "
-            f"{floor:g}"
+        StepCheck(
+            bad=lambda state, sym, dst, edit: not edit.covers(brake),
+            why=lambda state, sym, dst, edit: (
+                f"{m.symbol(sym)} while moving, in {state} (reached without a takeover), "
+                f"outputs '{edit.describe()}': throttle is not cut to 0 with brake >= "
+                f"{floor:g}"
+            ),
         ),
         parent=parent,
     )

@@ -44,6 +44,7 @@ def _st() -> ModuleType:
         raise ModuleNotFoundError(MISSING_HYPOTHESIS, name="hypothesis") from exc
     return strategies
 
+
 _L1_EXTRA = ("lane_departure_warning",)
 
 
@@ -235,56 +236,9 @@ def v2_spec_documents() -> SearchStrategy[dict[str, Any]]:
 
 def _draw_v2_spec_document(draw: DrawFn) -> dict[str, Any]:
     st = _st()
-    n_signals = draw(st.integers(1, 3))
-    signals = {}
-    for k in range(n_signals):
-        n_cuts = draw(st.integers(1, 3))
-        cuts = sorted(
-            draw(st.lists(st.floats(0.01, 5.0), min_size=n_cuts, max_size=n_cuts, unique=True))
-        )
-        signals[f"s{k}"] = {"cuts": {f"B{i + 1}": c for i, c in enumerate(cuts)}}
+    signals = _draw_v2_signals(draw)
     speed = draw(st.sampled_from([[], [15.0]]))
-
-    def atom() -> str:
-        name = draw(st.sampled_from(sorted(signals)))
-        band = draw(st.sampled_from(sorted(signals[name]["cuts"])))
-        return f"{name} >= {band}"
-
-    def trigger() -> Any:
-        shape = draw(
-            st.sampled_from(["atom", "any", "all", "speed"] if speed else ["atom", "any", "all"])
-        )
-        if shape == "atom":
-            return atom()
-        if shape == "speed":
-            return {"all": [atom(), "speed > 15"]}
-        return {shape: [atom() for _ in range(draw(st.integers(1, 3)))]}
-
-    n_levels = draw(st.integers(2, 4))
-    actions: list[str] = ["self_healing"] if draw(st.booleans()) else []
-    levels = []
-    for k in range(n_levels - 1):
-        extra = draw(st.sampled_from(_V2_EXTRA))
-        actions = actions + ([extra] if extra not in actions else [])
-        level: dict[str, Any] = {
-            "name": f"l{k + 1}",
-            "trigger": trigger(),
-            "protects": ["R"],
-            "actions": list(actions),
-        }
-        if draw(st.booleans()):
-            level["recover_after"] = draw(st.integers(1, 8))
-        if draw(st.integers(0, 5)) == 0:
-            level["latched"] = True
-        levels.append(level)
-    levels.append(
-        {
-            "name": "top",
-            "trigger": trigger(),
-            "protects": ["R"],
-            "actions": actions + ["emergency_brake", "safe_disengagement"],
-        }
-    )
+    levels = _draw_v2_levels(draw, signals, speed)
     return {
         "spec_version": 2,
         "name": "drawn",
@@ -301,3 +255,68 @@ def _draw_v2_spec_document(draw: DrawFn) -> dict[str, Any]:
             "recover_after": draw(st.integers(1, 8)),
         },
     }
+
+
+def _draw_v2_signals(draw: DrawFn) -> dict[str, Any]:
+    """1-3 signals ``s0``, ``s1``, ... with 1-3 increasing cut points each."""
+    st = _st()
+    signals = {}
+    for k in range(draw(st.integers(1, 3))):
+        n_cuts = draw(st.integers(1, 3))
+        cuts = sorted(
+            draw(st.lists(st.floats(0.01, 5.0), min_size=n_cuts, max_size=n_cuts, unique=True))
+        )
+        signals[f"s{k}"] = {"cuts": {f"B{i + 1}": c for i, c in enumerate(cuts)}}
+    return signals
+
+
+def _draw_v2_trigger(draw: DrawFn, signals: dict[str, Any], speed: list[float]) -> Any:
+    """A monotone trigger over ``signals``: one band atom, ``any``/``all`` of 1-3 atoms, or
+    (with a speed cut) an atom anchored to ``speed > 15``."""
+    st = _st()
+
+    def atom() -> str:
+        name = draw(st.sampled_from(sorted(signals)))
+        band = draw(st.sampled_from(sorted(signals[name]["cuts"])))
+        return f"{name} >= {band}"
+
+    shape = draw(
+        st.sampled_from(["atom", "any", "all", "speed"] if speed else ["atom", "any", "all"])
+    )
+    if shape == "atom":
+        return atom()
+    if shape == "speed":
+        return {"all": [atom(), "speed > 15"]}
+    return {shape: [atom() for _ in range(draw(st.integers(1, 3)))]}
+
+
+def _draw_v2_levels(
+    draw: DrawFn, signals: dict[str, Any], speed: list[float]
+) -> list[dict[str, Any]]:
+    """2-4 levels with nested actions (optionally their own ``recover_after``, or latched),
+    the last one braking and disengaging."""
+    st = _st()
+    n_levels = draw(st.integers(2, 4))
+    actions: list[str] = ["self_healing"] if draw(st.booleans()) else []
+    levels = []
+    for k in range(n_levels - 1):
+        extra = draw(st.sampled_from(_V2_EXTRA))
+        actions = actions + ([extra] if extra not in actions else [])
+        level: dict[str, Any] = {
+            "name": f"l{k + 1}",
+            "trigger": _draw_v2_trigger(draw, signals, speed),
+            "protects": ["R"],
+            "actions": list(actions),
+        }
+        if draw(st.booleans()):
+            level["recover_after"] = draw(st.integers(1, 8))
+        if draw(st.integers(0, 5)) == 0:
+            level["latched"] = True
+        levels.append(level)
+    top = {
+        "name": "top",
+        "trigger": _draw_v2_trigger(draw, signals, speed),
+        "protects": ["R"],
+        "actions": actions + ["emergency_brake", "safe_disengagement"],
+    }
+    return [*levels, top]

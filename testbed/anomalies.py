@@ -19,6 +19,7 @@ Effects: ``rain``, ``fog``, ``snow``, ``night`` (darkness with headlights and se
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -81,6 +82,24 @@ class AnomalyConfig(BaseModel):
             return ()
         parts = self.kind.split("+")
         return tuple(sorted(parts, key=lambda k: (k not in ("night", "daynight"), k)))
+
+
+@dataclass(frozen=True)
+class _ParticleStyle:
+    """How the particles of one effect look and move: streaks of ``length`` pixels (``width``
+    1 or 2), moved by ``velocity`` (x, y pixels per frame, scaled by each particle's speed)
+    and blended over the scene in grey level ``color`` with opacity ``alpha``."""
+
+    length: int
+    velocity: tuple[float, float]
+    color: float
+    alpha: float
+    width: int = 1
+
+
+#: Rain streaks and snow flakes in the air.
+_RAIN_STREAKS = _ParticleStyle(length=8, velocity=(1.5, 5.0), color=215.0, alpha=0.75)
+_SNOW_FLAKES = _ParticleStyle(length=1, velocity=(0.3, 0.6), color=255.0, alpha=0.9, width=2)
 
 
 _YY, _XX = np.mgrid[0:96, 0:96].astype(np.float32)
@@ -172,18 +191,9 @@ class AnomalyInjector:
         a = np.clip(dens * (0.85 + 0.3 * tex), 0, 0.985)
         return img * (1 - a) + 205.0 * a
 
-    def _particles(
-        self,
-        img: np.ndarray,
-        effect: str,
-        n: int,
-        length: int,
-        velocity: tuple,
-        color: float,
-        alpha: float,
-        width: int = 1,
-    ) -> np.ndarray:
+    def _particles(self, img: np.ndarray, effect: str, n: int, style: _ParticleStyle) -> np.ndarray:
         """Draw the first ``n`` persistent particles of ``effect`` after moving them."""
+        length, width = style.length, style.width
         if n <= 0:
             return img
         parts = self._parts.get(effect)
@@ -199,7 +209,7 @@ class AnomalyInjector:
             )
             parts = new if parts is None else np.concatenate([parts, new])
             self._parts[effect] = parts
-        vx, vy = velocity
+        vx, vy = style.velocity
         act = parts[:n]
         act[:, 0] += vx * act[:, 2] + self.rng.normal(0, 0.3, n)
         act[:, 1] += vy * act[:, 2]
@@ -219,7 +229,7 @@ class AnomalyInjector:
             xs = np.concatenate([xs, xs + 1, xs, xs + 1])
         ok = (ys >= 0) & (ys < 96) & (xs >= 0) & (xs < 96)
         ys, xs = ys[ok], xs[ok]
-        img[ys, xs] = img[ys, xs] * (1 - alpha) + color * alpha
+        img[ys, xs] = img[ys, xs] * (1 - style.alpha) + style.color * style.alpha
         return img
 
     def _rain(self, img: np.ndarray, rate: float) -> np.ndarray:
@@ -231,9 +241,7 @@ class AnomalyInjector:
         img = img * (1 - veil) + 120.0 * veil
         img = self._droplets(img, int(round(30 * r)))
         n = int(rate * 0.05)  # particles in view during one frame
-        return self._particles(
-            img, "rain", n, length=8, velocity=(1.5, 5.0), color=215.0, alpha=0.75
-        )
+        return self._particles(img, "rain", n, _RAIN_STREAKS)
 
     def _droplets(self, img: np.ndarray, n: int, kind: str = "drops") -> np.ndarray:
         """Drops on the lens: slowly sliding discs that refract (mirror) the scene
@@ -280,6 +288,4 @@ class AnomalyInjector:
         img = img * (1 - cover) + 235.0 * cover
         img = self._droplets(img, int(round(30 * r)), kind="flakes")
         n = int(rate * 1.2)
-        return self._particles(
-            img, "snow", n, length=1, velocity=(0.3, 0.6), color=255.0, alpha=0.9, width=2
-        )
+        return self._particles(img, "snow", n, _SNOW_FLAKES)

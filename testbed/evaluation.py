@@ -136,6 +136,17 @@ class _Unguarded:
         return {k: not bool(np.any(f)) for k, f in self.flags.items()}
 
 
+def _warn_unproved(guards: dict[str, GuardPlan]) -> None:
+    """One line on stderr for each guard run although it does not prove (allow_unproved)."""
+    for name, plan in guards.items():
+        if plan.unproved:
+            print(
+                f"warning: guard {name!r} is not proved ({plan.unproved}); it runs because "
+                "the campaign allows unproved guards",
+                file=sys.stderr,
+            )
+
+
 def run_campaign(
     cfg: CampaignConfig,
     out: str | os.PathLike[str],
@@ -162,13 +173,7 @@ def run_campaign(
     (out / "campaign.json").write_text(cfg.model_dump_json(indent=1))
     # a bad guard spec, or one that does not prove, fails before any training
     guards = load_guards(cfg.guard_refs, allow_unproved=cfg.allow_unproved)
-    for name, plan in guards.items():
-        if plan.unproved:
-            print(
-                f"warning: guard {name!r} is not proved ({plan.unproved}); it runs because "
-                "the campaign allows unproved guards",
-                file=sys.stderr,
-            )
+    _warn_unproved(guards)
     paper = load_spec(shipped_spec_path(cfg.spec))  # its requirements judge every run
     campaign = _Campaign(cfg, store, guards, paper, progress)
     arts = campaign_artifacts(cfg, cache_path, progress, guards)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,20 +32,37 @@ def unseen_tracks(n: int = 10, first: int = EVAL_SEED0) -> list[int]:
     return list(range(first, first + n))
 
 
+@dataclass(frozen=True)
+class SweepRamp:
+    """When a sweep's anomalies come in: the intensity ramps from 0 at step ``start`` to each
+    anomaly's final intensity over ``steps`` steps.
+
+    >>> SweepRamp(start=50, steps=100).to(0.5)
+    Ramp(start=50, duration=100, lo=0.0, hi=0.5)
+    """
+
+    start: int = 100
+    steps: int = 200
+
+    def to(self, level: float) -> Ramp:
+        """The intensity ramp up to the final intensity ``level``."""
+        return Ramp(start=self.start, duration=self.steps, lo=0.0, hi=level)
+
+
 def misbehaviour_sweep(
     driver: Any,
     tracks: Sequence[int],
     steps: int = 800,
     anomalies: Iterable[tuple[str, float]] = (("none", 0.0),),
-    ramp_start: int = 100,
-    ramp_steps: int = 200,
+    ramp: SweepRamp = SweepRamp(),
     log_dir: str | os.PathLike[str] | None = None,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
     """Unguarded runs of ``driver`` on ``tracks`` for each ``(anomaly, final intensity)``.
 
-    The intensity ramps from 0 at ``ramp_start`` to its final value over ``ramp_steps``.
-    One row per (anomaly, intensity): runs, runs with a misbehaviour, rate, events, crashes.
+    The intensity ramps in as ``ramp`` says (by default from 0 at step 100 to its final
+    value over 200 steps). One row per (anomaly, intensity): runs, runs with a
+    misbehaviour, rate, events, crashes.
     """
     from tqdm import tqdm
 
@@ -53,11 +71,7 @@ def misbehaviour_sweep(
         bad = events = crashes = 0
         mean_sps = 0.0
         for track in tqdm(tracks, desc=f"{driver.name} {kind}@{level}", disable=not progress):
-            anomaly = AnomalyConfig(
-                kind=kind,
-                seed=track,
-                ramp=Ramp(start=ramp_start, duration=ramp_steps, lo=0.0, hi=level),
-            )
+            anomaly = AnomalyConfig(kind=kind, seed=track, ramp=ramp.to(level))
             log = (
                 None
                 if log_dir is None

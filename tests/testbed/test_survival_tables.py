@@ -25,6 +25,9 @@ from deepguard.testbed.results import (
 )
 from deepguard.testbed.runs import RecordedRun
 from deepguard.testbed.tables import (
+    PreventionCriteria,
+    PreventionRuns,
+    ScoredRuns,
     guard_stops,
     prediction_rows,
     prevention_row,
@@ -38,7 +41,7 @@ FOG, RAIN = AnomalySetting(kind="fog"), AnomalySetting(kind="rain")
 PROTOCOL = WindowProtocol(fps=10, reaction_seconds=0.5, anomaly_seconds=1.0, normal_seconds=1.0)
 N = 40
 CRASH = 30
-GUARD = {"spec": "deepguard-aware", "near_miss_cte": 2.0, "stop_speed": 0.5}
+GUARD = PreventionCriteria("deepguard-aware", recover_after=25, near_miss_cte=2.0, stop_speed=0.5)
 
 
 def crash_flags(crashes: bool) -> np.ndarray:
@@ -48,9 +51,7 @@ def crash_flags(crashes: bool) -> np.ndarray:
     return flags
 
 
-def campaign(
-    failing: float, survivor: float, nominal: float = 0.0
-) -> tuple[list[RecordedRun], dict[str, np.ndarray], dict[str, np.ndarray]]:
+def campaign(failing: float, survivor: float, nominal: float = 0.0) -> ScoredRuns:
     """Two fog runs that fail, one fog run the ADS survives, one nominal run; each run's
     score is constant at the level given for its kind."""
     runs = [
@@ -62,13 +63,13 @@ def campaign(
     level = {"fail1": failing, "fail2": failing, "copes": survivor, "nominal": nominal}
     scores = {k: np.full(N, v) for k, v in level.items()}
     flags = {k: crash_flags(k.startswith("fail")) for k in level}
-    return runs, scores, flags
+    return ScoredRuns(runs, scores, flags)
 
 
 def test_an_alarm_in_a_survivor_is_a_false_alarm_only_when_survival_counts() -> None:
-    runs, scores, flags = campaign(failing=0.9, survivor=0.9)
-    table4, _ = prediction_rows("DeepGuard", "dave2", "vae", runs, scores, flags, 0.5, PROTOCOL)
-    row = survival_rows("DeepGuard", "dave2", "vae", runs, scores, flags, 0.5, PROTOCOL)[0]
+    scored = campaign(failing=0.9, survivor=0.9)
+    table4, _ = prediction_rows("DeepGuard", "dave2", "vae", scored, 0.5, PROTOCOL)
+    row = survival_rows("DeepGuard", "dave2", "vae", scored, 0.5, PROTOCOL)[0]
     assert table4.fp == 0 and table4.precision == 1.0  # Table 4 ignores the survivor
     assert row.anomaly == "all" and row.fp == 1 and row.precision == pytest.approx(2 / 3)
     assert (row.failing_runs, row.survivor_runs, row.nominal_runs) == (2, 1, 1)
@@ -83,8 +84,8 @@ def test_an_alarm_in_a_survivor_is_a_false_alarm_only_when_survival_counts() -> 
 def test_a_score_that_ranks_failures_above_survivors_wins(failing: float, survivor: float) -> None:
     if abs(failing - survivor) < 1e-3:
         return
-    ranks_right = survival_rows("cte", "dave2", "", *campaign(failing, survivor), 0.5, PROTOCOL)[0]
-    ranks_wrong = survival_rows("cte", "dave2", "", *campaign(survivor, failing), 0.5, PROTOCOL)[0]
+    ranks_right = survival_rows("cte", "dave2", "", campaign(failing, survivor), 0.5, PROTOCOL)[0]
+    ranks_wrong = survival_rows("cte", "dave2", "", campaign(survivor, failing), 0.5, PROTOCOL)[0]
     high, low = (ranks_right, ranks_wrong) if failing > survivor else (ranks_wrong, ranks_right)
     assert high.auc_prc == pytest.approx(1.0)
     assert low.auc_prc is not None and low.auc_prc < high.auc_prc - 0.1
@@ -100,7 +101,9 @@ def test_per_anomaly_survival_rows_partition_the_anomalous_runs(kinds, fails) ->
     runs = [RecordedRun(settings_of[k], i, f"r{i}") for i, k in enumerate(kinds)]
     flags = {r.key: crash_flags(bool(r.setting) and fails[i]) for i, r in enumerate(runs)}
     scores = {r.key: np.linspace(0, 1, N) for r in runs}
-    rows = survival_rows("DeepGuard", "dave2", "vae", runs, scores, flags, 0.5, PROTOCOL)
+    rows = survival_rows(
+        "DeepGuard", "dave2", "vae", ScoredRuns(runs, scores, flags), 0.5, PROTOCOL
+    )
     everything, parts = rows[0], rows[1:]
     assert everything.anomaly == "all"
     assert [p.anomaly for p in parts] == list(dict.fromkeys(r.setting.label for r in runs
@@ -156,10 +159,8 @@ def log(
 
 def table5(unguarded, guarded, nominal=(), predicted=None) -> PreventionRow:
     predicted = [True] * len(unguarded) if predicted is None else predicted
-    return prevention_row(
-        CampaignConfig(), "dave2", "vae", unguarded, guarded, list(nominal), predicted, 25,
-        **GUARD,
-    )  # fmt: skip
+    runs = PreventionRuns(unguarded, guarded, predicted, list(nominal))
+    return prevention_row(CampaignConfig(), "dave2", "vae", runs, GUARD)
 
 
 def test_a_handover_is_a_needless_stop_in_a_survivor_not_in_a_failing_run() -> None:
@@ -234,10 +235,9 @@ def test_nominal_warnings_and_edits_are_episodes_per_km() -> None:
 def test_per_anomaly_prevention_rows_partition_the_runs() -> None:
     unguarded = [log(misbehaviour=[300]), log(), log(misbehaviour=[100]), log()]
     guarded = [log(), log(handover=[50]), log(misbehaviour=[100]), log()]
-    rows = prevention_rows_per_anomaly(
-        CampaignConfig(), "dave2", "vae", unguarded, guarded, [], [True] * 4, 25,
-        labels=["fog@1", "fog@1", "rain@1", "rain@1"], **GUARD,
-    )  # fmt: skip
+    runs = PreventionRuns(unguarded, guarded, [True] * 4)
+    labels = ["fog@1", "fog@1", "rain@1", "rain@1"]
+    rows = prevention_rows_per_anomaly(CampaignConfig(), "dave2", "vae", runs, GUARD, labels=labels)
     everything, fog, rain = rows
     assert [r.anomaly for r in rows] == ["all", "fog@1", "rain@1"]
     assert all(r.spec == "deepguard-aware" for r in rows)
@@ -246,18 +246,15 @@ def test_per_anomaly_prevention_rows_partition_the_runs() -> None:
     assert everything.misbehaviours == 2 and everything.survivors == 2
     assert everything.prevented_of_all_pct == 50.0 and everything.needless_stop_pct == 50.0
     with pytest.raises(ValueError, match="pair up"):
-        prevention_rows_per_anomaly(
-            CampaignConfig(), "dave2", "vae", unguarded, guarded, [], [True] * 4, 25,
-            labels=["fog@1"], **GUARD,
-        )  # fmt: skip
+        prevention_rows_per_anomaly(CampaignConfig(), "dave2", "vae", runs, GUARD, labels=["fog@1"])
 
 
 def test_approaches_are_open_labels_but_not_free_text() -> None:
-    runs, scores, flags = campaign(failing=0.9, survivor=0.2)
-    row = survival_rows("cte", "dave2", "", runs, scores, flags, 0.5, PROTOCOL)[0]
+    scored = campaign(failing=0.9, survivor=0.2)
+    row = survival_rows("cte", "dave2", "", scored, 0.5, PROTOCOL)[0]
     for label in (*PAPER_APPROACHES, "mc_dropout", "guard:deepguard-aware", "guard:my.v2+x"):
         assert row.model_copy(update={"approach": label}).approach == label
-        table4, _ = prediction_rows(label, "dave2", "vae", runs, scores, flags, 0.5, PROTOCOL)
+        table4, _ = prediction_rows(label, "dave2", "vae", scored, 0.5, PROTOCOL)
         assert isinstance(table4, PredictionRow) and table4.approach == label
     for bad in ("", "guard: two words", "cte;drop"):
         with pytest.raises(ValidationError, match="approach"):
@@ -265,10 +262,11 @@ def test_approaches_are_open_labels_but_not_free_text() -> None:
 
 
 def results_with_survival() -> CampaignResults:
-    runs, scores, flags = campaign(failing=0.9, survivor=0.2)
-    survival = survival_rows("guard:deepguard-aware", "dave2", "", runs, scores, flags, 0.5,
-                             PROTOCOL)  # fmt: skip
-    survivors = survivor_rows("dave2", runs, flags, ramp_start=5, ramp_steps=10, steps=N)
+    scored = campaign(failing=0.9, survivor=0.2)
+    survival = survival_rows("guard:deepguard-aware", "dave2", "", scored, 0.5, PROTOCOL)
+    survivors = survivor_rows(
+        "dave2", scored.runs, scored.flags, ramp_start=5, ramp_steps=10, steps=N
+    )
     prevention = table5([log(misbehaviour=[300]), log()], [log(), log(handover=[10])], [log()])
     return CampaignResults(
         table4=(), table5=(prevention,), ttm=(), score_by_outcome=(),
@@ -332,7 +330,7 @@ def test_first_onset_figures_take_one_positive_per_failing_run():
     from deepguard.testbed.config import AnomalySetting
     from deepguard.testbed.metrics import WindowProtocol
     from deepguard.testbed.runs import RecordedRun
-    from deepguard.testbed.tables import survival_rows
+    from deepguard.testbed.tables import ScoredRuns, survival_rows
 
     fog = AnomalySetting(kind="fog")
     runs = [RecordedRun(fog, 1, "fails"), RecordedRun(None, 1, "nominal")]
@@ -341,9 +339,11 @@ def test_first_onset_figures_take_one_positive_per_failing_run():
     scores = np.zeros(100)
     scores[40:90] = 1.0  # only the repeats after the first one are announced
     p = WindowProtocol(fps=10, reaction_seconds=0.5, anomaly_seconds=1, normal_seconds=1)
-    row = survival_rows(
-        "x", "dave2", "", runs, {"fails": scores, "nominal": np.zeros(100)},
-        {"fails": flags, "nominal": np.zeros(100, bool)}, 0.5, p,
-    )[0]  # fmt: skip
+    scored = ScoredRuns(
+        runs,
+        {"fails": scores, "nominal": np.zeros(100)},
+        {"fails": flags, "nominal": np.zeros(100, bool)},
+    )
+    row = survival_rows("x", "dave2", "", scored, 0.5, p)[0]
     assert row.tpr == pytest.approx(2 / 3)
     assert row.first_onset_tpr == 0.0

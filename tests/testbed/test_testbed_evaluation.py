@@ -18,7 +18,12 @@ from deepguard.testbed.cells import CellStore, check_artifacts
 from deepguard.testbed.config import CampaignConfig, load_campaign, quick_demo_config
 from deepguard.testbed.errors import TestbedError
 from deepguard.testbed.results import CampaignResults, PredictionRow, campaign_meta
-from deepguard.testbed.tables import edits_without_cause, prevention_row
+from deepguard.testbed.tables import (
+    PreventionCriteria,
+    PreventionRuns,
+    edits_without_cause,
+    prevention_row,
+)
 
 
 def log(
@@ -50,7 +55,9 @@ def log(
 
 
 #: What every Table 5 row of these tests is computed with (no near miss, no stop at speed 10).
-GUARD = {"spec": "deepguard-calibrated", "near_miss_cte": 2.0, "stop_speed": 0.5}
+GUARD = PreventionCriteria(
+    "deepguard-calibrated", recover_after=25, near_miss_cte=2.0, stop_speed=0.5
+)
 
 
 def test_campaign_yaml_errors_name_field_and_line(tmp_path: Path) -> None:
@@ -109,17 +116,10 @@ def test_prevention_accounting_on_hand_made_runs() -> None:
             state=["NOMINAL"] * 100 + ["L1.r0"] * 10 + ["NOMINAL"] * 290,
         )
     ]
-    row = prevention_row(
-        cfg,
-        "dave2",
-        "vae",
-        unguarded,
-        guarded,
-        nominal,
-        predicted=[True, True, False],
-        recover_after=25,
-        **GUARD,
+    runs = PreventionRuns(
+        unguarded, guarded, predicted=[True, True, False], nominal_guarded=nominal
     )
+    row = prevention_row(cfg, "dave2", "vae", runs, GUARD)
     assert row.misbehaviours == 2
     assert row.predicted_pct == 100.0
     assert row.prevented_pct == 50.0
@@ -134,7 +134,8 @@ def test_prevention_accounting_on_hand_made_runs() -> None:
 def test_rates_without_cases_are_null_not_nan() -> None:
     """No misbehaviour to predict and no nominal run: the rates are undefined (null in JSON)."""
     quiet = [log(50)]
-    row = prevention_row(CampaignConfig(), "dave2", "vae", quiet, quiet, [], [False], 25, **GUARD)
+    runs = PreventionRuns(quiet, quiet, [False])
+    row = prevention_row(CampaignConfig(), "dave2", "vae", runs, GUARD)
     assert row.misbehaviours == 0 and row.predicted_pct is None
     assert row.nominal_interventions_per_km is None and row.needless_edit_pct == 0.0
     assert json.loads(row.model_dump_json())["prevented_pct"] is None
