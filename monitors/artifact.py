@@ -29,7 +29,7 @@ from deepguard.specs import ResolvedBands, Signal
 
 from .calibration import GammaCalibration
 from .detectors.config import DetectorMeta
-from .errors import ArtifactError
+from .errors import ArtifactError, one_line
 from .filters import FilterMeta
 
 __all__ = [
@@ -49,6 +49,8 @@ WEIGHTS_FILE = "weights.pt"
 FORMAT = "deepguard-monitor"
 #: 2: ``metadata_sha256`` added (version 1 files are refused).
 FORMAT_VERSION = 2
+#: Longest ``weights_file`` accepted (one file name on common file systems).
+MAX_WEIGHTS_NAME = 255
 
 
 class MonitorMeta(BaseModel):
@@ -76,6 +78,12 @@ class MonitorMeta(BaseModel):
         absolute = PurePosixPath(value).is_absolute() or PureWindowsPath(value).is_absolute()
         if not value or absolute or ".." in parts or PureWindowsPath(value).drive:
             raise ValueError(f"weights_file {value!r} must be a relative path inside the folder")
+        if any(ord(c) < 32 or c == "\x7f" for c in value):
+            raise ValueError(f"weights_file {value!r} holds a control character (NUL?)")
+        if len(value) > MAX_WEIGHTS_NAME:
+            raise ValueError(
+                f"weights_file is {len(value)} characters long, over {MAX_WEIGHTS_NAME}"
+            )
         return value
 
 
@@ -120,8 +128,8 @@ def _read_metadata(meta_path: Path) -> MonitorMeta:
     """Parse ``monitor.json``, refusing an unhashed, edited or invalid one."""
     try:
         raw = json.loads(meta_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as exc:
-        raise ArtifactError(f"{meta_path}: invalid monitor metadata: {exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError, RecursionError) as exc:
+        raise ArtifactError(f"{meta_path}: invalid monitor metadata: {exc!s:.300}") from None
     if not isinstance(raw, dict):
         raise ArtifactError(f"{meta_path}: invalid monitor metadata: not a JSON object")
     stored = raw.get("metadata_sha256")
@@ -140,7 +148,7 @@ def _read_metadata(meta_path: Path) -> MonitorMeta:
     try:
         meta = MonitorMeta.model_validate(raw)
     except ValidationError as exc:
-        raise ArtifactError(f"{meta_path}: invalid monitor metadata: {exc}") from None
+        raise ArtifactError(f"{meta_path}: invalid monitor metadata: {one_line(exc)}") from None
     if meta.format_version != FORMAT_VERSION:
         raise ArtifactError(
             f"{meta_path}: format version {meta.format_version}, this deepguard reads "
@@ -150,15 +158,24 @@ def _read_metadata(meta_path: Path) -> MonitorMeta:
 
 
 def _weights_path(src: Path, meta: MonitorMeta, meta_path: Path) -> Path:
-    """The weights file named by the metadata, checked to lie inside ``src``."""
+    """The weights file named by the metadata, checked to lie inside ``src``; a path the OS
+    cannot use (a symbolic-link loop, a name too long, unreadable) is an ``ArtifactError``."""
     weights = src / meta.weights_file
-    if not weights.resolve().is_relative_to(src.resolve()):
+    try:
+        inside = weights.resolve().is_relative_to(src.resolve())
+        if inside and weights.is_file():
+            digest = file_sha256(weights)
+    except (OSError, RuntimeError, ValueError) as exc:
+        why = "a symbolic-link loop" if isinstance(exc, RuntimeError) else str(exc)
+        raise ArtifactError(
+            f"{meta_path} names {meta.weights_file!r}, which cannot be read: {why}"
+        ) from None
+    if not inside:
         raise ArtifactError(
             f"{meta_path} names {meta.weights_file}, which leads out of {src} (a symbolic link?)"
         )
     if not weights.is_file():
         raise ArtifactError(f"{meta_path} names {meta.weights_file}, which is missing")
-    digest = file_sha256(weights)
     if digest != meta.weights_sha256:
         raise ArtifactError(
             f"{weights}: sha256 {digest[:16]}… does not match the metadata "

@@ -12,7 +12,12 @@ A degenerate fit is never used silently. :func:`calibrate` raises ``CalibrationE
   empirical (1 − FAR) quantile of the errors, checked where at least :data:`MIN_TAIL_COUNT` (5)
   errors lie above that quantile (n·FAR ≥ 5): a few extreme errors inflate the fitted tail
   (one outlier of 10⁶ among 200 errors of 0.04 gives θ = 28,690, 4·10⁵ times the quantile,
-  where the honest θ is 0.075; on Gamma samples of n ≥ 20 the ratio stayed below 2.8).
+  where the honest θ is 0.075; on Gamma samples of n ≥ 20 the ratio stayed below 2.8);
+- with fewer errors (n·FAR < 5, e.g. 20 ≤ n < 100 at FAR 0.05) the same check runs at the
+  smallest FAR the data support, 5/n, against :data:`MAX_SMALL_SAMPLE_RATIO` (5) times the
+  empirical (1 − 5/n) quantile: 49 errors of about 0.04 plus one of 10⁴ gave θ = 1163 at FAR
+  0.05 (the ratio at FAR 0.1 is about 10⁴); on 5000 Gamma samples of n = 20 the ratio passed
+  5 only for a shape as skewed as 0.3 (0.14 %), never for a shape ≥ 0.5.
 
 It warns (:class:`GammaFitWarning`, naming the Kolmogorov–Smirnov statistic D and its p-value)
 when D > :data:`WARN_KS_STATISTIC` (0.1) with p < :data:`WARN_PVALUE` (0.01): the Gamma
@@ -46,6 +51,7 @@ from .errors import GammaFitWarning
 __all__ = [
     "MAX_EXTRAPOLATION",
     "MAX_QUANTILE_RATIO",
+    "MAX_SMALL_SAMPLE_RATIO",
     "MIN_SAMPLES",
     "MIN_TAIL_COUNT",
     "WARN_KS_STATISTIC",
@@ -63,6 +69,9 @@ MAX_EXTRAPOLATION = 10.0
 MAX_QUANTILE_RATIO = 3.0
 #: ... where at least this many errors lie above that quantile (n · FAR).
 MIN_TAIL_COUNT = 5
+#: Largest θ accepted at FAR = MIN_TAIL_COUNT / n, as a multiple of the empirical quantile there,
+#: where n · FAR < MIN_TAIL_COUNT (too few errors above the requested FAR's quantile).
+MAX_SMALL_SAMPLE_RATIO = 5.0
 #: A fit with a KS statistic above this and a p-value below :data:`WARN_PVALUE` warns.
 WARN_KS_STATISTIC = 0.1
 WARN_PVALUE = 1e-2
@@ -182,8 +191,8 @@ def calibrate(
     ks = stats.kstest(arr, "gamma", args=(shape, loc, scale))
     error_max = float(arr.max())
     thetas = tuple((float(f), _theta(float(f), shape, loc, scale, error_max)) for f in fars)
-    for f in sorted({0.05, *(f for f, _ in thetas)}):
-        _check_tail(arr, f, _theta(f, shape, loc, scale, error_max))
+    for f, limit in _tail_checks(arr.size, fars).items():
+        _check_tail(arr, f, _theta(f, shape, loc, scale, error_max), limit)
     _warn_if_poor(float(ks.statistic), float(ks.pvalue), arr.size)
     return GammaCalibration(
         shape=float(shape),
@@ -214,16 +223,40 @@ def _fit(arr: np.ndarray) -> tuple[float, float, float]:
     return float(shape), float(loc), float(scale)
 
 
-def _check_tail(arr: np.ndarray, far: float, theta: float) -> None:
-    """Refuse θ far above the empirical (1 − far) quantile (module doc)."""
-    if arr.size * far < MIN_TAIL_COUNT:
-        return
+def _tail_checks(n: int, fars: Sequence[float]) -> dict[float, float]:
+    """FAR → largest θ/quantile ratio of the tail checks of ``n`` errors (module doc): FAR 0.05
+    and each requested FAR where n·FAR ≥ 5, else FAR 5/n with the looser small-sample ratio.
+
+    >>> _tail_checks(200, [0.05, 0.01])
+    {0.025: 5.0, 0.05: 3.0}
+    >>> _tail_checks(50, [0.05])
+    {0.1: 5.0}
+    """
+    checks: dict[float, float] = {}
+    for f in sorted({0.05, *(float(x) for x in fars)}):
+        at, limit = (
+            (f, MAX_QUANTILE_RATIO)
+            if n * f >= MIN_TAIL_COUNT
+            else (MIN_TAIL_COUNT / n, MAX_SMALL_SAMPLE_RATIO)
+        )
+        checks[at] = min(limit, checks.get(at, limit))
+    return dict(sorted(checks.items()))
+
+
+def _check_tail(arr: np.ndarray, far: float, theta: float, limit: float) -> None:
+    """Refuse θ over ``limit`` times the empirical (1 − far) quantile (module doc)."""
     quantile = float(np.quantile(arr, 1.0 - far))
-    if theta > MAX_QUANTILE_RATIO * quantile:
+    if theta > limit * quantile:
+        few = (
+            f" (n·FAR < {MIN_TAIL_COUNT} at the requested FAR, so checked at FAR "
+            f"{MIN_TAIL_COUNT}/{arr.size} against {limit:g}×)"
+            if limit == MAX_SMALL_SAMPLE_RATIO
+            else ""
+        )
         raise CalibrationError(
             f"θ at FAR {far:g} is {theta:.6g}, {theta / quantile:.3g}× the empirical quantile "
-            f"of the {arr.size} nominal errors ({quantile:.6g}): a few extreme errors inflate "
-            "the Gamma's tail (an outlier in the calibration data?)"
+            f"of the {arr.size} nominal errors ({quantile:.6g}){few}: a few extreme errors "
+            "inflate the Gamma's tail (an outlier in the calibration data?)"
         )
 
 

@@ -252,9 +252,9 @@ class SignalMonitor:
         stage_cls = getattr(importlib.import_module(f".{module}", __package__), name)
         try:
             stage = stage_cls.from_config(meta.stage, **resources)
-        except (SignalError, TypeError) as exc:
-            why = f"cannot rebuild the {meta.kind} stage: {exc}"
-            raise ArtifactError(f"{directory}: {why}") from None
+        except _REBUILD_ERRORS as exc:
+            why = f"cannot rebuild the {meta.kind} stage: {_rebuild_reason(exc)}"
+            raise ArtifactError(f"{Path(directory) / SIGNAL_FILE}: {why}") from None
         mon = cls(stage, meta.bands, name=meta.name)
         mon.spec_signal, mon.calibration = meta.spec_signal, meta.calibration
         return mon
@@ -262,6 +262,44 @@ class SignalMonitor:
     def __repr__(self) -> str:
         cuts = None if self.bands is None else tuple(round(c, 6) for c in self.bands.cuts)
         return f"<SignalMonitor {self.name} ({self.stage.kind}) cuts={cuts}>"
+
+
+#: What rebuilding a stage from a (re-signed) ``stage`` mapping may raise: a missing field
+#: (``KeyError``), an empty ``weights`` list (``IndexError``), ``window: 2**70``
+#: (``OverflowError``), a weights path with NUL or too long (``ValueError``/``OSError``), a
+#: symbolic-link loop (``RuntimeError``), a value of the wrong type.
+_REBUILD_ERRORS = (
+    SignalError,
+    TypeError,
+    KeyError,
+    IndexError,
+    ValueError,
+    OverflowError,
+    OSError,
+    RuntimeError,
+    AttributeError,
+)
+
+
+def _rebuild_reason(exc: BaseException) -> str:
+    """What is wrong with a saved stage, in words.
+
+    >>> _rebuild_reason(KeyError("weights"))
+    "the stage has no 'weights' field"
+    >>> _rebuild_reason(IndexError("list index out of range"))
+    'a list in the stage is empty or too short (list index out of range)'
+    """
+    if isinstance(exc, KeyError):
+        return f"the stage has no {exc} field"
+    if isinstance(exc, IndexError):
+        return f"a list in the stage is empty or too short ({exc})"
+    if isinstance(exc, OverflowError):
+        return f"a number in the stage is too large ({exc})"
+    if isinstance(exc, RuntimeError) and "loop" in str(exc).lower():
+        return f"a weights path is a symbolic-link loop ({exc})"
+    if isinstance(exc, (SignalError, TypeError)):
+        return f"{exc!s:.300}"
+    return f"{type(exc).__name__}: {exc!s:.300}"
 
 
 def _read_meta(path: Path) -> SignalMeta:
@@ -272,8 +310,8 @@ def _read_meta(path: Path) -> SignalMeta:
         raise ArtifactError(f"no {SIGNAL_FILE} in {path.parent}")
     try:
         raw = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as exc:
-        raise ArtifactError(f"{path}: invalid signal metadata: {exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError, RecursionError) as exc:
+        raise ArtifactError(f"{path}: invalid signal metadata: {exc!s:.300}") from None
     if not isinstance(raw, dict) or not raw.get("metadata_sha256"):
         raise ArtifactError(f"{path}: not a signal file with a metadata_sha256")
     if metadata_digest(raw) != raw["metadata_sha256"]:

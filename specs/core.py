@@ -87,6 +87,11 @@ class Signal(_Frozen):
     def _ordered(cls, cuts: dict[str, float], info: Any) -> dict[str, float]:
         if "N" in cuts:
             raise ValueError("'N' is the nominal band below the first cut; do not declare it")
+        if "fault" in cuts:  # Decision.band reads a faulted signal as "signal=fault"
+            raise LocatedValueError(
+                "'fault' names a faulted signal (Decision.band 'signal=fault'): rename the band",
+                ("fault",),
+            )
         values = list(cuts.values())
         scale = info.data.get("scale", "error")
         if scale == "far" and any(not v < 1 for v in values):

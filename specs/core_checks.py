@@ -52,6 +52,23 @@ def check_spec(spec: GuardSpec) -> None:
     spec.triggers()
     spec.heal_unless()
     _check_overrides(spec)
+    if spec.spec_version == 2:
+        _check_speeds(spec)
+
+
+def _check_speeds(spec: GuardSpec) -> None:
+    """A speed cut or speed-limit target below ``stop_speed`` would redefine *stopped*."""
+    stop = spec.vehicle.stop_speed
+    why = f"below vehicle.stop_speed ({stop:g} m/s): it would redefine 'stopped' (zone 0)"
+    for j, cut in enumerate(spec.vehicle.speed_cuts):
+        if cut < stop:
+            raise LocatedValueError(f"speed cut {cut:g} is {why}", ("vehicle", "speed_cuts", j))
+    for name, action in spec.actions.items():
+        if action.speed_limit is not None and action.speed_limit.target < stop:
+            raise LocatedValueError(
+                f"speed_limit target {action.speed_limit.target:g} is {why}",
+                ("actions", name, "speed_limit", "target"),
+            )
 
 
 def _check_level(spec: GuardSpec, i: int, level: LevelV2) -> None:

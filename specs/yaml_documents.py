@@ -206,6 +206,21 @@ class _LimitedLoader(yaml.SafeLoader):
         )
 
 
+def _two_merge_keys(
+    first: yaml.Node, key: yaml.Node, loc: tuple[str | int, ...], source: str
+) -> SpecError:
+    """The error for a second ``<<`` merge key in one mapping (YAML keeps the last's values)."""
+    before, again = first.start_mark.line + 1, key.start_mark.line + 1
+    return SpecError(
+        f"two '<<' merge keys in one mapping: first at line {before}, again at line {again} "
+        "(YAML would silently let the last win); merge several with `<<: [*a, *b]`",
+        loc=(*loc, "<<"),
+        line=again,
+        column=key.start_mark.column + 1,
+        source=source,
+    )
+
+
 def _refuse_duplicate_keys(root: yaml.Node, source: str) -> None:
     """Raise one :class:`SpecError` listing every key given twice in the same mapping."""
     keys = yaml.constructor.SafeConstructor()
@@ -223,8 +238,15 @@ def _refuse_duplicate_keys(root: yaml.Node, source: str) -> None:
         if not isinstance(node, yaml.MappingNode):
             continue
         first: dict[Any, yaml.Node] = {}
+        merges: list[yaml.Node] = []
         for key, value in node.value:
-            if not isinstance(key, yaml.ScalarNode) or key.tag == "tag:yaml.org,2002:merge":
+            if isinstance(key, yaml.ScalarNode) and key.tag == "tag:yaml.org,2002:merge":
+                stack.append((value, loc))
+                merges.append(key)
+                if len(merges) > 1:
+                    problems.append(_two_merge_keys(merges[0], key, loc, source))
+                continue
+            if not isinstance(key, yaml.ScalarNode):
                 continue
             stack.append((value, (*loc, key.value)))
             try:

@@ -15,8 +15,10 @@ durable JSON-lines file); with a :class:`~deepguard.testbed.recording.RunRecorde
 is also a row of the run's CSV (SelfOracle's column names, :data:`~..recording.FIELDS`).
 
 :meth:`connect` starts a new run (ADS, monitor and enforcer reset) and returns the zero command
-the simulator gets first; an empty telemetry (manual driving) is answered ``manual`` and leaves
-the guard as it is.
+the simulator gets first; a latched stop still in force is discarded by that reset, and the
+bridge says so (a warning, ``stats.latched_discarded``, an audit note ``latched_stop_discarded``).
+An empty telemetry ``{}`` (manual driving) is answered ``manual`` and leaves the guard as it is;
+``[]``, ``""`` or no argument is a malformed telemetry (a fault, answered fail-safe).
 
 >>> from deepguard.enforcer import Enforcer, compile_spec
 >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
@@ -63,7 +65,7 @@ from .protocol import (
     steer_reply,
 )
 
-__all__ = ["MPH", "BridgeConfig", "BridgeStats", "Frame", "UdacityBridge"]
+__all__ = ["MPH", "BridgeConfig", "BridgeStats", "Frame", "UdacityBridge", "latched_state"]
 
 _log = logging.getLogger("deepguard.udacity")
 
@@ -95,6 +97,8 @@ class BridgeStats:
     interventions: int = 0
     runs: int = 0
     errors: int = 0
+    #: latched stops (top level, DISENGAGED) discarded by a new connection's reset
+    latched_discarded: int = 0
     seconds: deque[float] = field(default_factory=lambda: deque(maxlen=KEEP_TIMES))
 
     def latency(self) -> dict[str, float]:
@@ -111,7 +115,13 @@ class BridgeStats:
     def summary(self) -> dict[str, Any]:
         """The counters and the latency as one JSON-ready dict."""
         counters = {k: getattr(self, k) for k in ("frames", "manual", "faults", "interventions")}
-        return {**counters, "runs": self.runs, "errors": self.errors, **self.latency()}
+        return {
+            **counters,
+            "runs": self.runs,
+            "errors": self.errors,
+            "latched_discarded": self.latched_discarded,
+            **self.latency(),
+        }
 
 
 class Frame(NamedTuple):
@@ -135,6 +145,28 @@ def _frame_shape(driver: Any, monitor: Any) -> tuple[int, int, int]:
             "train both on the simulator's frames"
         )
     return shape  # type: ignore[return-value]
+
+
+def latched_state(enforcer: Any) -> str | None:
+    """The name of the latched stop ``enforcer`` holds (its top level, or ``disengaged``
+    mode), or ``None``; an enforcer without an automaton is never latched.
+
+    >>> from deepguard.enforcer import Enforcer, compile_spec
+    >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
+    >>> guard = Enforcer(compile_spec(load_spec(shipped_spec_path())))
+    >>> latched_state(guard) is None
+    True
+    >>> _ = guard.step(Verdict(zone=4, score=1.0, error=1.0), (0.0, 0.5, 0.0), 10.0)
+    >>> latched_state(guard)
+    'L3'
+    """
+    automaton = getattr(enforcer, "automaton", None)
+    if automaton is None:
+        return None
+    top = len(automaton.spec.levels)
+    if enforcer.mode == "disengaged" or (top and enforcer.level == top):
+        return str(enforcer.state)
+    return None
 
 
 def _confidence(decision: Any) -> int:
@@ -174,7 +206,10 @@ class UdacityBridge:
 
     # ------------------------------------------------------------------ connection
     def connect(self) -> dict[str, str]:
-        """A new simulator connection: start a new run; the zero command to send it."""
+        """A new simulator connection: start a new run; the zero command to send it. A latched
+        stop (the top level or DISENGAGED) still in force is discarded: logged as a warning,
+        counted in ``stats.latched_discarded`` and noted in the audit log."""
+        self._discard_latched()
         for part in (self.driver, self.monitor, self.enforcer):
             try:
                 part.reset()
@@ -184,6 +219,34 @@ class UdacityBridge:
         self.stats.runs += 1
         self._run_frames = 0
         return steer_reply((0.0, 0.0, 0.0), max_laps=self.config.max_laps)
+
+    def _discard_latched(self) -> None:
+        """Say that the reset of :meth:`connect` discards a latched stop; never raises."""
+        try:
+            state = latched_state(self.enforcer)
+            if state is None:
+                return
+            self.stats.latched_discarded += 1
+            _log.warning(
+                "a new simulator connection discards the latched stop %s (level %s) of run %d: "
+                "the guard starts again at NOMINAL",
+                state,
+                self.enforcer.level,
+                self.stats.runs,
+            )
+            audit = getattr(self.enforcer, "audit", None)
+            if audit is not None:
+                audit.note(
+                    "latched_stop_discarded",
+                    state=state,
+                    level=self.enforcer.level,
+                    run=self.stats.runs,
+                    frames=self._run_frames,
+                    reason="a new simulator connection started a new run",
+                )
+        except Exception as exc:  # noqa: BLE001 - a custom enforcer; the reset goes on
+            self.stats.errors += 1
+            _log.error("checking for a latched stop failed: %s", exc)
 
     # ------------------------------------------------------------------ per frame
     def handle(self, data: object) -> tuple[str, dict[str, str]]:

@@ -6,7 +6,8 @@ emits a ``telemetry`` event per frame whose values are *strings*: ``steering_ang
 camera, base64 of a JPEG/PNG, 320×160). The SelfOracle / ThirdEye builds add fields
 (:data:`EXTRA_FIELDS`: ``brake``, ``cte``, ``lapNumber``, ``crash``, ...): whatever of them is
 present is parsed and passed on, nothing of them is required. While a human drives with the
-keyboard the simulator sends an empty telemetry; the answer is a ``manual`` event.
+keyboard the simulator sends an empty telemetry ``{}``; the answer is a ``manual`` event
+(``[]``, ``""`` or no argument at all is a malformed telemetry, answered fail-safe).
 
 The answer to every other telemetry is one ``steer`` event (:func:`steer_reply`): the simulator
 waits for it before it sends the next frame, so a telemetry that cannot be used still gets one
@@ -196,12 +197,16 @@ def _decode_bytes(data: bytes, shape: tuple[int, int, int]) -> np.ndarray | str:
 
 
 def is_empty_telemetry(data: object) -> bool:
-    """Whether ``data`` is the empty telemetry of manual driving (answered with ``manual``).
+    """Whether ``data`` is the empty telemetry of manual driving (answered with ``manual``):
+    only an empty object ``{}``, the simulator's message. ``[]``, ``""`` and an event without
+    an argument (``None``) are malformed telemetries: faults, answered fail-safe.
 
     >>> is_empty_telemetry({}), is_empty_telemetry(None), is_empty_telemetry({"speed": "1"})
-    (True, True, False)
+    (True, False, False)
+    >>> is_empty_telemetry([]), is_empty_telemetry("")
+    (False, False)
     """
-    return data is None or (isinstance(data, (Mapping, str, list)) and not data)
+    return isinstance(data, Mapping) and not data
 
 
 def parse_telemetry(
@@ -211,7 +216,10 @@ def parse_telemetry(
 ) -> Telemetry:
     """Parse one (non-empty) telemetry message; never raises (see :class:`Telemetry`)."""
     if not isinstance(data, Mapping):
-        return Telemetry(None, None, None, None, {}, (f"telemetry is a {type(data).__name__}",))
+        what = "telemetry has no data" if data is None else f"telemetry is a {type(data).__name__}"
+        if isinstance(data, (str, list)) and not data:
+            what += f" ({data!r}: only {{}} is the simulator's manual message)"
+        return Telemetry(None, None, None, None, {}, (what,))
     problems: list[str] = []
     raw_speed = data.get("speed")
     speed = parse_number(raw_speed)
