@@ -15,6 +15,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import stat
+import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,13 +29,72 @@ ARTIFACTS_FILE = "artifacts.json"
 #: The file of a cell that names the process driving it.
 STARTED_FILE = "started.json"
 
+#: The marker of a finished cell: its summary and its files' digests.
+MARKER_FILE = "done.json"
+
+#: The most bytes a marker may have (it lists a few files).
+MAX_MARKER_BYTES = 1 << 20
+
+
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _is_cell_file(path: Path) -> bool:
+    """Whether ``path`` is one of a cell's results (a regular file; not its marker, its
+    ``started.json`` or a file being written)."""
+    return (
+        path.name not in (MARKER_FILE, STARTED_FILE)
+        and path.suffix != ".tmp"
+        and stat.S_ISREG(path.lstat().st_mode)
+    )
+
+
+def _digest(path: Path) -> dict[str, Any]:
+    """The sha256 and size of a file."""
+    h = hashlib.sha256()
+    size = 0
+    with path.open("rb") as fh:
+        while chunk := fh.read(1 << 20):
+            h.update(chunk)
+            size += len(chunk)
+    return {"sha256": h.hexdigest(), "bytes": size}
+
+
+def _check_cell(marker: Path) -> str | None:
+    """What is wrong with the cell of ``marker`` (None: every file as recorded)."""
+    try:
+        info = marker.lstat()
+        if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_MARKER_BYTES:
+            return f"{MARKER_FILE} is not a marker"
+        files = json.loads(marker.read_text(encoding="utf-8"))["files"]
+        for name, want in files.items():
+            path = marker.parent / name
+            if not path.is_file() or not _is_cell_file(path):
+                return f"{name} is missing"
+            size = path.stat().st_size
+            if size != want["bytes"]:
+                return f"{name} has {size} bytes, {want['bytes']} when the cell was done"
+            if _digest(path)["sha256"] != want["sha256"]:
+                return f"{name} changed since the cell was done (sha256 differs)"
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return f"{MARKER_FILE} is unreadable or lists no file digests (an older or damaged cell)"
+    return None
+
 
 class CellStore:
-    """Finished cells of a campaign under ``root``: a cell is done once its marker exists."""
+    """Finished cells of a campaign under ``root``: a cell is done once its marker
+    (``done.json``, written last, atomically) exists and every file it lists still has the
+    sha256 and size recorded there. A cell that fails the check is reported on ``warn`` (one
+    line naming it; default: stderr), its marker removed, and it counts as not done, so that a
+    resumed campaign computes it again."""
 
-    def __init__(self, root: str | os.PathLike[str]) -> None:
+    def __init__(
+        self, root: str | os.PathLike[str], warn: Callable[[str], None] | None = None
+    ) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
+        self.warn = warn or _to_stderr
 
     def path(self, key: str) -> Path:
         """Folder for the artifacts of cell ``key`` (created)."""
@@ -41,23 +103,45 @@ class CellStore:
         return p
 
     def _marker(self, key: str) -> Path:
-        return self.root / key / "done.json"
+        return self.root / key / MARKER_FILE
 
     def done(self, key: str) -> bool:
-        """Whether cell ``key`` finished."""
-        return self._marker(key).is_file()
+        """Whether cell ``key`` finished and its files are those it finished with.
+
+        >>> import tempfile
+        >>> store = CellStore(tempfile.mkdtemp(), warn=print)
+        >>> _ = store.path("a").joinpath("run.csv").write_text("frameId\\n0\\n1\\n")
+        >>> store.mark("a", {}), store.done("a")
+        (None, True)
+        >>> _ = store.path("a").joinpath("run.csv").write_text("frameId\\n0\\n")
+        >>> store.done("a"), store.done("a")
+        cell a: run.csv has 10 bytes, 12 when the cell was done; computing the cell again
+        (False, False)
+        """
+        marker = self._marker(key)
+        if not marker.is_file():
+            return False
+        problem = _check_cell(marker)
+        if problem is None:
+            return True
+        self.warn(f"cell {key}: {problem}; computing the cell again")
+        marker.unlink(missing_ok=True)
+        return False
 
     def mark(self, key: str, summary: dict[str, Any]) -> None:
-        """Record cell ``key`` as finished (atomically: written, then renamed)."""
+        """Record cell ``key`` as finished: its summary and the sha256 and size of every file
+        of its folder (written last, atomically: written, then renamed)."""
         marker = self._marker(key)
         marker.parent.mkdir(parents=True, exist_ok=True)
+        files = {p.name: _digest(p) for p in sorted(marker.parent.iterdir()) if _is_cell_file(p)}
+        record = {"summary": summary, "files": files}
         tmp = marker.with_suffix(".tmp")
-        tmp.write_text(json.dumps(summary, indent=1, default=float))
+        tmp.write_text(json.dumps(record, indent=1, default=float))
         tmp.replace(marker)
 
     def summary(self, key: str) -> dict[str, Any]:
         """What :meth:`mark` stored for ``key``."""
-        return json.loads(self._marker(key).read_text())
+        return json.loads(self._marker(key).read_text())["summary"]
 
     def start(self, key: str) -> None:
         """Record that this process starts driving cell ``key`` (its pid, in ``started.json``;
@@ -80,7 +164,7 @@ class CellStore:
         found = {}
         for started in self.root.rglob(STARTED_FILE):
             key = started.parent.relative_to(self.root).as_posix()
-            if self.done(key):
+            if self._marker(key).is_file():  # done (checked when it is resumed, not here)
                 continue
             try:
                 found[key] = int(json.loads(started.read_text())["pid"])

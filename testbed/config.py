@@ -9,6 +9,7 @@ two built-in campaigns of ``deepguard demo``, and campaign files (YAML).
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -28,6 +29,40 @@ def _known_detector(name: str) -> str:
 
 #: A detector's name, checked against :data:`deepguard.monitors.DETECTORS`.
 KnownDetector = Annotated[str, AfterValidator(_known_detector)]
+
+#: A campaign name: a plain file-name token (it names the output folder ``runs/<name>``).
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+
+
+def _plain_name(name: str) -> str:
+    """A campaign name that is one safe path component, never a path.
+
+    >>> _plain_name("demo-quick")
+    'demo-quick'
+    >>> try:
+    ...     _plain_name("../x")
+    ... except ValueError as exc:
+    ...     print(str(exc).split(":")[0])
+    not a plain file name
+    """
+    if not NAME_PATTERN.fullmatch(name):
+        raise ValueError(
+            "not a plain file name: a campaign name names its output folder "
+            "runs/<name>, so it is 1 to 64 letters, digits, '.', '_' or '-', starting with a "
+            "letter or digit (no '/', no '..')"
+        )
+    return name
+
+
+def _not_empty(values: tuple[object, ...]) -> tuple[object, ...]:
+    """Refuse an empty list: the campaign would drive nothing and report nothing.
+
+    >>> _not_empty((1000,))
+    (1000,)
+    """
+    if not values:
+        raise ValueError("must list at least one: an empty list leaves nothing to drive")
+    return values
 
 
 class AnomalySetting(BaseModel):
@@ -70,8 +105,8 @@ class CampaignConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    name: str = "demo"
-    ads: tuple[ModelName, ...] = ("dave2",)
+    name: Annotated[str, AfterValidator(_plain_name)] = "demo"
+    ads: Annotated[tuple[ModelName, ...], AfterValidator(_not_empty)] = ("dave2",)
     detectors: tuple[KnownDetector, ...] = ("vae", "denoising", "dae")
     deeproad: bool = True
     anomalies: tuple[AnomalySetting, ...] = (
@@ -81,7 +116,7 @@ class CampaignConfig(BaseModel):
         AnomalySetting(kind="night"),
     )
     train_tracks: tuple[int, ...] = tuple(range(1, 11))
-    test_tracks: tuple[int, ...] = (1000, 1001, 1002)
+    test_tracks: Annotated[tuple[int, ...], AfterValidator(_not_empty)] = (1000, 1001, 1002)
     steps: int = Field(600, ge=50, description="control steps per run")
     ramp_start: int = Field(100, ge=0)
     ramp_steps: int = Field(300, ge=1)
@@ -221,24 +256,52 @@ def quick_demo_config() -> CampaignConfig:
     )
 
 
+class CampaignFile(CampaignConfig):
+    """A campaign as a file gives it: besides :class:`CampaignConfig`'s rules, its anomaly
+    list may not be empty (a file's campaign would drive nominal runs only and report no
+    prediction, no prevention: an empty report).
+
+    >>> try:
+    ...     CampaignFile(anomalies=())
+    ... except ValueError as exc:
+    ...     print("nothing to drive" in str(exc))
+    True
+    """
+
+    anomalies: Annotated[tuple[AnomalySetting, ...], AfterValidator(_not_empty)] = (
+        CampaignConfig.model_fields["anomalies"].default
+    )
+
+
 def load_campaign(path: str | os.PathLike[str]) -> CampaignConfig:
     """Read and validate a campaign YAML; a :class:`~deepguard.specs.SpecError` names the wrong
-    field and its line, like a spec's.
+    field and its line, like a spec's. The file is read as a spec file is
+    (:func:`~deepguard.specs.loader.read_spec_file`: a regular file, bounded in size; a FIFO or
+    a device is refused unread); its name, ADS, test tracks and anomalies must not be empty.
 
     >>> import tempfile, pathlib
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "mini.yaml"
     >>> _ = path.write_text("name: mini\\ndetectors: [vae]\\nanomalies: [{kind: fog}]\\n")
     >>> load_campaign(path).detectors
     ('vae',)
+    >>> _ = path.write_text("name: mini\\ntest_tracks: []\\n")
+    >>> try:
+    ...     load_campaign(path)
+    ... except ValueError as exc:
+    ...     print(exc.field, exc.line)
+    test_tracks 2
     """
     from deepguard.specs import SpecError, parse_yaml_model
+    from deepguard.specs.loader import read_spec_file
 
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        raise SpecError(f"cannot read campaign: {reason}", source=str(path)) from exc
-    cfg = parse_yaml_model(text, CampaignConfig, source=str(path))
+        text = read_spec_file(path)
+    except SpecError as exc:
+        message = exc.message.removeprefix("cannot read spec file: ")
+        message = message.replace("a spec is a YAML file", "a campaign is a YAML file")
+        raise SpecError(f"cannot read campaign: {message}", source=str(path)) from None
+    data = parse_yaml_model(text, CampaignFile, source=str(path)).model_dump()
+    cfg = CampaignConfig.model_validate(data)
     return cfg.model_copy(update={"guards": tuple(_beside(g, Path(path)) for g in cfg.guards)})
 
 

@@ -13,6 +13,10 @@ is read back, not redone.
 
 from __future__ import annotations
 
+import zipfile
+import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -20,6 +24,7 @@ import numpy as np
 
 from .cells import CellStore
 from .config import AnomalySetting, CampaignConfig
+from .errors import TestbedError
 from .recording import read_run
 
 
@@ -213,8 +218,36 @@ def drive_cell(
 
 
 def read_logs(store: CellStore, runs: list[RecordedRun]) -> dict[str, dict[str, np.ndarray]]:
-    """The recorded log of every run, by cell key."""
-    return {run.key: read_run(store.root / run.key / "run.csv") for run in runs}
+    """The recorded log of every run, by cell key (:class:`~.errors.TestbedError` naming the
+    cell when one cannot be read)."""
+    logs = {}
+    for run in runs:
+        with cell_file(run.key):
+            logs[run.key] = read_run(store.root / run.key / "run.csv")
+    return logs
+
+
+@contextmanager
+def cell_file(key: str) -> Iterator[None]:
+    """Reading a cached file of cell ``key``: what fails becomes a
+    :class:`~.errors.TestbedError` that names the cell.
+
+    >>> try:
+    ...     with cell_file("unguarded/dave2/nominal/track1000"):
+    ...         raise EOFError("No data left in file")
+    ... except TestbedError as exc:
+    ...     print(exc)  # doctest: +ELLIPSIS
+    cell unguarded/dave2/nominal/track1000: cannot read its files (No data left in file); ...
+    """
+    try:
+        yield
+    except TestbedError as exc:
+        raise TestbedError(f"cell {key}: {exc}") from exc
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        raise TestbedError(
+            f"cell {key}: cannot read its files ({exc}); delete the cell's folder to compute "
+            "it again"
+        ) from exc
 
 
 def errors_cell(store: CellStore, key: str, run: RecordedRun, scorer: Any) -> np.ndarray:
@@ -222,8 +255,9 @@ def errors_cell(store: CellStore, key: str, run: RecordedRun, scorer: Any) -> np
     cell ``key``."""
     path = store.root / key / "errors.npy"
     if store.done(key) and path.is_file():
-        return np.load(path)
-    with np.load(store.root / run.key / "run.frames.npz") as z:
+        with cell_file(key):
+            return np.load(path)
+    with cell_file(run.key), np.load(store.root / run.key / "run.frames.npz") as z:
         frames = z["frames"]
     errors = np.asarray(scorer(frames), dtype=np.float64)
     store.path(key)
