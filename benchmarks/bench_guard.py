@@ -320,6 +320,23 @@ def run_bench(
     return results
 
 
+def writable(path: str) -> str | None:
+    """Why ``path`` cannot be written (checked before minutes of benchmarking), or ``None``.
+
+    >>> writable("/nonexistent-folder/results.json")
+    'No such file or directory'
+    """
+    existed = os.path.lexists(path)
+    try:
+        with open(path, "a", encoding="utf-8"):
+            pass
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    if not existed:
+        os.unlink(path)
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the rows side by side and print them (and write ``--json FILE``)."""
     p = argparse.ArgumentParser(prog="deepguard bench", description=__doc__.splitlines()[0])
@@ -329,6 +346,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--loop-threads", type=int, default=1, help="torch threads, loop row (1)")
     p.add_argument("--detectors", nargs="*", metavar="NAME", help="monitor rows (default: all)")
     args = p.parse_args(argv)
+    if args.json and (why := writable(args.json)):
+        print(f"error: cannot write --json {args.json}: {why}", file=sys.stderr)
+        return 2
     results = run_bench(
         quick=args.quick,
         detectors=tuple(args.detectors) if args.detectors else None,

@@ -13,7 +13,11 @@ it also writes every record as one JSON line, durably:
   request and every fault onset (the first faulted step after a clean one: a dead camera that
   faults every step does not stall the control loop on the disk each step), ``"every"`` forces
   every record, ``"never"`` leaves it to the OS;
-- rotation by size (``max_bytes``, ``backups``), like :class:`logging.handlers.RotatingFileHandler`;
+- rotation by size (``max_bytes``, ``backups`` ≤ :data:`MAX_BACKUPS`), like
+  :class:`logging.handlers.RotatingFileHandler`;
+- one writer per path (a lock file, see :mod:`deepguard.enforcer.audit_sink`): a second
+  :meth:`AuditLog.open` of a path, in this process or another, raises ``EnforcerError``;
+  threads sharing one log are serialized (each record gets its own ``seq``, in file order);
 - a failing sink never costs a decision: :meth:`AuditLog.append` never raises; the failure is
   counted in ``sink_failures``, kept in ``last_sink_error`` and passed to ``on_sink_error``, the
   record stays in memory, and the lost line shows as a gap in the file's ``seq`` numbers.
@@ -28,11 +32,14 @@ from __future__ import annotations
 import io
 import json
 import os
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
-from pathlib import Path
+from pathlib import Path  # noqa: F401 - the doctests use it
 from typing import IO, TYPE_CHECKING, Any, Literal
+
+from .audit_sink import MAX_BACKUPS, JsonlSink
 
 if TYPE_CHECKING:
     from .runtime import Decision
@@ -49,109 +56,16 @@ MAX_REASON_CHARS = 500
 #: Version of the JSON-lines record layout (in the ``open`` header).
 FORMAT_VERSION = 1
 
+__all__ = [
+    "DEFAULT_KEEP",
+    "FSYNC_POLICIES",
+    "MAX_BACKUPS",
+    "MAX_REASON_CHARS",
+    "AuditLog",
+    "JsonlSink",
+]
+
 SinkErrorHandler = Callable[[BaseException, "Decision | None"], object]
-
-
-class JsonlSink:
-    """An append-only JSON-lines file written with one ``os.write`` per record, rotated by size.
-
-    ``write_record(line, durable)`` writes a complete line (``fsync`` when ``durable``). With
-    ``max_bytes``, a record that would take the file past it first moves ``path`` to
-    ``path.1`` (``path.1`` to ``path.2``, …, keeping ``backups`` old files). A file left with a
-    torn last line by a crash gets a newline first, so new records never join the fragment.
-
-    >>> import tempfile
-    >>> path = Path(tempfile.mkdtemp()) / "audit.jsonl"
-    >>> with JsonlSink(path) as sink:
-    ...     sink.write_record('{"seq": 1}\\n', durable=True)
-    >>> path.read_text()
-    '{"seq": 1}\\n'
-    """
-
-    def __init__(
-        self, path: str | os.PathLike[str], max_bytes: int | None = None, backups: int = 3
-    ):
-        if max_bytes is not None and max_bytes <= 0:
-            raise ValueError(f"max_bytes must be positive, got {max_bytes}")
-        if backups < 0:
-            raise ValueError(f"backups must be >= 0, got {backups}")
-        self.path = Path(path)
-        self.max_bytes = max_bytes
-        self.backups = backups
-        self._fd: int | None = None
-        self._size = 0
-        self._torn = False
-        self._open()
-
-    def _open(self) -> None:
-        fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-        size = os.fstat(fd).st_size
-        if size:  # end a torn line left by a crash, so that it stays a line of its own
-            with open(self.path, "rb") as handle:
-                handle.seek(size - 1)
-                if handle.read(1) != b"\n":
-                    size += os.write(fd, b"\n")
-        self._fd, self._size = fd, size
-
-    def _write_all(self, data: bytes) -> None:
-        if self._fd is None:
-            self._open()
-        if self._torn:  # a failed write left part of a line: end it before the next record
-            data = b"\n" + data
-        view = memoryview(data)
-        try:
-            while view:  # one call for a regular file; the loop only guards against short writes
-                n = os.write(self._fd, view)  # type: ignore[arg-type]
-                view = view[n:]
-                self._size += n
-                self._torn = bool(view)
-        except BaseException:
-            self._torn = self._torn or len(view) < len(data)
-            raise
-
-    def write_record(self, line: str, durable: bool = False) -> None:
-        """Write one complete line; ``fsync`` it when ``durable``."""
-        data = line.encode("utf-8")
-        if self.max_bytes is not None and self._size and self._size + len(data) > self.max_bytes:
-            self.rotate()
-        self._write_all(data)
-        if durable:
-            os.fsync(self._fd)  # type: ignore[arg-type]
-
-    def rotate(self) -> None:
-        """Close the file, shift the backups (``path.1`` is the newest) and start a new one."""
-        self.close()
-        if self.backups == 0:
-            self.path.unlink(missing_ok=True)
-        else:
-            for k in range(self.backups - 1, 0, -1):
-                older = self.path.with_name(f"{self.path.name}.{k}")
-                if older.exists():
-                    older.replace(self.path.with_name(f"{self.path.name}.{k + 1}"))
-            if self.path.exists():
-                self.path.replace(self.path.with_name(f"{self.path.name}.1"))
-        self._open()
-
-    def fileno(self) -> int:
-        """The file descriptor of the current file."""
-        if self._fd is None:
-            self._open()
-        return self._fd  # type: ignore[return-value]
-
-    def close(self) -> None:
-        """Force the file to disk and close it (writing again reopens it)."""
-        if self._fd is not None:
-            fd, self._fd = self._fd, None
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-
-    def __enter__(self) -> JsonlSink:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 class AuditLog:
@@ -201,6 +115,7 @@ class AuditLog:
         self._owns_sink = False
         self._faulted = False
         self._handing_over = False
+        self._mutex = threading.RLock()  # threads sharing this log: one record at a time
         if sink is not None:
             header = {
                 "kind": "open",
@@ -226,18 +141,20 @@ class AuditLog:
     ) -> AuditLog:
         """An audit log streaming to the JSON-lines file ``path`` (appended to, rotated by size).
 
-        :meth:`close` (or leaving a ``with`` block) closes the file.
+        :meth:`close` (or leaving a ``with`` block) closes the file and frees the path. One
+        writer per path: a path open in another log or process raises ``EnforcerError``
+        (naming the holder's pid); ``backups`` above :data:`MAX_BACKUPS` raises ``ValueError``.
 
         >>> import tempfile
         >>> log = AuditLog.open(Path(tempfile.mkdtemp()) / "a.jsonl", max_bytes=1_000_000)
         >>> log.close()
         """
-        log = cls(
-            JsonlSink(path, max_bytes=max_bytes, backups=backups),
-            keep=keep,
-            fsync=fsync,
-            on_sink_error=on_sink_error,
-        )
+        sink = JsonlSink(path, max_bytes=max_bytes, backups=backups)
+        try:
+            log = cls(sink, keep=keep, fsync=fsync, on_sink_error=on_sink_error)
+        except BaseException:
+            sink.close()  # a refused option leaves the path free
+            raise
         log._owns_sink = True
         return log
 
@@ -245,7 +162,12 @@ class AuditLog:
         """Record ``decision`` (``escalated``: its level rose); returns its sequence number.
 
         Never raises: a sink failure is counted, kept and reported to ``on_sink_error``.
+        Thread-safe (records are numbered and written one at a time).
         """
+        with self._mutex:
+            return self._append(decision, escalated)
+
+    def _append(self, decision: Decision, escalated: bool) -> int:
         seq = self.last_seq = self.last_seq + 1
         self.records.append(decision)
         fault, edit, intervened = decision[5], decision[7], decision[8]
@@ -284,6 +206,10 @@ class AuditLog:
         >>> log.note("unproved", spec="mine", violated=["transparency"]), log.notes[0]["kind"]
         (1, 'unproved')
         """
+        with self._mutex:
+            return self._note(kind, fields)
+
+    def _note(self, kind: str, fields: dict[str, Any]) -> int:
         seq = self.last_seq = self.last_seq + 1
         record = {"kind": kind, "seq": seq, "wall_time": time.time(), **fields}
         self.notes.append(record)
@@ -340,10 +266,11 @@ class AuditLog:
     def close(self) -> None:
         """Close the sink if this log opened it (:meth:`open`); a given sink is left open."""
         if self._owns_sink and isinstance(self.sink, JsonlSink):
-            try:
-                self.sink.close()
-            except OSError as exc:
-                self._failed(exc, None)
+            with self._mutex:
+                try:
+                    self.sink.close()
+                except OSError as exc:
+                    self._failed(exc, None)
 
     def __enter__(self) -> AuditLog:
         return self

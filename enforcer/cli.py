@@ -28,19 +28,30 @@ __all__ = ["bench_program", "cmd_bench", "cmd_log_summarize", "main", "register"
 def cmd_log_summarize(args: argparse.Namespace) -> int:
     """Print a run's interventions from audit files; exit 1 if records were lost or torn.
 
-    Exit 0: a clean log; 1: sequence gaps, or unreadable lines other than a torn last line
-    (a crash can leave one; it never held an acknowledged record); 2: a file cannot be read.
+    Exit 0: a clean log; 1: sequence gaps, unreadable lines other than a torn last line (a
+    crash can leave one; it never held an acknowledged record), or no audit record at all (not
+    an audit log); 2: a file cannot be read or is no plain file (a FIFO, a device, a folder).
+    ``--json`` prints strict JSON (NaN and infinities as strings); the text escapes control
+    characters read from the file.
     """
-    from .logsummary import audit_files, render_summary, summarize_audit
+    from .logsummary import audit_files, printable, render_summary, summarize_audit
 
     paths = [p for f in args.files for p in audit_files(f, backups=args.backups)]
     summary = summarize_audit(paths)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(summary, indent=2, allow_nan=False))
     else:
         print(render_summary(summary))
-    damaged = [t for t in summary["torn_lines"] if not t["final"]]
-    return 1 if summary["gaps"] or summary["backwards"] or damaged else 0
+    if summary["records"] == 0:
+        names = printable(", ".join(str(p) for p in paths))
+        print(
+            f"error: no audit record in {names} ({summary['unreadable_lines']} unreadable "
+            "line(s)): not an audit log",
+            file=sys.stderr,
+        )
+        return 1
+    lost = summary["gap_count"] or summary["backwards_count"] or summary["damaged_lines"]
+    return 1 if lost else 0
 
 
 #: The benchmark program ``deepguard bench`` runs (it uses every package, so it is no module of

@@ -3,8 +3,10 @@
 The reader never trusts the file: an unparseable line is counted and located, not fatal. It is
 ``final`` (torn by a crash: the last line of its session, i.e. of the file or just before a new
 ``open`` header) or not (damage). Sequence numbers are checked per session (a session starts
-at each ``open`` header) and every gap is listed: a gap is a record the log acknowledged but
-could not write (a sink failure) or a line lost afterwards.
+at each ``open`` header) and every gap is counted: a gap is a record the log acknowledged but
+could not write (a sink failure) or a line lost afterwards. The files are streamed in bounded
+memory (lines of at most :data:`MAX_LINE_BYTES`, bounded tables and lists); a FIFO, a device
+or a folder is refused, as spec loading does.
 
 >>> import json, tempfile
 >>> from pathlib import Path
@@ -23,179 +25,339 @@ could not write (a sink failure) or a line lost afterwards.
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
+import stat
 from collections import Counter
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from .errors import EnforcerError
 
 #: Most reasons listed in a summary (the rest are summed up as "other").
 TOP_REASONS = 12
+#: Longest line read (bytes): a longer one is one unreadable line, skipped without holding it.
+MAX_LINE_BYTES = 1 << 20
+#: Most distinct values counted per table (state, band, reason, …); the rest count as "other".
+MAX_KEYS = 1000
+#: Longest value kept as a table key or in a moment (characters); longer ones are cut.
+MAX_VALUE_CHARS = 200
+#: Most located entries kept per list (gaps, unreadable lines, …); their counts cover all.
+MAX_LISTED = 100
+#: The table key that counts the values past :data:`MAX_KEYS`.
+OTHER = "(other)"
 
 
 def audit_files(path: str | os.PathLike[str], backups: bool = False) -> list[Path]:
-    """``path``, preceded (oldest first) by its rotated backups ``path.N`` … ``path.1`` if asked.
+    """``path``, preceded (oldest first) by its rotated backups ``path.N`` … ``path.1`` if asked
+    (every ``path.<number>`` found, also past a missing one).
 
     >>> audit_files("/nonexistent/audit.jsonl", backups=True)
     [PosixPath('/nonexistent/audit.jsonl')]
     """
     path = Path(path)
-    found = []
+    found: list[tuple[int, Path]] = []
     if backups:
-        k = 1
-        while path.with_name(f"{path.name}.{k}").exists():
-            found.append(path.with_name(f"{path.name}.{k}"))
-            k += 1
-    return [*reversed(found), path]
+        pattern = re.compile(re.escape(path.name) + r"\.([0-9]{1,9})")
+        try:
+            with os.scandir(path.parent) as entries:
+                for entry in entries:
+                    if match := pattern.fullmatch(entry.name):
+                        found.append((int(match.group(1)), path.parent / entry.name))
+        except OSError:
+            pass  # no folder: only ``path`` (its own error comes when it is read)
+    return [p for _, p in sorted(found, reverse=True)] + [path]
+
+
+_KINDS = {stat.S_IFDIR: "a directory", stat.S_IFIFO: "a FIFO", stat.S_IFSOCK: "a socket"}
+_KINDS |= {stat.S_IFCHR: "a character device", stat.S_IFBLK: "a block device"}
+
+
+def _refuse_special(mode: int, path: Path) -> None:
+    if not stat.S_ISREG(mode):
+        kind = _KINDS.get(stat.S_IFMT(mode), "not a plain file")
+        raise EnforcerError(
+            f"{path} is not a regular file ({kind}): an audit log is a JSON-lines file"
+        )
+
+
+def _open_audit(path: Path) -> IO[bytes]:
+    """``path`` opened for reading; :class:`EnforcerError` if it cannot be or is no plain file."""
+    try:
+        _refuse_special(os.stat(path).st_mode, path)
+        # O_NONBLOCK: should the path turn into a FIFO after the stat, open does not wait
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+        handle = os.fdopen(fd, "rb")
+        try:
+            _refuse_special(os.fstat(fd).st_mode, path)
+        except EnforcerError:
+            handle.close()
+            raise
+        return handle
+    except OSError as exc:
+        raise EnforcerError(f"cannot read audit log {path}: {exc.strerror or exc}") from exc
+
+
+def _lines(handle: IO[bytes]) -> Iterator[bytes | None]:
+    """Each line of ``handle`` without its newline; ``None`` for one over :data:`MAX_LINE_BYTES`
+    (skipped in chunks, never held whole)."""
+    while line := handle.readline(MAX_LINE_BYTES + 1):
+        if len(line) <= MAX_LINE_BYTES or line.endswith(b"\n"):
+            yield line.removesuffix(b"\n")
+            continue
+        while (chunk := handle.readline(MAX_LINE_BYTES)) and not chunk.endswith(b"\n"):
+            pass
+        yield None
+
+
+_DECODER = json.JSONDecoder()
+
+
+def parse_record(line: bytes | None) -> dict[str, Any] | None:
+    """The record of one line, or ``None``: not JSON, too deep, no object, no integer ``seq``.
+
+    >>> parse_record(b'{"seq": 1}'), parse_record(b'{"a":' * 99_999), parse_record(b'{"seq": true}')
+    ({'seq': 1}, None, None)
+    """
+    if line is None or not line.lstrip().startswith(b"{"):  # no object: no record (fast)
+        return None
+    try:
+        record = _DECODER.decode(line.decode("utf-8"))
+    except (ValueError, RecursionError):  # RecursionError: a deeply nested line
+        return None
+    if not isinstance(record, dict):
+        return None
+    seq = record.get("seq")
+    return record if isinstance(seq, int) and not isinstance(seq, bool) else None
 
 
 def read_audit(
     paths: Sequence[str | os.PathLike[str]],
 ) -> Iterator[tuple[Path, int, dict[str, Any] | None, bool]]:
-    """(file, line number, record or ``None`` if unparseable, is the file's last line) per line."""
+    """(file, line number, record or ``None`` if unparseable, is the file's last line) per line,
+    streamed (bounded memory); :class:`EnforcerError` for a file that cannot be read or is no
+    plain file (a FIFO, a device, a directory)."""
     for raw_path in paths:
         path = Path(raw_path)
-        try:
-            lines = path.read_bytes().split(b"\n")
-        except OSError as exc:
-            raise EnforcerError(f"cannot read audit log {path}: {exc.strerror or exc}") from exc
-        if lines and lines[-1] == b"":
-            lines.pop()
-        for number, line in enumerate(lines, 1):
+        with _open_audit(path) as handle:
             try:
-                record = json.loads(line)
-                if not isinstance(record, dict) or not isinstance(record.get("seq"), int):
-                    record = None
-            except ValueError:
-                record = None
-            yield path, number, record, number == len(lines)
+                lines = _lines(handle)
+                previous = next(lines, False)
+                number = 0
+                while previous is not False:
+                    current = next(lines, False)
+                    number += 1
+                    yield path, number, parse_record(previous), current is False
+                    previous = current
+            except OSError as exc:
+                raise EnforcerError(f"cannot read audit log {path}: {exc.strerror or exc}") from exc
+
+
+def _key(value: object) -> str:
+    text = str(value)
+    return text if len(text) <= MAX_VALUE_CHARS else text[: MAX_VALUE_CHARS - 1] + "…"
+
+
+def _count(counter: Counter[str], value: object) -> None:
+    key = _key(value)
+    counter[key if key in counter or len(counter) < MAX_KEYS else OTHER] += 1
+
+
+def _listed(items: list[Any], item: Any) -> None:
+    if len(items) < MAX_LISTED:
+        items.append(item)
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float (NaN, ±Infinity: no JSON) as a string.
+
+    >>> json_safe({"t": float("nan"), "x": [1.5, float("-inf")]})
+    {'t': 'NaN', 'x': [1.5, '-Infinity']}
+    """
+    if isinstance(value, float) and not math.isfinite(value):
+        return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2066-\u2069]")
+
+
+def printable(text: object) -> str:
+    """``text`` with control characters (ESC, OSC, CR, bidi overrides, …) escaped for a terminal.
+
+    >>> print(printable("L3\\x1b]0;pwned\\x07"))
+    L3\\x1b]0;pwned\\x07
+    """
+    return _CONTROL.sub(lambda m: ascii(m.group())[1:-1], str(text))
 
 
 def _moment(record: dict[str, Any]) -> dict[str, Any]:
     keys = ("seq", "step", "state", "level", "band", "wall_time", "reason")
-    return {k: record.get(k) for k in keys}
+    plain = (int, float, type(None))  # anything else (a string, a list, …) as a cut string
+    return {k: v if isinstance(v := record.get(k), plain) else _key(v) for k in keys}
 
 
 class _Summary:
-    """Accumulates the summary over the records of one or more files."""
+    """Accumulates the summary over the records of one or more files (bounded memory)."""
 
     def __init__(self) -> None:
         self.files: list[str] = []
-        self.decisions = self.sessions = self.interventions = self.faults = 0
+        self.decisions = self.sessions = self.interventions = self.faults = self.records = 0
         self.by_state: Counter[str] = Counter()
         self.by_level: Counter[str] = Counter()
         self.by_band: Counter[str] = Counter()
         self.notes: Counter[str] = Counter()
         self.by_reason: Counter[str] = Counter()
-        self.escalations: list[dict[str, Any]] = []
-        self.handovers: list[dict[str, Any]] = []
+        self.escalations = self.handovers = self.gap_count = self.backwards_count = 0
+        self.escalation_first: dict[str, Any] | None = None
+        self.escalation_last: dict[str, Any] | None = None
+        self.handovers_first: list[dict[str, Any]] = []
         self.gaps: list[dict[str, int]] = []
         self.torn: list[dict[str, Any]] = []
+        self.unreadable = self.damaged = 0
         self.backwards: list[dict[str, int]] = []
         self.expected: int | None = None
         self.handing_over = False
         self.first_time: float | None = None
         self.last_time: float | None = None
 
+    def bad_line(self, where: dict[str, Any], final: bool) -> None:
+        self.unreadable += 1
+        self.damaged += not final
+        _listed(self.torn, where | {"final": final})
+
+    def _sequence(self, seq: int) -> None:
+        if self.expected is not None and seq > self.expected:
+            self.gap_count += 1
+            _listed(
+                self.gaps,
+                {"session": self.sessions, "missing_from": self.expected, "missing_to": seq - 1},
+            )
+        elif self.expected is not None and seq < self.expected:
+            self.backwards_count += 1
+            _listed(
+                self.backwards, {"session": self.sessions, "seq": seq, "after": self.expected - 1}
+            )
+        self.expected = seq + 1
+
     def add(self, record: dict[str, Any]) -> None:
-        seq = record["seq"]
+        self.records += 1
         if record.get("kind") == "open":
             self.sessions += 1
             self.expected, self.handing_over = 1, False
             return
         if self.sessions == 0:
             self.sessions = 1  # a file that starts mid-session (its head was rotated away)
-        if self.expected is not None and seq > self.expected:
-            self.gaps.append(
-                {"session": self.sessions, "missing_from": self.expected, "missing_to": seq - 1}
-            )
-        elif self.expected is not None and seq < self.expected:
-            self.backwards.append(
-                {"session": self.sessions, "seq": seq, "after": self.expected - 1}
-            )
-        self.expected = seq + 1
+        self._sequence(record["seq"])
         kind = record.get("kind", "decision")
         if kind != "decision":  # a note (e.g. an unproved guard run by choice)
-            self.notes[str(kind)] += 1
+            _count(self.notes, kind)
             return
         self.decisions += 1
-        self.by_state[str(record.get("state"))] += 1
-        self.by_level[str(record.get("level"))] += 1
-        self.by_band[str(record.get("band"))] += 1
-        self.by_reason[str(record.get("reason"))] += 1
+        _count(self.by_state, record.get("state"))
+        _count(self.by_level, record.get("level"))
+        _count(self.by_band, record.get("band"))
+        _count(self.by_reason, record.get("reason"))
         self.interventions += bool(record.get("intervened"))
         self.faults += bool(record.get("fault"))
         if record.get("escalated"):
-            self.escalations.append(_moment(record))
+            self.escalations += 1
+            self.escalation_last = _moment(record)
+            self.escalation_first = self.escalation_first or self.escalation_last
         edit = record.get("edit")
         handover = bool(edit.get("handover")) if isinstance(edit, dict) else False
         if handover and not self.handing_over:
-            self.handovers.append(_moment(record))
+            self.handovers += 1
+            if len(self.handovers_first) < 5:
+                self.handovers_first.append(_moment(record))
         self.handing_over = handover
         stamp = record.get("wall_time")
-        if isinstance(stamp, (int, float)):
+        if isinstance(stamp, (int, float)) and not isinstance(stamp, bool) and math.isfinite(stamp):
             self.first_time = stamp if self.first_time is None else self.first_time
             self.last_time = stamp
 
     def result(self) -> dict[str, Any]:
         reasons = self.by_reason.most_common(TOP_REASONS)
         other = sum(self.by_reason.values()) - sum(n for _, n in reasons)
-        return {
-            "files": self.files,
-            "sessions": self.sessions,
-            "decisions": self.decisions,
-            "interventions": self.interventions,
-            "faults": self.faults,
-            "by_state": dict(self.by_state.most_common()),
-            "by_level": dict(sorted(self.by_level.items())),
-            "by_band": dict(self.by_band.most_common()),
-            "by_reason": dict(reasons) | ({"(other reasons)": other} if other else {}),
-            "escalations": {
-                "count": len(self.escalations),
-                "first": self.escalations[0] if self.escalations else None,
-                "last": self.escalations[-1] if self.escalations else None,
-            },
-            "handovers": {"count": len(self.handovers), "first": self.handovers[:5]},
-            "gaps": self.gaps,
-            "backwards": self.backwards,
-            "torn_lines": self.torn,
-            "notes": dict(self.notes),
-            "first_wall_time": self.first_time,
-            "last_wall_time": self.last_time,
-        }
+        return json_safe(
+            {
+                "files": self.files,
+                "records": self.records,
+                "sessions": self.sessions,
+                "decisions": self.decisions,
+                "interventions": self.interventions,
+                "faults": self.faults,
+                "by_state": dict(self.by_state.most_common()),
+                "by_level": dict(sorted(self.by_level.items())),
+                "by_band": dict(self.by_band.most_common()),
+                "by_reason": dict(reasons) | ({"(other reasons)": other} if other else {}),
+                "escalations": {
+                    "count": self.escalations,
+                    "first": self.escalation_first,
+                    "last": self.escalation_last,
+                },
+                "handovers": {"count": self.handovers, "first": self.handovers_first},
+                "gaps": self.gaps,
+                "gap_count": self.gap_count,
+                "backwards": self.backwards,
+                "backwards_count": self.backwards_count,
+                "torn_lines": self.torn,
+                "unreadable_lines": self.unreadable,
+                "damaged_lines": self.damaged,
+                "notes": dict(self.notes),
+                "first_wall_time": self.first_time,
+                "last_wall_time": self.last_time,
+            }
+        )
 
 
 def summarize_audit(paths: Sequence[str | os.PathLike[str]]) -> dict[str, Any]:
-    """The summary of the audit files ``paths`` (read in that order) as plain JSON data."""
+    """The summary of the audit files ``paths`` (read in that order, streamed) as JSON data.
+
+    Lists (``gaps``, ``torn_lines``, ``backwards``) hold the first :data:`MAX_LISTED` entries;
+    their counts (``gap_count``, ``unreadable_lines``, ``backwards_count``) cover all.
+    """
     summary = _Summary()
-    summary.files = [Path(p).name for p in paths]
+    summary.files = [_key(Path(p).name) for p in paths]
     pending: dict[str, Any] | None = None  # an unreadable line: torn if its session ends there
     for path, number, record, last in read_audit(paths):
-        if pending is not None and (record is None or record.get("kind") != "open"):
-            summary.torn.append(pending | {"final": False})
+        if pending is not None:  # torn by a crash if a new session's header follows it
+            summary.bad_line(pending, final=record is not None and record.get("kind") == "open")
             pending = None
         if record is None:
-            pending = {"file": path.name, "line": number}
+            where = {"file": _key(path.name), "line": number}
             if last:
-                summary.torn.append(pending | {"final": True})
-                pending = None
+                summary.bad_line(where, final=True)
+            else:
+                pending = where
         else:
-            if pending is not None:  # followed by a new session's header: torn by a crash
-                summary.torn.append(pending | {"final": True})
-                pending = None
             summary.add(record)
     return summary.result()
 
 
+def _escaped(value: Any) -> Any:
+    if isinstance(value, str):
+        return printable(value)
+    if isinstance(value, dict):
+        return {printable(k): _escaped(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_escaped(v) for v in value]
+    return value
+
+
 def render_summary(summary: dict[str, Any]) -> str:
-    """The summary as text for a terminal.
+    """The summary as text for a terminal (control characters from the file escaped).
 
     >>> print(render_summary(summarize_audit([])).splitlines()[0])
     audit log: 0 decisions in 0 session(s), 0 interventions, 0 faults
     """
-    s = summary
+    s = _escaped(summary)
     out = [
         f"audit log: {s['decisions']} decisions in {s['sessions']} session(s), "
         f"{s['interventions']} interventions, {s['faults']} faults"
@@ -213,19 +375,19 @@ def render_summary(summary: dict[str, Any]) -> str:
     out.append(f"hand-over requests: {s['handovers']['count']}")
     out += [f"  seq {m['seq']}, step {m['step']}" for m in s["handovers"]["first"]]
     gaps = s["gaps"]
-    out.append(f"sequence gaps: {len(gaps)}" + (" (records lost)" if gaps else ""))
+    count = s.get("gap_count", len(gaps))
+    out.append(f"sequence gaps: {count}" + (" (records lost)" if count else ""))
     out += [
         f"  session {g['session']}: seq {g['missing_from']}..{g['missing_to']} missing"
         for g in gaps[:20]
     ]
     if s["backwards"]:
-        out.append(f"sequence going back without an open header: {len(s['backwards'])}")
-    for kind, count in s.get("notes", {}).items():
-        out.append(
-            f"notes {kind}: {count}" + (" (a guard ran unproved)" if kind == "unproved" else "")
-        )
+        back = s.get("backwards_count", len(s["backwards"]))
+        out.append(f"sequence going back without an open header: {back}")
+    for kind, n in s.get("notes", {}).items():
+        out.append(f"notes {kind}: {n}" + (" (a guard ran unproved)" if kind == "unproved" else ""))
     torn = s["torn_lines"]
-    out.append(f"unreadable lines: {len(torn)}")
+    out.append(f"unreadable lines: {s.get('unreadable_lines', len(torn))}")
     out += [
         f"  {t['file']}:{t['line']}" + (" (last line: torn by a crash)" if t["final"] else "")
         for t in torn[:20]

@@ -8,6 +8,7 @@ import io
 import json
 import math
 import os
+import time
 from pathlib import Path
 
 import pytest
@@ -274,3 +275,16 @@ def lines_ok(path: Path) -> list[dict]:
         except ValueError:
             continue
     return out
+
+
+def test_bench_refuses_an_unwritable_json_path_before_any_work(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """``deepguard bench`` (the enforcer CLI's other command) checks ``--json`` first."""
+    for target, why in ((tmp_path / "none" / "r.json", "No such file"), (tmp_path, "directory")):
+        started = time.monotonic()
+        assert cli_main(["bench", "--quick", "--json", str(target)]) == 2
+        assert time.monotonic() - started < 30  # refused at once, not after the benchmark
+        err = capfd.readouterr().err
+        assert err.count("\n") == 1 and f"cannot write --json {target}: " in err and why in err
+    assert list(tmp_path.iterdir()) == []  # the check leaves nothing behind

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from deepguard.enforcer import AuditLog
+
 CHILD = """
 import sys
 from deepguard.enforcer import AuditLog, Enforcer, compile_spec
@@ -75,3 +77,5 @@ def test_sigkill_loses_no_acknowledged_record(
         assert max(acked) <= seqs[-1]
     if max_bytes:
         assert len(files) > 2  # the kill came after rotations
+    with AuditLog.open(path):  # the killed writer's lock died with it: the path is free
+        pass
