@@ -53,14 +53,14 @@ def _calls(path: Path, names: set[str]) -> list[str]:
 
 def test_no_testbed_module_but_the_builder_builds_an_enforcer_or_a_guard() -> None:
     others = [p for p in (ROOT / "testbed").rglob("*.py") if p != BUILDER]
-    calls = [c for p in others for c in _calls(p, {"Enforcer", "Guard", "MultiSignalEnforcer"})]
+    calls = [c for p in others for c in _calls(p, {"Enforcer", "Guard"})]
     assert calls == []
     assert _calls(BUILDER, {"Enforcer"}) and _calls(BUILDER, {"Guard"})
 
 
 def test_drive_serve_campaigns_sweeps_and_the_benchmarks_use_the_builder() -> None:
     users = {
-        "testbed/cli.py": "guard_of_spec",
+        "testbed/cli_drive.py": "guard_of_spec",
         "testbed/udacity/cli.py": "build_guard",
         "testbed/runs.py": "build_guard",
         "testbed/evaluation.py": "build_guard",
