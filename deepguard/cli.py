@@ -52,6 +52,7 @@ EXTRA_MODULES: dict[str, tuple[str, ...]] = {
     "udacity": (*_MONITORS, "socketio", "engineio", "eventlet", "websocket"),
 }
 
+
 def install_hint(extra: str) -> str:
     """The command that installs ``extra``.
 
@@ -291,9 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compile", help="compile a spec and write its automaton")
     p.add_argument("spec")
-    p.add_argument(
-        "--format", choices=("dot", "json", "mermaid", "promela", "c"), default="dot"
-    )
+    p.add_argument("--format", choices=("dot", "json", "mermaid", "promela", "c"), default="dot")
     p.add_argument("-o", "--output", metavar="FILE")
     p.add_argument("--out", metavar="DIR", help="folder to write into (required for --format c)")
     p.set_defaults(func=cmd_compile)

@@ -16,8 +16,9 @@ compiled automaton, pickled; no worker reads or compiles a spec), loads the othe
 the cache (never trains: a missing one is an error), checks their fingerprints against the
 driver's, drives with one torch thread, and keeps its artifacts for its next cells. A worker killed
 mid-cell leaves the cell without its ``done.json`` (written last, with the sha256 of each file
-of the cell): the cell is driven again by another worker, up to ``max_retries`` times. Since every cell resets the ADS, the monitor and the enforcer, and seeds
-its track and anomaly by its own inputs, a cell's result does not depend on the executor, the
+of the cell): the cell is driven again by another worker, up to ``max_retries`` times. Since
+every cell resets the ADS, the monitor and the enforcer, and seeds its track and anomaly by its
+own inputs, a cell's result does not depend on the executor, the
 worker or the order: the results are those of the serial run.
 
 >>> make_executor("local", workers=1)
