@@ -154,8 +154,18 @@ def test_a_message_over_the_transport_limit_closes_only_that_connection(rig) -> 
         for _ in range(3):
             ws.recv()
         ws.send("42" + json.dumps(["telemetry", {"image": "A" * 100_000}]))
-        with pytest.raises((websocket.WebSocketException, ConnectionError, OSError)):
-            ws.recv()  # closed (1009, message too big)
+        # closed (1009, message too big); a packet already on its way (a ping, a reply to the
+        # handshake) may arrive first, so read until the close, but a timeout is a failure
+        unexpected = []
+        try:
+            for _ in range(10):
+                unexpected.append(ws.recv())
+        except websocket.WebSocketTimeoutException:
+            pytest.fail(f"the connection stayed open after an oversized message: {unexpected}")
+        except (websocket.WebSocketException, ConnectionError, OSError):
+            pass
+        else:
+            pytest.fail(f"the connection stayed open after an oversized message: {unexpected}")
         result = replay(small.port, [telemetry_payload(road_frame(0, 0), speed=5.0)])
         assert [r.event for r in result.replies] == [STEER]  # the server is up
     finally:
