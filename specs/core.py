@@ -34,7 +34,7 @@ from pydantic import Field, StrictBool, field_validator, model_validator
 
 from .conditions import Condition, compile_condition
 from .errors import CalibrationError
-from .model import HumanEvent, LocatedValueError, Requirement, _finite, _Frozen
+from .model import HumanEvent, LocatedValueError, Requirement, _finite, _Frozen, unique_actions
 from .verdict import ResolvedBands
 
 #: Bounds of the schema: together with :data:`MAX_CELLS` they keep every admissible spec
@@ -185,9 +185,7 @@ class LevelV2(_Frozen):
     @field_validator("actions")
     @classmethod
     def _unique(cls, actions: tuple[str, ...]) -> tuple[str, ...]:
-        if len(set(actions)) != len(actions):
-            raise ValueError(f"an action is listed twice: {list(actions)}")
-        return actions
+        return unique_actions(actions)
 
 
 class TimingV2(_Frozen):

@@ -38,6 +38,17 @@ class LocatedValueError(ValueError):
         self.loc = loc
 
 
+def unique_actions(actions: tuple[str, ...]) -> tuple[str, ...]:
+    """``actions`` unchanged when no action is listed twice (a level's ``actions`` validator).
+
+    >>> unique_actions(("self_healing", "emergency_brake"))
+    ('self_healing', 'emergency_brake')
+    """
+    if len(set(actions)) != len(actions):
+        raise ValueError(f"an action is listed twice: {list(actions)}")
+    return actions
+
+
 class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
 

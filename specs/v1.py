@@ -26,7 +26,7 @@ from pydantic import (
     model_validator,
 )
 
-from .model import HumanEvent, LocatedValueError, Requirement, _finite, _Frozen
+from .model import HumanEvent, LocatedValueError, Requirement, _finite, _Frozen, unique_actions
 
 #: Guard actions of the paper (v1 levels list these only).
 Action = Literal[
@@ -113,9 +113,7 @@ class Level(_Frozen):
     @field_validator("actions")
     @classmethod
     def _unique(cls, actions: tuple[str, ...]) -> tuple[str, ...]:
-        if len(set(actions)) != len(actions):
-            raise ValueError(f"an action is listed twice: {list(actions)}")
-        return actions
+        return unique_actions(actions)
 
 
 class Levels(_Frozen):

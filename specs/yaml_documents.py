@@ -106,15 +106,21 @@ def parse_yaml_model(
         if exc.error_count() > MAX_REPORTED:
             more = exc.error_count() - MAX_REPORTED
             problems.append(SpecError(f"... and {more} more problems", source=source))
-        first = problems[0]
-        raise SpecError(
-            first.message,
-            loc=first.loc,
-            line=first.line,
-            column=first.column,
-            source=source,
-            errors=problems,
-        ) from None
+        raise _all_of(problems, source) from None
+
+
+def _all_of(problems: list[SpecError], source: str) -> SpecError:
+    """One error for several located ``problems``: the first one's text and place, every one
+    in ``errors``."""
+    first = problems[0]
+    return SpecError(
+        first.message,
+        loc=first.loc,
+        line=first.line,
+        column=first.column,
+        source=source,
+        errors=problems,
+    )
 
 
 #: what PyYAML's constructors raise, besides YAMLError, on values Python cannot build
@@ -271,15 +277,7 @@ def _refuse_duplicate_keys(root: yaml.Node, source: str) -> None:
             )
     if problems:
         problems.sort(key=lambda p: (p.line or 0, p.column or 0))
-        first_problem = problems[0]
-        raise SpecError(
-            first_problem.message,
-            loc=first_problem.loc,
-            line=first_problem.line,
-            column=first_problem.column,
-            source=source,
-            errors=problems[:MAX_REPORTED],
-        )
+        raise _all_of(problems[:MAX_REPORTED], source)
 
 
 def _located(
