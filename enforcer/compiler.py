@@ -8,7 +8,10 @@ the *demanded level*: the highest level whose trigger holds, a faulted signal re
 * ``NOMINAL`` — no guard active, the ADS command passes unchanged;
 * ``<first>.heal1 …`` — self-healing of the first level (when it lists ``self_healing`` and
   ``timing.warning_after > 0``): its trigger is tolerated that many steps without any edit,
-  unless the level's ``heal_unless`` holds;
+  unless the level's ``heal_unless`` holds. The count is kept across calm steps
+  (``<first>.heal<k>.c<j>``: *k* tolerated, *j* calm steps since) and forgotten only after the
+  first level's ``recover_after`` consecutive calm steps, so an intermittent anomaly is acted
+  on like a lasting one (issue 19);
 * ``<level>.r0 … .r(R-1)`` for every level but the top one (``R = recover_after``;
   ``latched: true`` gives one state ``<level>`` left only by a human event or escalation); a
   symbol that demands a higher level escalates at once, one that demands a level ≥ 1 keeps the
@@ -25,7 +28,7 @@ to in the step it is read. ``overrides`` replace single transitions afterwards.
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> automaton = compile_spec(load_spec(shipped_spec_path()))
 >>> [s.name for s in automaton.states][:3], len(automaton.states)
-(['NOMINAL', 'L1.heal1', 'L1.heal2'], 59)
+(['NOMINAL', 'L1.heal1', 'L1.heal1.c1'], 179)
 """
 
 from __future__ import annotations
@@ -66,13 +69,25 @@ def demanded_levels(spec: GuardSpec, alphabet: tuple[Symbol, ...]) -> tuple[int,
 
 
 def heal_state_names(spec: GuardSpec) -> tuple[str, ...]:
-    """The self-healing states of the first level, in order (``L1.heal1`` ...).
+    """The self-healing states of the first level, in order: ``L1.heal1``, its calm steps
+    ``L1.heal1.c1`` … (``recover_after - 1`` of them), then ``L1.heal2`` ….
 
     >>> from deepguard.specs import load_spec, shipped_spec_path
-    >>> heal_state_names(load_spec(shipped_spec_path()))[:2]
-    ('L1.heal1', 'L1.heal2')
+    >>> names = heal_state_names(load_spec(shipped_spec_path()))
+    >>> names[:3], names[25], len(names)
+    (('L1.heal1', 'L1.heal1.c1', 'L1.heal1.c2'), 'L1.heal2', 125)
     """
-    return tuple(f"{spec.levels[0].name}.heal{k}" for k in range(1, spec.heal_steps() + 1))
+    return tuple(_heal_name(spec.levels[0].name, k, j) for k, j in _heal_counts(spec))
+
+
+def _heal_counts(spec: GuardSpec) -> list[tuple[int, int]]:
+    """(tolerated anomalous steps, calm steps since) of every self-healing state, in order."""
+    forget = spec.heal_forget()
+    return [(k, j) for k in range(1, spec.heal_steps() + 1) for j in range(forget)]
+
+
+def _heal_name(first: str, k: int, j: int) -> str:
+    return f"{first}.heal{k}" + (f".c{j}" if j else "")
 
 
 def level_edit(spec: GuardSpec, number: int, speed: int) -> Edit:
@@ -95,6 +110,7 @@ class _Builder:
         self.heal_unless = spec.heal_unless()
         self.disengages = "safe_disengagement" in spec.levels[-1].actions
         self.recover = {n: spec.recover_bound(n) for n in range(1, self.top)}
+        self.forget = spec.heal_forget()
         states = [StateInfo("NOMINAL", 0, "auto")]
         states += [StateInfo(name, 1, "auto") for name in heal_state_names(spec)]
         for n, bound in self.recover.items():
@@ -108,7 +124,7 @@ class _Builder:
             states.append(StateInfo("DISENGAGED", self.top, "disengaged"))
         states.append(StateInfo("MANUAL", 0, "manual"))
         self.states = states
-        self.heal_states = {s.name: k for k, s in enumerate(states[1 : self.heal + 1], 1)}
+        self.heal_states = dict(zip(heal_state_names(spec), _heal_counts(spec)))
 
     def entry(self, n: int) -> str:
         """The state a level is entered in."""
@@ -135,10 +151,15 @@ class _Builder:
                 return self.entry(n)
             if self.skips_healing(sym):
                 return self.entry(1)
-            k = self.heal_states.get(name, 0)
-            return f"{self.names[0]}.heal{k + 1}" if k < self.heal else self.entry(1)
-        if name == "NOMINAL" or healing:
+            k = self.heal_states[name][0] if healing else 0
+            return _heal_name(self.names[0], k + 1, 0) if k < self.heal else self.entry(1)
+        if name == "NOMINAL":
             return "NOMINAL"
+        if healing:
+            k, j = self.heal_states[name]
+            if any(sym.faults):  # a fault that demands nothing neither counts nor forgets
+                return name
+            return "NOMINAL" if j + 1 >= self.forget else _heal_name(self.names[0], k, j + 1)
         bound = self.recover[state.level]
         if bound is None:
             return name

@@ -11,7 +11,7 @@ transition. The catalogue is :data:`~deepguard.proofs.catalogue.CATALOGUE` (refe
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> report = check(compile_spec(load_spec(shipped_spec_path())))
 >>> report.holds, len(report.results), report.warnings
-(True, 20, ())
+(True, 27, ())
 """
 
 from __future__ import annotations
@@ -23,7 +23,10 @@ from typing import TYPE_CHECKING
 from deepguard.enforcer import Automaton
 
 from . import properties as core
+from . import properties_healing as healing
 from . import properties_modes as modes
+from . import properties_safety as safety
+from .properties_spec import DECISIONS as SPEC_DECISIONS
 from .catalogue import CATALOGUE, PROPERTY_IDS, Property
 from .errors import ProofError
 from .lints import CheckWarning, lint
@@ -82,21 +85,28 @@ _CHECKS: dict[str, Callable[[Machine, Property], PropertyResult]] = {
     "no_deescalation_under_anomaly": core.no_deescalation,
     "nested_actions": core.nested_actions,
     "restrictiveness": core.restrictiveness,
+    "levels_restrict": SPEC_DECISIONS["levels_restrict"],
     "actions_applied": core.actions_applied,
     "level_response": core.level_response,
-    "bounded_healing": core.bounded_healing,
+    "bounded_healing": healing.bounded_healing,
+    "decisive_signals": safety.decisive_signals,
     "same_step_reaction": core.same_step_reaction,
     "fail_safe_fault": core.fail_safe_fault,
+    "absolute_floors": SPEC_DECISIONS["absolute_floors"],
+    "handover_brakes": safety.handover_brakes,
     "determinism_totality": core.determinism,
     "bounded_recovery": modes.bounded_recovery,
     "recovery_dwell": modes.recovery_dwell,
+    "dwell_floor": SPEC_DECISIONS["dwell_floor"],
     "handover_exit": modes.handover_exit,
     "manual_only_by_takeover": modes.manual_only_by_takeover,
     "takeover_honoured": modes.takeover_honoured,
+    "reengage_safe": safety.reengage_safe,
     "safe_disengagement": modes.safe_disengagement,
     "reachability": modes.reachability,
     "no_deadlock": modes.no_deadlock,
     "outcome_safety": modes.outcome_safety,
+    "measured_cuts": SPEC_DECISIONS["measured_cuts"],
 }
 assert tuple(_CHECKS) == PROPERTY_IDS, "every catalogue entry has exactly one decision"
 

@@ -7,10 +7,13 @@ semantics (triggers, fault bands, actions), never from the machine's edges:
   fault band, a fault raising it to ``fault_level``), nominal (every signal N, no fault),
   anomalous (some level is demanded), fault, stopped, human event, top (the top level is
   demanded), danger (top demanded or faulted), no_heal (the first level's ``heal_unless``
-  holds: v1's warning cut B1+), context (the speed zone edits may depend on);
+  holds: v1's warning cut B1+), context (the speed zone edits may depend on), decisive (the
+  decisive signal that is alone at its top band on it, or ``""``);
 * per spec — the level names and actions, the declared edit of a level in a symbol's context,
-  the brake edit (throttle 0, the top level's brake floor), the self-healing bound and states, the
-  recovery bound of every recovering level, the top state, whether the top level disengages.
+  the brake edit (throttle 0, the top level's brake floor but at least the absolute
+  :data:`~deepguard.specs.MIN_EMERGENCY_BRAKE`), the self-healing bound, states and forget
+  window, the recovery bound of every recovering level, the top state, whether the top level
+  disengages, what every level protects and every signal decides.
 
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -26,7 +29,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from deepguard.enforcer import Automaton, Edit
-from deepguard.specs import BUILTIN_ACTIONS, action_restriction, holds
+from deepguard.specs import BUILTIN_ACTIONS, MIN_EMERGENCY_BRAKE, action_restriction, holds
 
 
 class SymbolFacts(NamedTuple):
@@ -42,6 +45,7 @@ class SymbolFacts(NamedTuple):
     danger: bool
     no_heal: bool
     context: int
+    decisive: str
 
 
 @dataclass(frozen=True)
@@ -57,10 +61,13 @@ class GuardFacts:
     brake: Edit
     heal_bound: int
     heal_states: frozenset[str]
+    heal_forget: int
     recover: dict[int, int]
     top_state: str
     disengages: bool
     fault_rule: str
+    protects: tuple[frozenset[str], ...]
+    decides: dict[str, tuple[str, ...]]
 
     @property
     def top(self) -> int:
@@ -89,6 +96,7 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
             danger=d == top or sym.fault,
             no_heal=skip_heal is not None and holds(skip_heal, read_bands(spec, sym), sym.speed),
             context=sym.speed,
+            decisive=_decisive_alone(spec, sym),
         )
         for sym, d in zip(a.alphabet, demand)
     )
@@ -111,15 +119,33 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
         brake=Edit(max_throttle=0.0, min_brake=_brake_floor(spec, edits, top, n_speeds)),
         heal_bound=spec.heal_steps(),
         heal_states=frozenset(heal_state_names(spec)),
+        heal_forget=spec.heal_forget(),
         recover={n: bound for n in range(1, top) if (bound := spec.recover_bound(n)) is not None},
         top_state=spec.levels[-1].name,
         disengages="safe_disengagement" in spec.levels[-1].actions,
         fault_rule=_fault_rule(spec),
+        protects=(frozenset(), *(frozenset(lv.protects) for lv in spec.levels)),
+        decides={name: spec.decided(name) for name in spec.signal_names},
     )
 
 
+def _decisive_alone(spec: Any, sym: Any) -> str:
+    """The decisive signal alone at its top band on ``sym`` (every other signal N, no fault,
+    no human event), or ``""``."""
+    if sym.human != "none" or any(sym.faults):
+        return ""
+    raised = [k for k, band in enumerate(sym.bands) if band]
+    if len(raised) != 1:
+        return ""
+    (k,) = raised
+    name, signal = list(spec.signals.items())[k]
+    top_band = sym.bands[k] == len(signal.cuts)
+    return name if top_band and spec.decided(name) else ""
+
+
 def _band_pairs(a: Automaton) -> tuple[tuple[int, int], ...]:
-    """Symbol pairs (low, high): one signal one band higher, all else equal."""
+    """Symbol pairs (low, high) of the product order's covering steps: one signal one band
+    higher, or the speed one zone higher, all else equal."""
     index = {sym: i for i, sym in enumerate(a.alphabet)}
     pairs = []
     for i, sym in enumerate(a.alphabet):
@@ -127,20 +153,23 @@ def _band_pairs(a: Automaton) -> tuple[tuple[int, int], ...]:
             if not sym.faults[k] and sym.bands[k] + 1 < len(zones):
                 bands = sym.bands[:k] + (sym.bands[k] + 1,) + sym.bands[k + 1 :]
                 pairs.append((i, index[sym._replace(bands=bands)]))
+        if sym.speed < len(a.speed_cuts):
+            pairs.append((i, index[sym._replace(speed=sym.speed + 1)]))
     return tuple(pairs)
 
 
 def _brake_floor(spec: Any, edits: dict[tuple[int, int], Edit], top: int, n_speeds: int) -> float:
     """The brake floor the top level must hold: its own in every speed zone, or — when it asks
     for none — the spec's ``emergency_brake`` (a top level that does not brake is a violation,
-    not a vacuous check)."""
+    not a vacuous check); never below the absolute :data:`MIN_EMERGENCY_BRAKE`."""
     floor = min(edits[top, z].min_brake for z in range(n_speeds))
-    if floor > 0.0:
-        return floor
-    brake = spec.action("emergency_brake")
-    if brake is not None and brake.min_brake > 0:
-        return brake.min_brake
-    return float(BUILTIN_ACTIONS["emergency_brake"]["min_brake"])
+    if floor <= 0.0:
+        brake = spec.action("emergency_brake")
+        if brake is not None and brake.min_brake > 0:
+            floor = brake.min_brake
+        else:
+            floor = float(BUILTIN_ACTIONS["emergency_brake"]["min_brake"])
+    return max(floor, MIN_EMERGENCY_BRAKE)
 
 
 def _fault_rule(spec: Any) -> str:

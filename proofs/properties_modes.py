@@ -162,21 +162,26 @@ def recovery_dwell(m: Machine, prop: Property) -> PropertyResult:
 
 
 def handover_exit(m: Machine, prop: Property) -> PropertyResult:
-    """DISENGAGED and the top level are left only by a human event (the top level also towards
-    DISENGAGED)."""
+    """DISENGAGED is left only by a human event; the top level only towards DISENGAGED or
+    MANUAL (a re-engage does not cancel the latch)."""
     top = m.facts.top_state
-    allowed = {"DISENGAGED": {"DISENGAGED"}, top: {top, "DISENGAGED"}}
+
+    def bad(state: str, sym: int, dst: str, edit: Edit) -> bool:
+        if state == "DISENGAGED":
+            return m.alphabet[sym].human == "none" and dst != state
+        return dst not in (top, "DISENGAGED") and m.mode[dst] != "manual"
+
+    def why(state: str, sym: int, dst: str, edit: Edit) -> str:
+        if state == "DISENGAGED":
+            return f"{state} is left to {dst} on {m.symbol(sym)} without a human event"
+        return f"{state} is left to {dst} on {m.symbol(sym)}: neither DISENGAGED nor MANUAL"
+
     return scan_steps(
         m,
         prop,
-        [s for s in m.order if s in allowed],
-        [sym for sym in range(m.n_symbols) if m.alphabet[sym].human == "none"],
-        StepCheck(
-            bad=lambda state, sym, dst, edit: dst not in allowed[state],
-            why=lambda state, sym, dst, edit: (
-                f"{state} is left to {dst} on {m.symbol(sym)} without a human event"
-            ),
-        ),
+        [s for s in m.order if s in (top, "DISENGAGED")],
+        m.plain_first,
+        StepCheck(bad=bad, why=why),
     )
 
 
@@ -241,20 +246,30 @@ def safe_disengagement(m: Machine, prop: Property) -> PropertyResult:
 
 
 def reachability(m: Machine, prop: Property) -> PropertyResult:
-    """Every declared level and every state is reachable from NOMINAL."""
-    reached_levels = {m.level[s] for s in m.order if m.mode[s] == "auto"}
+    """Every declared level and every state is reachable from NOMINAL on fault-free inputs."""
+    _, order = m.tree(m.symbols(lambda i: not m.fx[i].fault))
+    reached = set(order)
+    reached_levels = {m.level[s] for s in order if m.mode[s] == "auto"}
     names = m.facts.level_names
     missing = [names[n - 1] for n in range(1, len(names) + 1) if n not in reached_levels]
     if missing:
-        return PropertyResult(prop, False, len(names), f"level(s) {', '.join(missing)} unreachable")
-    dead = [s for s in m.succ if s not in m.position]
+        return PropertyResult(
+            prop,
+            False,
+            len(names),
+            f"level(s) {', '.join(missing)} unreachable from NOMINAL without a monitor fault",
+        )
+    dead = [s for s in m.succ if s not in reached]
     if dead:
         more = f" and {len(dead) - 10} more" if len(dead) > 10 else ""
+        faulty = [s for s in dead if s in m.position]
+        how = " (reached only through a monitor fault)" if faulty == dead else ""
         return PropertyResult(
             prop,
             False,
             len(m.succ),
-            f"state(s) {', '.join(dead[:10])}{more} unreachable from NOMINAL",
+            f"state(s) {', '.join(dead[:10])}{more} unreachable from NOMINAL on fault-free "
+            f"inputs{how}",
         )
     return PropertyResult(prop, True, len(names) + len(m.succ))
 

@@ -29,6 +29,7 @@ from .core import (
     action_restriction,
 )
 from .errors import CalibrationError, DeepGuardError, DeepGuardWarning, SpecError
+from .floors import MAX_STOP_SPEED, MIN_BRAKE_DWELL_S, MIN_EMERGENCY_BRAKE
 from .loader import (
     SHIPPED_SPECS,
     load_spec,
@@ -64,6 +65,9 @@ __all__ = [
     "BUILTIN_ACTIONS",
     "HUMAN_EVENTS",
     "LEVEL_NAMES",
+    "MAX_STOP_SPEED",
+    "MIN_BRAKE_DWELL_S",
+    "MIN_EMERGENCY_BRAKE",
     "NOMINAL_ZONE",
     "NO_FAULT_FLOOR",
     "SHIPPED_SPECS",

@@ -69,7 +69,8 @@ class Signal(_Frozen):
 
     ``scale: error``: absolute scores, strictly increasing; ``scale: far``: false-alarm rates in
     (0, 1), strictly decreasing, resolved by this signal's own calibration. A faulted signal is
-    read as ``fault_band`` (default: its top band).
+    read as ``fault_band`` (default: its top band). A ``decisive`` signal (the default) must
+    stop the car on its own at its top band; an ``advisory`` one is declared never to.
 
     >>> Signal(cuts={"B1": 0.05, "B2": 0.06}).resolve().zones
     ('N', 'B1', 'B2')
@@ -80,6 +81,17 @@ class Signal(_Frozen):
         min_length=1, max_length=MAX_CUTS
     )
     fault_band: str | None = None
+    role: Literal["decisive", "advisory"] = "decisive"
+    decides: tuple[str, ...] | None = Field(
+        default=None,
+        description="requirements a decisive signal protects on its own: its top band alone "
+        "must reach a braking level that protects them (default: every requirement)",
+    )
+    measures: str | None = Field(
+        default=None,
+        description="the requirement whose quantity this signal measures (e.g. |cte| in metres "
+        "for a lane_keeping bound): its cut points must lie below that requirement's limit",
+    )
     description: str = ""
 
     @field_validator("cuts")
@@ -263,6 +275,25 @@ class GuardSpec(_Frozen):
             return 0
         return names.index(self.fault_level) + 1 if self.fault_level else len(names)
 
+    def decided(self, signal: str) -> tuple[str, ...]:
+        """The requirements ``signal`` decides on its own (``()`` for an advisory signal).
+
+        >>> from deepguard.specs import load_spec, shipped_spec_path
+        >>> aware = load_spec(shipped_spec_path("deepguard-aware"))
+        >>> aware.decided("novelty"), aware.decided("cte")
+        ((), ('SR1', 'SR2'))
+        """
+        declared = self.signals[signal]
+        if declared.role == "advisory":
+            return ()
+        return declared.decides if declared.decides is not None else tuple(self.requirements)
+
+    def heal_forget(self) -> int:
+        """Consecutive calm steps after which a self-healing episode is over (its count of
+        tolerated anomalous steps forgotten): the first level's recovery bound, or the default
+        ``timing.recover_after`` when the first level is latched."""
+        return self.recover_bound(1) or self.timing.recover_after
+
     def action(self, name: str) -> ActionDef | None:
         """The restriction of action ``name`` (``None`` for a behaviour)."""
         if name in self.actions:
@@ -304,7 +335,8 @@ class GuardSpec(_Frozen):
         symbols = 3 * (len(self.speed_cuts) + 1)
         for signal in self.signals.values():
             symbols *= len(signal.cuts) + 2  # bands and the fault value
-        states = 2 + ("safe_disengagement" in self.levels[-1].actions) + self.heal_steps()
+        heal_states = self.heal_steps() * self.heal_forget() if self.heal_steps() else 0
+        states = 2 + ("safe_disengagement" in self.levels[-1].actions) + heal_states
         for number in range(1, len(self.levels)):
             states += self.recover_bound(number) or 1
         return states + 1, symbols

@@ -23,6 +23,7 @@ def check_spec(spec: GuardSpec) -> None:
 
     for i, level in enumerate(spec.levels):
         _check_level(spec, i, level)
+    _check_signal_roles(spec)
     names = [lv.name for lv in spec.levels]
     if spec.fault_level not in (None, NO_FAULT_FLOOR, *names):
         raise LocatedValueError(
@@ -54,6 +55,44 @@ def check_spec(spec: GuardSpec) -> None:
     _check_overrides(spec)
     if spec.spec_version == 2:
         _check_speeds(spec)
+
+
+def _check_signal_roles(spec: GuardSpec) -> None:
+    """``decides`` and ``measures`` name requirements; an advisory signal decides nothing; a
+    measuring signal is on the ``error`` scale (its cuts are in the requirement's units)."""
+    for name, signal in spec.signals.items():
+        loc = ("signals", name)
+        if signal.decides is not None:
+            if signal.role == "advisory":
+                raise LocatedValueError(
+                    "an advisory signal decides no requirement: drop `decides` or make it "
+                    "`role: decisive`",
+                    (*loc, "decides"),
+                )
+            if not signal.decides:
+                raise LocatedValueError(
+                    "`decides: []` would make the signal advisory: write `role: advisory`",
+                    (*loc, "decides"),
+                )
+            for k, req in enumerate(signal.decides):
+                if req not in spec.requirements:
+                    raise LocatedValueError(
+                        f"no requirement {req!r}; requirements: {', '.join(spec.requirements)}",
+                        (*loc, "decides", k),
+                    )
+        if signal.measures is not None:
+            if signal.measures not in spec.requirements:
+                raise LocatedValueError(
+                    f"no requirement {signal.measures!r}; requirements: "
+                    f"{', '.join(spec.requirements)}",
+                    (*loc, "measures"),
+                )
+            if signal.scale != "error":
+                raise LocatedValueError(
+                    "a signal that measures a requirement's quantity has cuts in its units: "
+                    "use `scale: error`",
+                    (*loc, "measures"),
+                )
 
 
 def _check_speeds(spec: GuardSpec) -> None:

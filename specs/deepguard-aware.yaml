@@ -7,7 +7,8 @@
 # shows only once in a thousand steps whatever the camera sees, stops it and hands over.
 # Every cut point is a false-alarm rate of the ADS's *own* nominal driving (the testbed
 # calibrates them on nominal drives of unseen tracks; no anomaly is ever used), so the same
-# file fits any ADS. Proved by `deepguard check specs/deepguard-aware.yaml`.
+# file fits any ADS. `role: advisory` declares, for review, that novelty alone never stops the
+# car; cte is decisive (the default): its top band alone brakes and hands over. Proved by `deepguard check specs/deepguard-aware.yaml`.
 spec_version: 2
 name: deepguard-aware
 description: novelty warns and eases off; drift, tightened by novelty, slows and stops
@@ -19,7 +20,7 @@ requirements:
         description: No collision (the vehicle stays on the road surface)}
 
 signals:
-  novelty: {scale: far, cuts: {B1: 0.05, B2: 0.01},
+  novelty: {scale: far, cuts: {B1: 0.05, B2: 0.01}, role: advisory,
             description: AR-filtered autoencoder reconstruction error of the camera frame}
   cte: {scale: far, cuts: {B1: 0.01, B2: 0.003, B3: 0.001},
         description: "|cross-track error| (m) from localization"}

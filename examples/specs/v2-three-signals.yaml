@@ -8,7 +8,7 @@ requirements:
 signals:
   novelty: {cuts: {B1: 0.05, B2: 0.059, B3: 0.069}}
   uncertainty: {cuts: {B1: 0.2, B2: 0.35, B3: 0.6}}
-  drift: {cuts: {B1: 0.5, B2: 1.0}}
+  drift: {cuts: {B1: 0.5, B2: 1.0}, role: advisory}   # never stops the car on its own
 vehicle: {speed_cuts: [15.0]}
 levels:
   - name: caution
