@@ -80,8 +80,9 @@ CATALOGUE: tuple[Property, ...] = (
     Property(
         "bounded_healing",
         "2e",
-        "self-healing stays short, also under intermittent anomalies: one self-healing "
-        "episode (from entering L1's self-healing states until leaving them) answers at most "
+        "self-healing stays short, also under intermittent anomalies: a self-healing episode "
+        "(from entering L1's self-healing states until leaving them) starts only from NOMINAL, "
+        "answers at most "
         "warning_after anomalous steps with self-healing and returns to NOMINAL only after "
         "the first level's recover_after consecutive calm steps; a step at or above the warn "
         "cut (B1+) never ends in a self-healing state",
@@ -91,7 +92,8 @@ CATALOGUE: tuple[Property, ...] = (
         "2f",
         "in every automatic or disengaged state and every speed zone, a decisive signal at its "
         "top band alone (every other signal N, no fault, no human event) is answered that very "
-        "step by a brake step into a level that protects every requirement the signal decides",
+        "step by a brake step into a level that protects every requirement the signal decides; "
+        "and every requirement is decided by some decisive signal",
     ),
     Property(
         "same_step_reaction",

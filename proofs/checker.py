@@ -26,11 +26,11 @@ from . import properties as core
 from . import properties_healing as healing
 from . import properties_modes as modes
 from . import properties_safety as safety
-from .properties_spec import DECISIONS as SPEC_DECISIONS
 from .catalogue import CATALOGUE, PROPERTY_IDS, Property
 from .errors import ProofError
 from .lints import CheckWarning, lint
 from .machine import Machine, PropertyResult, TraceStep, render_trace
+from .properties_spec import DECISIONS as SPEC_DECISIONS
 
 if TYPE_CHECKING:
     import networkx as nx

@@ -5,6 +5,8 @@ A *self-healing episode* is a stretch of steps spent in the first level's self-h
 (identity output), from the step that enters them until the step that leaves them. The property
 asks three things of every episode reachable from NOMINAL (no takeover):
 
+* an episode starts only from NOMINAL: once a level acts (or the human drives), the guard
+  never falls back to self-healing (identity output) on a later step;
 * a step at or above the warn cut (the first level's ``heal_unless``, v1's ``B1+``) never ends
   in a self-healing state;
 * at most ``warning_after`` anomalous steps end in self-healing states during one episode,
@@ -30,8 +32,6 @@ from __future__ import annotations
 import math
 from collections import deque
 
-import networkx as nx
-
 from deepguard.enforcer import Edit
 
 from .catalogue import Property
@@ -56,6 +56,8 @@ class _Kinds:
 def _most_tolerated(m: Machine, kinds: _Kinds) -> dict[str, float]:
     """For every self-healing state: the most anomalous steps that can still end in
     self-healing states after it, within the same episode (``inf``: unbounded)."""
+    import networkx as nx  # the checker's graph library; importing deepguard.proofs needs none
+
     healing = [s for s in m.succ if m.healing(s)]
     graph = nx.DiGraph()
     graph.add_nodes_from(healing)
@@ -87,11 +89,11 @@ def _most_tolerated(m: Machine, kinds: _Kinds) -> dict[str, float]:
 
 
 def _entries(m: Machine, kinds: _Kinds) -> list[Step]:
-    """Reachable steps from an automatic state outside self-healing into it."""
+    """Reachable steps from a state outside self-healing into it."""
     return [
         (state, sym, dst, edit)
         for state in m.order
-        if m.mode[state] != "manual" and not m.healing(state)
+        if not m.healing(state)
         for sym in kinds.all
         for dst, edit in m.succ[state][sym]
         if m.healing(dst)
@@ -130,7 +132,7 @@ def _calm_runs(
     """For every self-healing state: the fewest consecutive calm steps an episode can have
     taken since its last anomalous step when it is in that state, and the step that led there
     on such an episode (a 0-1 breadth-first search from the entries and the anomalous steps)."""
-    calm, anomalous = set(kinds.calm), set(kinds.anomalous)
+    calm = set(kinds.calm)
     runs: dict[str, int] = {}
     via: dict[str, Step] = {}
     queue: deque[str] = deque()
@@ -170,7 +172,7 @@ def _episode_steps(via: dict[str, Step], state: str, anomalous: set[int]) -> lis
     while state in via:
         step = via[state]
         steps.append(step)
-        if step[1] in anomalous or not step[0] in via or len(steps) > len(via):
+        if step[1] in anomalous or step[0] not in via or len(steps) > len(via):
             break
         state = step[0]
     return steps[::-1]
@@ -192,6 +194,14 @@ def bounded_healing(m: Machine, prop: Property) -> PropertyResult:
                 if m.healing(dst) and m.fx[sym].no_heal:
                     why = f"{m.symbol(sym)} is at or above the warn cut but {dst} self-heals"
                     return PropertyResult(prop, False, cases, why, m.trace(state, (sym, dst, edit)))
+    late = next((entry for entry in entries if entry[0] != m.initial), None)
+    if late is not None:
+        state, sym, dst, edit = late
+        why = (
+            f"{m.symbol(sym)} in {state} falls back to self-healing ({dst}, identity output): "
+            "an episode starts only from NOMINAL, before any level acts"
+        )
+        return PropertyResult(prop, False, cases + 1, why, m.trace(state, (sym, dst, edit)))
     most = _most_tolerated(m, kinds)
     anomalous = set(kinds.anomalous)
     for entry in entries:

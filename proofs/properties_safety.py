@@ -25,8 +25,19 @@ from .properties import StepCheck, scan_steps, unmanual
 def decisive_signals(m: Machine, prop: Property) -> PropertyResult:
     """A decisive signal at its top band alone brakes into a level protecting what it decides,
     in every automatic or disengaged state and speed zone."""
-    brake, fx = m.facts.brake, m.fx
+    brake, fx = m.facts.brake, m.facts.symbols
     decides, protects = m.facts.decides, m.facts.protects
+    decided = {req for reqs in decides.values() for req in reqs}
+    undecided = [req for req in m.spec.requirements if req not in decided]
+    if undecided:
+        return PropertyResult(
+            prop,
+            False,
+            len(m.spec.requirements),
+            f"no decisive signal decides {', '.join(undecided)}: every signal that could is "
+            "advisory or `decides` other requirements, so no evidence alone ever stops the car "
+            "for it",
+        )
     alone = m.symbols(lambda i: bool(fx[i].decisive))
 
     def bad(state: str, sym: int, dst: str, edit: Edit) -> bool:

@@ -139,16 +139,21 @@ def dwell_floor(m: Machine, prop: Property) -> PropertyResult:
                 False,
                 cases,
                 f"level {level.name!r} recovers after {bound} calm step(s), sooner than the "
-                f"milder {previous_name!r} ({'latched' if previous == math.inf else previous:g})",
+                f"milder {previous_name!r} ({_steps_text(previous)})",
             )
         previous, previous_name = hold, level.name
     return PropertyResult(prop, True, cases)
+
+
+def _steps_text(hold: float) -> str:
+    return "latched" if hold == math.inf else f"{hold:g} calm steps"
 
 
 def measured_cuts(m: Machine, prop: Property) -> PropertyResult:
     """A signal that measures a requirement's quantity has its cuts below the limit."""
     spec, cases = m.spec, 0
     for name, signal in spec.signals.items():
+        cases += 1  # a signal without `measures` is a case that holds: nothing to compare
         if signal.measures is None:
             continue
         requirement = spec.requirements[signal.measures]
@@ -158,7 +163,6 @@ def measured_cuts(m: Machine, prop: Property) -> PropertyResult:
         else:
             breaks, what = requirement.max_wheels_off_road + 1, "max_wheels_off_road + 1"
             late = [(band, v) for band, v in signal.cuts.items() if v >= breaks]
-        cases += len(signal.cuts)
         if late:
             bands = ", ".join(f"{band} = {v:g}" for band, v in late)
             return PropertyResult(

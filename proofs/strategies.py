@@ -6,10 +6,12 @@ strategy built without it raises :class:`ModuleNotFoundError` naming
 ``pip install 'deepguard-rt[test]'``.
 
 ``guard_specs()`` draws arbitrary *well-designed* specs: any bands in order (absolute or FAR,
-with or without the warning cut), any timing, any action parameters that keep an emergency
-brake a brake, nested actions L1 ⊆ L2 ⊆ L3 with L3 braking and disengaging, a monitor fault
-treated as B3. The catalogue must hold on every one of them. ``any_spec_documents()`` draws
-schema-valid specs that may break anything (random actions, triggers, fault band, overrides).
+with or without the warning cut), any timing within the absolute floors (a braking level holds
+at least 0.5 s, ``stop_speed`` at most 1 m/s), any action parameters that keep an emergency
+brake a brake and every level more restrictive than the one below, nested actions L1 ⊆ L2 ⊆
+L3 with L1 warning and L3 braking and disengaging, a monitor fault treated as B3. The
+catalogue must hold on every one of them. ``any_spec_documents()`` draws schema-valid specs
+that may break anything (random actions, triggers, fault band, overrides).
 
 >>> from hypothesis import given, settings
 >>> @settings(max_examples=5)
@@ -97,12 +99,8 @@ def spec_documents() -> SearchStrategy[dict[str, Any]]:
 
 def _draw_spec_document(draw: DrawFn) -> dict[str, Any]:
     st = _st()
-    l1 = ["self_healing"] + draw(st.sampled_from([[], ["lane_departure_warning"]]))
-    l2 = (
-        l1
-        + [a for a in ("lane_departure_warning",) if a not in l1]
-        + draw(st.sampled_from([[], ["speed_reduction"]]))
-    )
+    l1 = ["self_healing", "lane_departure_warning"]  # a level that only heals does nothing
+    l2 = l1 + ["speed_reduction"]
     l3 = (
         l2
         + [a for a in ("speed_reduction",) if a not in l2]
@@ -111,7 +109,7 @@ def _draw_spec_document(draw: DrawFn) -> dict[str, Any]:
             "safe_disengagement",
         ]
     )
-    sr_throttle = draw(st.floats(0.0, 1.0))
+    sr_throttle = draw(st.floats(0.0, 0.95))
     return {
         "name": draw(st.text("abcdefghijklmnopqrstuvwxyz-", min_size=1, max_size=12)),
         "requirements": {
@@ -127,14 +125,15 @@ def _draw_spec_document(draw: DrawFn) -> dict[str, Any]:
         "actions": {
             "speed_reduction": {
                 "max_throttle": sr_throttle,
-                "min_brake": draw(st.floats(0.0, 0.5)),
+                "min_brake": draw(st.floats(0.0, 0.45)),
             },
             "emergency_brake": {"max_throttle": 0.0, "min_brake": draw(st.floats(0.5, 1.0))},
         },
         "timing": {
             "warning_after": draw(st.integers(0, 8)),
-            "recover_after": draw(st.integers(1, 12)),
-            "stop_speed": draw(st.floats(0.01, 3.0)),
+            "recover_after": draw(st.integers(2, 12)),  # >= 0.5 s at 4 fps
+            "stop_speed": draw(st.floats(0.01, 1.0)),
+            "fps": 4.0,
             # fail-safe: a fault is the top band (below it, fail_safe_fault is violated)
             "fault_band": "B3",
         },
@@ -215,13 +214,23 @@ _ALL_ACTIONS = (
 
 
 # -- spec language v2 --------------------------------------------------------------------------
-_V2_EXTRA = ("lane_departure_warning", "speed_reduction", "firm", "slow_to")
+#: Action ladders of the drawn v2 specs: each rung restricts more in every speed zone.
+_V2_LADDERS = (
+    ("lane_departure_warning", "speed_reduction", "firm"),
+    ("lane_departure_warning", "slow_to", "firm"),
+)
+#: Frame rate of the drawn v2 specs, and the fewest calm steps a braking level holds there.
+_V2_FPS = 8.0
+_V2_LEAST = 4
 
 
 def v2_spec_documents() -> SearchStrategy[dict[str, Any]]:
-    """Well-designed v2 spec documents: 1-3 signals, 2-4 levels with monotone triggers over
-    them (``any``/``all``, optionally anchored to a speed cut), nested actions, a braking and
-    disengaging top level. The catalogue must hold on every one of them.
+    """Well-designed v2 spec documents: 1-3 signals (decisive or advisory), 2-4 levels with
+    monotone triggers over them (``any``/``all``, optionally anchored to a speed cut), actions
+    that climb a ladder (every level more restrictive than the one below in every speed zone),
+    recovery bounds that never shrink with the level (braking levels hold at least 0.5 s), and
+    a braking, disengaging top level that every decisive signal's top band reaches alone. The
+    catalogue must hold on every one of them.
 
     >>> from hypothesis import given, settings
     >>> from deepguard.specs import SpecV2
@@ -247,37 +256,50 @@ def _draw_v2_spec_document(draw: DrawFn) -> dict[str, Any]:
         "vehicle": {"speed_cuts": speed},
         "actions": {
             "firm": {"max_throttle": draw(st.sampled_from([0.0, 0.05])), "min_brake": 0.2},
-            "slow_to": {"speed_limit": {"target": draw(st.sampled_from([5.0, 10.0]))}},
+            "slow_to": {
+                "speed_limit": {
+                    "target": draw(st.sampled_from([5.0, 10.0])),
+                    "brake": 0.1,
+                    "hold_throttle": 0.3,
+                }
+            },
         },
         "levels": levels,
         "timing": {
             "warning_after": draw(st.integers(0, 4)),
-            "recover_after": draw(st.integers(1, 8)),
+            "recover_after": draw(st.integers(_V2_LEAST, 8)),
+            "fps": _V2_FPS,
         },
     }
 
 
 def _draw_v2_signals(draw: DrawFn) -> dict[str, Any]:
-    """1-3 signals ``s0``, ``s1``, ... with 1-3 increasing cut points each."""
+    """1-3 signals ``s0``, ``s1``, ... with 2-3 increasing cut points each, a quarter advisory."""
     st = _st()
     signals = {}
     for k in range(draw(st.integers(1, 3))):
-        n_cuts = draw(st.integers(1, 3))
+        n_cuts = draw(st.integers(2, 3))
         cuts = sorted(
             draw(st.lists(st.floats(0.01, 5.0), min_size=n_cuts, max_size=n_cuts, unique=True))
         )
         signals[f"s{k}"] = {"cuts": {f"B{i + 1}": c for i, c in enumerate(cuts)}}
+        if k > 0 and draw(st.integers(0, 3)) == 0:  # s0 decides: some signal must
+            signals[f"s{k}"]["role"] = "advisory"
     return signals
 
 
-def _draw_v2_trigger(draw: DrawFn, signals: dict[str, Any], speed: list[float]) -> Any:
+def _draw_v2_trigger(
+    draw: DrawFn, signals: dict[str, Any], speed: list[float], below_top: bool = False
+) -> Any:
     """A monotone trigger over ``signals``: one band atom, ``any``/``all`` of 1-3 atoms, or
-    (with a speed cut) an atom anchored to ``speed > 15``."""
+    (with a speed cut) an atom anchored to ``speed > 15``; ``below_top``: atoms name no
+    signal's top band (a lower level that the top level's decisive atoms do not shadow)."""
     st = _st()
 
     def atom() -> str:
         name = draw(st.sampled_from(sorted(signals)))
-        band = draw(st.sampled_from(sorted(signals[name]["cuts"])))
+        bands = sorted(signals[name]["cuts"])
+        band = draw(st.sampled_from(bands[:-1] if below_top else bands))
         return f"{name} >= {band}"
 
     shape = draw(
@@ -293,30 +315,41 @@ def _draw_v2_trigger(draw: DrawFn, signals: dict[str, Any], speed: list[float]) 
 def _draw_v2_levels(
     draw: DrawFn, signals: dict[str, Any], speed: list[float]
 ) -> list[dict[str, Any]]:
-    """2-4 levels with nested actions (optionally their own ``recover_after``, or latched),
-    the last one braking and disengaging."""
+    """2-4 levels climbing one of the action ladders (optionally their own, non-decreasing
+    ``recover_after``, or latched from some level on), the last one braking and disengaging
+    and triggered by the top band of every decisive signal."""
     st = _st()
     n_levels = draw(st.integers(2, 4))
-    actions: list[str] = ["self_healing"] if draw(st.booleans()) else []
+    ladder = draw(st.sampled_from(_V2_LADDERS))
+    healing: list[str] = ["self_healing"] if draw(st.booleans()) else []
+    latched_from = draw(st.integers(1, n_levels + 3))
+    bounds = sorted(
+        draw(st.lists(st.integers(_V2_LEAST, 8), min_size=n_levels - 1, max_size=n_levels - 1))
+    )
     levels = []
     for k in range(n_levels - 1):
-        extra = draw(st.sampled_from(_V2_EXTRA))
-        actions = actions + ([extra] if extra not in actions else [])
         level: dict[str, Any] = {
             "name": f"l{k + 1}",
-            "trigger": _draw_v2_trigger(draw, signals, speed),
+            "trigger": _draw_v2_trigger(draw, signals, speed, below_top=True),
             "protects": ["R"],
-            "actions": list(actions),
+            "actions": healing + list(ladder[: k + 1]),
         }
-        if draw(st.booleans()):
-            level["recover_after"] = draw(st.integers(1, 8))
-        if draw(st.integers(0, 5)) == 0:
+        if k + 1 >= latched_from:
             level["latched"] = True
+        else:
+            level["recover_after"] = bounds[k]
         levels.append(level)
+    decisive = [
+        f"{name} >= {list(signal['cuts'])[-1]}"
+        for name, signal in signals.items()
+        if signal.get("role") != "advisory"
+    ]
     top = {
         "name": "top",
-        "trigger": _draw_v2_trigger(draw, signals, speed),
+        "trigger": {"any": [_draw_v2_trigger(draw, signals, speed), *decisive]},
         "protects": ["R"],
-        "actions": actions + ["emergency_brake", "safe_disengagement"],
+        "actions": healing
+        + list(ladder[: n_levels - 1])
+        + ["emergency_brake", "safe_disengagement"],
     }
     return [*levels, top]

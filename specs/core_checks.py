@@ -47,7 +47,9 @@ def check_spec(spec: GuardSpec) -> None:
         raise LocatedValueError(
             f"the automaton would have {states} states x {symbols} symbols = "
             f"{states * symbols:,} cells, more than the {MAX_CELLS:,} a spec may have "
-            "(fewer signals, cut points, speed cuts or shorter recover_after)",
+            "(fewer signals, cut points, speed cuts, a shorter recover_after, or a smaller "
+            "warning_after: a self-healing first level has warning_after x recover_after "
+            "states)",
             ("levels",),
         )
     spec.triggers()

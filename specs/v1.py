@@ -43,7 +43,7 @@ LEVEL_NAMES: tuple[str, ...] = ("L1", "L2", "L3")
 #: Name of the zone inside B1 at or above ``bands.warn`` (self-healing is skipped there).
 WARN_ZONE = "B1+"
 
-_STATE_NAME = r"^(NOMINAL|DISENGAGED|MANUAL|L1|L2|L3|L1\.heal[0-9]+|L[12]\.r[0-9]+)$"
+_STATE_NAME = r"^(NOMINAL|DISENGAGED|MANUAL|L1|L2|L3|L1\.heal[0-9]+(\.c[0-9]+)?|L[12]\.r[0-9]+)$"
 
 #: Largest ``timing.warning_after`` / ``timing.recover_after``: the compiled machine has
 #: 1 + warning_after + 2 * recover_after + 3 states, and the schema's largest timings must

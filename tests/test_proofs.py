@@ -143,7 +143,7 @@ def _broken(document: dict[str, Any], defect: str) -> dict[str, Any]:
         ("b2_stays_in_l1", "level_response"),
         ("ignores_takeover", "takeover_honoured"),
         ("early_recovery", "recovery_dwell"),
-        ("warned_transient_heals", "recovery_dwell"),
+        ("warned_transient_heals", "bounded_healing"),
         ("heals_forever", "bounded_healing"),
         ("heals_in_warn_zone", "bounded_healing"),
     ],

@@ -11,6 +11,12 @@ them from v1's monitor fault (N, fault) or from the band itself, which the one m
 as. Every reachable pair must give the same edit on every symbol; the state names must
 correspond one to one (the translated machine keeps v1's names; a level that never recovers
 is one latched state ``L2`` for v1's ``L2.r0``).
+
+One difference is by design (issue 19): v1 forgot the self-healing count on the first calm
+step (``L1.heal3`` -> ``NOMINAL``), the one model keeps it until ``recover_after`` calm steps
+have passed (``L1.heal3`` -> ``L1.heal3.c1``; a monitor fault read as N keeps ``L1.heal3``).
+Both output the identity on that step (checked);
+the runs that continue from such a pair are left out, and ``bounded_healing`` judges them.
 """
 
 from __future__ import annotations
@@ -37,6 +43,11 @@ def _new_symbol(old: list, fault_zone: int, n_zones: int) -> int:
     zone, stopped, human, fault = old
     value = n_zones if fault and zone <= fault_zone else zone
     return symbol_index((value,), (n_zones + 1,), 0 if stopped else 1, 2, HUMAN[human])
+
+
+def _keeps_healing_count(old: str, new: str) -> bool:
+    """v1 forgot the self-healing count here; the one model still counts calm steps."""
+    return old == "NOMINAL" and ".heal" in new
 
 
 def bisimulation(fixture: dict) -> dict[str, str]:
@@ -66,6 +77,8 @@ def bisimulation(fixture: dict) -> dict[str, str]:
             where = f"{old_names[old_state]} on {symbol}"
             assert old_edit == new_edit, f"{fixture['name']}: {where}: {old_edit} != {new_edit}"
             pair = (fixture["next_state"][old_state][a], table.next_state[new_state][b])
+            if _keeps_healing_count(old_names[pair[0]], new_names[pair[1]]):
+                continue
             if pair not in seen:
                 seen.add(pair)
                 todo.append(pair)

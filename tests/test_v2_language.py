@@ -37,7 +37,10 @@ signals:
 #: the widest spec the schema admits: 4 signals x 6 cuts (24,576 symbols) x 10 states
 WIDEST = (
     "spec_version: 2\nname: widest\nrequirements: {R: {kind: no_collision}}\nsignals:\n"
-    + "".join(f"  s{k}: {{cuts: {{A: 1, B: 2, C: 3, D: 4, E: 5, F: 6}}}}\n" for k in range(4))
+    + "".join(
+        f"  s{k}: {{cuts: {{A: 1, B: 2, C: 3, D: 4, E: 5, F: 6}}{', role: advisory' * (k > 1)}}}\n"
+        for k in range(4)
+    )
     + "levels:\n"
     + '  - {name: a, trigger: {any: ["s0 >= A", "s1 >= A", "s2 >= A", "s3 >= A"]},\n'
     + "     protects: [R], actions: [lane_departure_warning, speed_reduction], recover_after: 7}\n"

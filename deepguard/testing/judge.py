@@ -62,6 +62,8 @@ class _Model:
         self.top = len(spec.levels)
         self.names = tuple(lv.name for lv in spec.levels)
         self.heal_bound = spec.heal_steps()
+        self.forget = spec.heal_forget()
+        self.heal_calm = 0  # calm steps since the self-healing episode's last anomaly
         self.recover = {n: spec.recover_bound(n) for n in range(1, self.top)}
         self.disengages = "safe_disengagement" in spec.levels[-1].actions
         self.mode, self.level, self.heal, self.calm = "auto", 0, 0, 0
@@ -91,7 +93,7 @@ class _Model:
             n = max(d, self.level)
             healing = self.level == 0 and self.heal_bound > 0 and n == 1
             if healing and not g.no_heal[index] and self.heal < self.heal_bound:
-                self.heal += 1
+                self.heal, self.heal_calm = self.heal + 1, 0
                 return _Expect("auto", 0, IDENTITY, "", f"{asked}: heal {self.heal}")
             healed, self.level, self.heal, self.calm = self.heal, n, 0, 0
             if n > d:
@@ -99,8 +101,7 @@ class _Model:
             why = asked + (f" after {healed} self-healing steps" if healed else "")
             return self._edit(n, sym.speed, "reaction", why)
         if self.level == 0:
-            self.heal = 0
-            return _Expect("auto", 0, IDENTITY, "", "nominal")
+            return self._calm_while_nominal(sym)
         bound = self.recover[before]
         self.calm += 1
         if bound is not None and self.calm >= bound:
@@ -108,6 +109,16 @@ class _Model:
             return _Expect("auto", 0, IDENTITY, "", f"recovered after {bound} calm steps")
         held = "latched" if bound is None else f"calm step {self.calm} of {bound}"
         return self._edit(before, sym.speed, "dwell", f"{self.names[before - 1]} holds: {held}")
+
+    def _calm_while_nominal(self, sym: Any) -> _Expect:
+        """A step that demands nothing at level 0: a self-healing episode forgets its count
+        only after ``recover_after`` calm steps (a fault that demands nothing does not count)."""
+        if self.heal and not any(sym.faults):
+            self.heal_calm += 1
+            if self.heal_calm >= self.forget:
+                self.heal, self.heal_calm = 0, 0
+        why = f"nominal (self-healing count {self.heal} kept)" if self.heal else "nominal"
+        return _Expect("auto", 0, IDENTITY, "", why)
 
     def _edit(self, n: int, zone: int, prop: str, why: str) -> _Expect:
         edit = self.g.edits[n, zone]

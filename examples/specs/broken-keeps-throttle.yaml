@@ -1,7 +1,10 @@
 # violates: same_step_reaction
 # A spec with a design error the prover finds: the "emergency brake" leaves throttle at 0.3,
 # so a B3 verdict does not cut throttle in the same step. `deepguard check` exits 1 and prints
-# the shortest trace that shows it.
+# the shortest trace that shows it. Since issue 19 the same design error also breaks the
+# absolute floor of an emergency stop (absolute_floors), the decisive signal's stop
+# (decisive_signals), the braked hand-over (handover_brakes, safe_disengagement) and the fault
+# reaction (fail_safe_fault, outcome_safety): seven properties, one cause.
 name: broken-keeps-throttle
 requirements:
   SR1: {kind: lane_keeping, max_cross_track_error: 3.0}
