@@ -145,6 +145,37 @@ def require_proof(enforcer: Any, allow_unproved: bool, where: str) -> None:
         audit.note("unproved", spec=name, why=why, where=where)
 
 
+def require_frame_rate(enforcer: Any, env: Any, where: str) -> None:
+    """Refuse to run ``enforcer`` in ``env`` when the environment declares a frame rate
+    (``env.metadata["render_fps"]``) other than the spec's ``timing.fps``: the proved dwell
+    and recovery times (``dwell_floor``) are in steps of ``1 / fps`` seconds, and would not
+    hold at another rate.
+
+    >>> from deepguard.enforcer import Enforcer, compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> class Env:
+    ...     metadata = {"render_fps": 25}
+    >>> try:
+    ...     require_frame_rate(Enforcer(compile_spec(load_spec(shipped_spec_path()))), Env(), "here")
+    ... except EnforcerError as err:
+    ...     print(str(err).split(":")[0])
+    here runs a guard at the frame rate it was proved for
+    """
+    spec = getattr(getattr(enforcer, "automaton", None), "spec", None)
+    declared = getattr(getattr(spec, "timing", None), "fps", None)
+    metadata = getattr(env, "metadata", None)
+    actual = metadata.get("render_fps") if isinstance(metadata, dict) else None
+    if declared is None or isinstance(actual, bool) or not isinstance(actual, int | float):
+        return
+    if abs(float(actual) - float(declared)) > 1e-6 * max(1.0, float(declared)):
+        raise EnforcerError(
+            f"{where} runs a guard at the frame rate it was proved for: guard {spec.name!r} "
+            f"declares timing.fps {declared:g} but the environment runs at {actual:g} fps, so "
+            "its dwell and recovery times would last "
+            f"{declared / actual:.3g}x as long as proved; set timing.fps: {actual:g} in the spec"
+        )
+
+
 def enforcer_signal_names(enforcer: Any) -> tuple[str, ...]:
     """The signals ``enforcer``'s automaton reads (``()`` for an enforcer-like object without
     an automaton, whose monitors' names are then not checked).

@@ -18,7 +18,7 @@ import numpy as np
 
 from deepguard.specs import Verdict
 
-from .adapters import INFO_KEY, Guard, require_proof
+from .adapters import INFO_KEY, Guard, require_frame_rate, require_proof
 
 
 class GuardedEnv(gym.Wrapper):
@@ -80,6 +80,7 @@ class GuardedEnv(gym.Wrapper):
     ) -> None:
         super().__init__(env)
         require_proof(enforcer, allow_unproved, "GuardedEnv")
+        require_frame_rate(enforcer, env, "GuardedEnv")
         self.guard = Guard(monitor, enforcer)
         self.speed_fn = speed_fn
         self.reading_fn = reading_fn

@@ -142,8 +142,9 @@ CATALOGUE: tuple[Property, ...] = (
         "dwell_floor",
         "5",
         "every recovering level whose edit brakes in some speed zone holds for at least 0.5 s "
-        "of calm steps (recover_after / fps), and no level recovers after fewer calm steps than "
-        "a level below it (a latched level never recovers)",
+        "of calm steps (recover_after / fps), a self-healing first level remembers the "
+        "anomalies it tolerated for at least 0.5 s of calm steps, and no level recovers after "
+        "fewer calm steps than a level below it (a latched level never recovers)",
     ),
     Property(
         "handover_exit",

@@ -52,6 +52,19 @@ CAUGHT_BY = {
     "broken-manual-without-takeover": "reaction",
     "broken-never-hands-over": "handover",
     "broken-v2-speed-alone": "transparency",
+    "broken-reengage-cancels-latch": "dwell",
+}
+#: Broken examples whose defect the runtime judges cannot see: they take the spec as the truth
+#: (docs/testing.md), and these specs are unsafe as written (issue 19), so only the exhaustive
+#: checker rejects them (tests/test_unsafe_specs.py). ``broken-heal-forgets`` is an override
+#: the judges could see, but only on a B1/N alternation longer than the random search draws.
+SPEC_DEFECTS = {
+    "broken-unread-signal": "decisive_signals",
+    "broken-brakes-only-slow": "escalation_order",
+    "broken-handover-without-brake": "handover_brakes",
+    "broken-fault-only-level": "reachability",
+    "broken-cut-beyond-limit": "measured_cuts",
+    "broken-heal-forgets": "bounded_healing",
 }
 #: Hypothesis' default example budget, no saved examples: each bug is found from scratch.
 DEFAULT_BUDGET = hypothesis.settings(
@@ -79,7 +92,10 @@ def test_the_helpers_pass_on_proved_example_specs_and_catch_the_broken_ones(path
         assert path.stem not in CAUGHT_BY
         check_guard(lambda i: enforcer.step(*i), automaton, reset=enforcer.reset, settings=FAST)
         return
-    prop = CAUGHT_BY[path.stem]  # every broken example's defect is visible at run time
+    if path.stem in SPEC_DEFECTS:
+        assert SPEC_DEFECTS[path.stem] in check(automaton).violated
+        return
+    prop = CAUGHT_BY[path.stem]  # the other broken examples' defects are visible at run time
     with pytest.raises(GuardPropertyError) as caught:
         check_guard(
             lambda i: enforcer.step(*i),

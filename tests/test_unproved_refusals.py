@@ -90,6 +90,24 @@ def test_guarded_env_refuses_an_unproved_guard_naming_why() -> None:
     GuardedEnv(_env(), _Quiet(), proved, lambda env: 5.0)  # runs
 
 
+def test_guarded_env_refuses_a_guard_proved_for_another_frame_rate() -> None:
+    """The dwell times were proved in steps of 1 / timing.fps seconds (dwell_floor): a spec
+    that declares 2 fps would release its brake 25x sooner in a 50 fps environment."""
+    from deepguard.enforcer.gym import GuardedEnv
+    from deepguard.specs import spec_from_data
+
+    fast_env = _env()
+    fast_env.metadata = {"render_fps": 50}
+    paper = Enforcer(prove(compile_spec(load_spec(shipped_spec_path()))))  # fps 50
+    GuardedEnv(fast_env, _Quiet(), paper, lambda env: 5.0)  # the rate it was proved for
+    document = load_spec(shipped_spec_path()).model_dump(by_alias=True)
+    document["timing"]["fps"] = 2.0
+    slow = Enforcer(prove(compile_spec(spec_from_data(document))))
+    with pytest.raises(EnforcerError, match="declares timing.fps 2 but the environment runs at 50"):
+        GuardedEnv(fast_env, _Quiet(), slow, lambda env: 5.0)
+    GuardedEnv(_env(), _Quiet(), slow, lambda env: 5.0)  # an env that declares no rate
+
+
 def test_guarded_env_runs_an_unproved_guard_only_when_told_and_says_so() -> None:
     from deepguard.enforcer.gym import GuardedEnv
 
