@@ -155,8 +155,9 @@ def require_frame_rate(enforcer: Any, env: Any, where: str) -> None:
     >>> from deepguard.specs import load_spec, shipped_spec_path
     >>> class Env:
     ...     metadata = {"render_fps": 25}
+    >>> paper = Enforcer(compile_spec(load_spec(shipped_spec_path())))  # timing.fps: 50
     >>> try:
-    ...     require_frame_rate(Enforcer(compile_spec(load_spec(shipped_spec_path()))), Env(), "here")
+    ...     require_frame_rate(paper, Env(), "here")
     ... except EnforcerError as err:
     ...     print(str(err).split(":")[0])
     here runs a guard at the frame rate it was proved for
