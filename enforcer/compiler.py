@@ -10,8 +10,8 @@ the *demanded level*: the highest level whose trigger holds, a faulted signal re
   ``timing.warning_after > 0``): its trigger is tolerated that many steps without any edit,
   unless the level's ``heal_unless`` holds. The count is kept across calm steps
   (``<first>.heal<k>.c<j>``: *k* tolerated, *j* calm steps since) and forgotten only after the
-  first level's ``recover_after`` consecutive calm steps, so an intermittent anomaly is acted
-  on like a lasting one (issue 19);
+  first level's ``recover_after`` (at least 0.5 s) consecutive calm steps, so an intermittent
+  anomaly is acted on like a lasting one (issue 19);
 * ``<level>.r0 … .r(R-1)`` for every level but the top one (``R = recover_after``;
   ``latched: true`` gives one state ``<level>`` left only by a human event or escalation); a
   symbol that demands a higher level escalates at once, one that demands a level ≥ 1 keeps the
@@ -70,7 +70,7 @@ def demanded_levels(spec: GuardSpec, alphabet: tuple[Symbol, ...]) -> tuple[int,
 
 def heal_state_names(spec: GuardSpec) -> tuple[str, ...]:
     """The self-healing states of the first level, in order: ``L1.heal1``, its calm steps
-    ``L1.heal1.c1`` … (``recover_after - 1`` of them), then ``L1.heal2`` ….
+    ``L1.heal1.c1`` … (``GuardSpec.heal_forget() - 1`` of them), then ``L1.heal2`` ….
 
     >>> from deepguard.specs import load_spec, shipped_spec_path
     >>> names = heal_state_names(load_spec(shipped_spec_path()))

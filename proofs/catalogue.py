@@ -82,10 +82,9 @@ CATALOGUE: tuple[Property, ...] = (
         "2e",
         "self-healing stays short, also under intermittent anomalies: a self-healing episode "
         "(from entering L1's self-healing states until leaving them) starts only from NOMINAL, "
-        "answers at most "
-        "warning_after anomalous steps with self-healing and returns to NOMINAL only after "
-        "the first level's recover_after consecutive calm steps; a step at or above the warn "
-        "cut (B1+) never ends in a self-healing state",
+        "answers at most warning_after anomalous steps with self-healing and returns to "
+        "NOMINAL only after max(the first level's recover_after, 0.5 s) consecutive calm steps; "
+        "a step at or above the warn cut (B1+) never ends in a self-healing state",
     ),
     Property(
         "decisive_signals",
@@ -129,7 +128,9 @@ CATALOGUE: tuple[Property, ...] = (
     Property(
         "bounded_recovery",
         "5",
-        "from every L1/L2 state, recover_after consecutive nominal symbols reach NOMINAL",
+        "from every L1/L2 state (self-healing states aside: they edit nothing, and "
+        "bounded_healing judges how they end), recover_after consecutive nominal symbols reach "
+        "NOMINAL",
     ),
     Property(
         "recovery_dwell",
@@ -142,9 +143,8 @@ CATALOGUE: tuple[Property, ...] = (
         "dwell_floor",
         "5",
         "every recovering level whose edit brakes in some speed zone holds for at least 0.5 s "
-        "of calm steps (recover_after / fps), a self-healing first level remembers the "
-        "anomalies it tolerated for at least 0.5 s of calm steps, and no level recovers after "
-        "fewer calm steps than a level below it (a latched level never recovers)",
+        "of calm steps (recover_after / fps), and no level recovers after fewer calm steps than "
+        "a level below it (a latched level never recovers)",
     ),
     Property(
         "handover_exit",

@@ -12,9 +12,10 @@ asks three things of every episode reachable from NOMINAL (no takeover):
 * at most ``warning_after`` anomalous steps end in self-healing states during one episode,
   consecutive or not — a longest path over the self-healing states, anomalous steps weighing
   one, calm steps nothing (``inf`` when an anomalous step lies on a cycle);
-* the episode returns to NOMINAL (level 0) only after the first level's ``recover_after``
-  consecutive calm steps (band N, no fault, no takeover): an anomalous step restarts the count,
-  a fault that demands nothing leaves it as it is. A calm frame between two anomalous ones no
+* the episode returns to NOMINAL (level 0) only after ``GuardSpec.heal_forget()`` (the first
+  level's ``recover_after``, at least 0.5 s) consecutive calm steps (band N, no fault, no
+  takeover): an anomalous step restarts the count, a fault that demands nothing leaves it as
+  it is. A calm frame between two anomalous ones no
   longer resets the tolerance, so a verdict alternating B1 / N is warned about like a lasting B1.
 
 Both run in time linear in the transitions of the self-healing states.
@@ -235,7 +236,7 @@ def _forgetting(
                 why = (
                     f"{m.symbol(sym)} in {state} ends a self-healing episode towards {dst} "
                     f"after {calm_steps} calm step(s): the tolerated anomalies are forgotten "
-                    f"before {forget} (the first level's recover_after)"
+                    f"before {forget} (max(the first level's recover_after, 0.5 s))"
                 )
                 path = _episode_steps(via, state, anomalous)
                 steps = [(s, d, e) for _, s, d, e in path] + [(sym, dst, edit)]

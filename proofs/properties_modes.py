@@ -55,14 +55,15 @@ def recovery_depth(m: Machine, symbols: list[int]) -> dict[str, float]:
 
 
 def bounded_recovery(m: Machine, prop: Property) -> PropertyResult:
-    """From every L1/L2 state, every run of ``recover_after`` nominal symbols enters NOMINAL."""
+    """From every L1/L2 state (self-healing aside), every run of ``recover_after`` nominal
+    symbols enters NOMINAL."""
     bounds = m.facts.recover
     nominal = m.nominal_symbols()
     depth = recovery_depth(m, nominal)
     cases = 0
     for state in m.order:
-        if m.mode[state] != "auto" or m.level[state] not in bounds:
-            continue
+        if m.mode[state] != "auto" or m.level[state] not in bounds or m.healing(state):
+            continue  # a self-healing state edits nothing: bounded_healing judges its exit
         cases += 1
         bound = bounds[m.level[state]]
         if depth[state] <= bound:

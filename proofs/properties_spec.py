@@ -114,21 +114,10 @@ def absolute_floors(m: Machine, prop: Property) -> PropertyResult:
 
 
 def dwell_floor(m: Machine, prop: Property) -> PropertyResult:
-    """Braking levels hold, and self-healing remembers, at least ``MIN_BRAKE_DWELL_S``; higher
-    levels hold no shorter."""
+    """Braking levels hold at least ``MIN_BRAKE_DWELL_S``; higher levels hold no shorter."""
     spec, cases = m.spec, 0
     fps = spec.timing.fps
     least = math.ceil(MIN_BRAKE_DWELL_S * fps - 1e-9)
-    if spec.heal_steps() and spec.heal_forget() < least:
-        return PropertyResult(
-            prop,
-            False,
-            1,
-            f"the self-healing level {spec.levels[0].name!r} forgets the anomalies it tolerated "
-            f"after {spec.heal_forget()} calm step(s) = {spec.heal_forget() / fps:.3g} s at "
-            f"{fps:g} fps, less than {MIN_BRAKE_DWELL_S:g} s ({least} steps): an anomaly that "
-            "returns that often is healed for ever",
-        )
     previous, previous_name = 0.0, ""
     for number, level in enumerate(spec.levels, 1):
         bound = spec.recover_bound(number)

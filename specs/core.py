@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
@@ -34,6 +35,7 @@ from pydantic import Field, StrictBool, field_validator, model_validator
 
 from .conditions import Condition, compile_condition
 from .errors import CalibrationError
+from .floors import MIN_BRAKE_DWELL_S
 from .model import HumanEvent, LocatedValueError, Requirement, _finite, _Frozen, unique_actions
 from .verdict import ResolvedBands
 
@@ -290,9 +292,17 @@ class GuardSpec(_Frozen):
 
     def heal_forget(self) -> int:
         """Consecutive calm steps after which a self-healing episode is over (its count of
-        tolerated anomalous steps forgotten): the first level's recovery bound, or the default
-        ``timing.recover_after`` when the first level is latched."""
-        return self.recover_bound(1) or self.timing.recover_after
+        tolerated anomalous steps forgotten): the first level's recovery bound (the default
+        ``timing.recover_after`` when the first level is latched), but never less than
+        :data:`~deepguard.specs.floors.MIN_BRAKE_DWELL_S` seconds of steps — an anomaly that
+        returns within half a second is counted, not healed again.
+
+        >>> from deepguard.specs import load_spec, shipped_spec_path
+        >>> load_spec(shipped_spec_path()).heal_forget()  # recover_after 25 at 50 fps
+        25
+        """
+        least = math.ceil(MIN_BRAKE_DWELL_S * self.timing.fps - 1e-9)
+        return max(self.recover_bound(1) or self.timing.recover_after, least)
 
     def action(self, name: str) -> ActionDef | None:
         """The restriction of action ``name`` (``None`` for a behaviour)."""

@@ -10,7 +10,8 @@ The checker's properties ``absolute_floors``, ``handover_brakes`` and ``dwell_fl
   pace is ~1.4 m/s; the paper uses 0.5).
 * :data:`MIN_BRAKE_DWELL_S` — a level that brakes holds for at least this many seconds of calm
   steps before it recovers: the paper's own 25 frames at 50 fps; a brake released sooner pulses.
-  A self-healing first level remembers the anomalies it tolerated as long: an anomaly that
+  A self-healing first level remembers the anomalies it tolerated at least as long (the
+  compiler forgets them after ``max(recover_after, 0.5 s)`` calm steps): an anomaly that
   returns sooner is counted, not healed again. Steps are ``1 / timing.fps`` s: ``GuardedEnv``
   refuses an environment that declares another frame rate.
 

@@ -165,3 +165,13 @@ def test_a_spec_that_forgets_after_one_calm_frame_never_warns() -> None:
     written as an override) the same alternation self-heals for all 1,000 frames."""
     path = ROOT / "tests" / "fixtures" / "unsafe-specs" / "c4-v1-heal-forgets-after-one-calm.yaml"
     assert not any(_alternate(Enforcer(compile_spec(load_spec(path))), 1000))
+
+
+def test_recover_after_1_no_longer_forgets_the_tolerated_anomalies() -> None:
+    """The same alternation on a first level with ``recover_after: 1`` (before issue 19: healed
+    for ever): the compiler keeps the count for 0.5 s of calm steps, so it warns too."""
+    path = ROOT / "tests" / "fixtures" / "unusual-specs" / "u4-v1-recover-1-counts-flicker.yaml"
+    spec = load_spec(path)
+    assert spec.heal_forget() == 25  # max(recover_after 1, 0.5 s at 50 fps)
+    warnings = _alternate(Enforcer(compile_spec(spec)), 1000)
+    assert warnings.index(True) == 2 * spec.timing.warning_after
