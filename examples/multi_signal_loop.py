@@ -43,7 +43,7 @@ levels:
     protects: [SR1, SR2]
     actions: [self_healing, lane_departure_warning, slow_to_10, emergency_brake,
               safe_disengagement]
-timing: {warning_after: 3, recover_after: 20}
+timing: {warning_after: 3, recover_after: 25}   # a braking level holds >= 0.5 s (dwell_floor)
 """
 
 

@@ -149,6 +149,31 @@ def run_mutation_campaign(
     return report
 
 
+def judge_mutant(automaton: Automaton, mutant: Mutant) -> tuple[frozenset[str], frozenset[str]]:
+    """Every property the checker and every property the oracle find violated on one mutant
+    (all of them, where a campaign stops at the first): the two sets agree when both are right.
+
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> automaton = compile_spec(load_spec(shipped_spec_path()))
+    >>> checker, by_oracle = judge_mutant(automaton, Mutant("edge", "L3", 0, "NOMINAL", Edit()))
+    >>> checker == by_oracle, sorted(checker)
+    (True, ['handover_exit', 'safe_disengagement'])
+    """
+    machine = _Machine(automaton, automaton.graph)
+    machine.succ[mutant.state][mutant.symbol] = [(mutant.target, mutant.edit)]
+    machine.refresh()
+    found = frozenset(p.id for p in CATALOGUE if not _CHECKS[p.id](machine, p).holds)
+    table = automaton.table
+    index = {s.name: i for i, s in enumerate(automaton.states)}
+    next_state = [list(row) for row in table.next_state]
+    edits = [[table.edits[o] for o in row] for row in table.output]
+    s = index[mutant.state]
+    next_state[s][mutant.symbol] = index[mutant.target]
+    edits[s][mutant.symbol] = mutant.edit
+    return found, frozenset(oracle.Oracle(automaton).violations(next_state, edits))
+
+
 def _with_progress(mutants: list[Mutant]) -> Iterable[Mutant]:
     """``mutants`` behind a tqdm bar, or as they are when tqdm is not installed."""
     try:

@@ -2,10 +2,12 @@
 
 Where :mod:`deepguard.proofs.checker` reads the networkx graph and the checker's per-symbol
 facts, this oracle reads the flat runtime table (what the :class:`~deepguard.enforcer.Enforcer`
-executes) and the spec itself (:mod:`~deepguard.proofs.oracle_reading`: signals and their cuts,
-the triggers as written, levels, actions, speed cuts, the fault level, timing), simulates the
-table forward and judges edits by their effect on probe commands rather than by comparing their
-fields (:mod:`~deepguard.proofs.oracle_judges`). It exists to validate the checker: mutation
+executes) and the spec itself (:mod:`~deepguard.proofs.oracle_reading`: signals, their cuts
+and roles, the triggers as written, levels and what they protect, actions, speed cuts, the
+fault level, timing), simulates the table forward and judges edits by their effect on probe
+commands rather than by comparing their fields (:mod:`~deepguard.proofs.oracle_judges`); the
+properties of the spec itself it decides once, from the spec
+(:mod:`~deepguard.proofs.oracle_spec`). It exists to validate the checker: mutation
 testing counts a mutant as *breaking a property* when this oracle says so, and the checker must
 catch every such mutant (and flag no other). It judges every property of the catalogue;
 :data:`NOT_JUDGED` names, with the reason, any it leaves out (none).
@@ -19,7 +21,7 @@ catch every such mutant (and flag no other). It judges every property of the cat
 set()
 >>> report = Oracle(automaton).judge(table.next_state, edits)
 >>> len(report.judged), report.not_judged
-(20, {})
+(27, {})
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from .oracle_judges import (
     table_is_total,
 )
 from .oracle_reading import NO_HUMAN_EVENT, SpecReading, read_guard_spec
+from .oracle_spec import spec_violations
 
 __all__ = ["NOT_JUDGED", "PROBES", "Oracle", "OracleReport", "read_spec", "violations"]
 
@@ -120,6 +123,8 @@ class Oracle:
         self.disengaged_states = {i for i, s in enumerate(states) if s.mode == DISENGAGED}
         self.symbols = range(len(alphabet))
         self._classify_symbols()
+        #: the verdicts on the properties of the spec itself (no table changes them)
+        self.spec_violated = spec_violations(automaton.spec, reading.recovery_bounds)
         self.asked = {
             (n, context): tuple(reading.asks(n, context, probe) for probe in PROBES)
             for n in range(1, top + 1)
@@ -137,6 +142,7 @@ class Oracle:
         self.no_takeover_symbols = [a for a in symbols if human[a] != TAKEOVER]
         self.takeover_symbols = [a for a in symbols if human[a] == TAKEOVER]
         self.faulted_symbols = [a for a in symbols if faulted[a]]
+        self.fault_free_symbols = [a for a in symbols if not faulted[a]]
         self.anomalous_symbols = [a for a in self.no_takeover_symbols if reading.anomalous[a]]
         self.calm_symbols = [
             a for a in self.no_takeover_symbols if not reading.anomalous[a] and not faulted[a]

@@ -2,9 +2,13 @@
 
 A :class:`TableJudgement` holds one table ``(next_state, edits)`` under judgement together
 with the :class:`~deepguard.proofs.oracle.Oracle` that read the spec and classified the states
-(by their level and mode) and the symbols. Each judge answers "is this property violated?" by
-simulating the table forward (or backward) and applying its edits to probe commands.
-:data:`JUDGES` maps every property id of the catalogue to its judge.
+(by their level and mode) and the symbols (:class:`~deepguard.proofs.oracle_table.TableBase`).
+Each judge answers "is this property violated?" by simulating the table forward (or backward)
+and applying its edits to probe commands; self-healing is judged in
+:mod:`~deepguard.proofs.oracle_healing`, the step properties of issue 19 in
+:mod:`~deepguard.proofs.oracle_safety`, and the properties of the spec itself, once per spec,
+in :mod:`~deepguard.proofs.oracle_spec`. :data:`JUDGES` maps every property id of the catalogue
+to its judge.
 
 >>> from deepguard.proofs.catalogue import PROPERTY_IDS
 >>> tuple(JUDGES) == PROPERTY_IDS
@@ -13,131 +17,42 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
 
-from deepguard.enforcer import Command, Edit
+from deepguard.enforcer import Edit
 
-from .oracle_reading import Asked
-
-if TYPE_CHECKING:
-    from .oracle import Oracle
-
-#: Commands on which edits are compared (steer, throttle, brake).
-PROBES: tuple[Command, ...] = tuple(
-    Command(0.0, throttle, brake) for throttle in (0.0, 0.3, 1.0) for brake in (0.0, 0.5, 1.0)
+from .oracle_healing import HealingJudges
+from .oracle_safety import SafetyJudges
+from .oracle_spec import FULL_THROTTLE, PROBES
+from .oracle_table import (
+    AUTO,
+    DISENGAGED,
+    MANUAL,
+    TAKEOVER,
+    fits,
+    safer_or_equal,
+    table_is_total,
 )
-#: the command that asks for everything: a brake step must cut it to throttle 0
-FULL_THROTTLE = Command(0.0, 1.0, 0.0)
-#: driving modes of a state (its StateInfo.mode)
-AUTO, DISENGAGED, MANUAL = "auto", "disengaged", "manual"
-#: the human event that hands the car to the human
-TAKEOVER = "takeover"
-#: one step of a table: (state, symbol, target state, edit output)
-Step = tuple[int, int, int, Edit]
+
+__all__ = [
+    "AUTO",
+    "DISENGAGED",
+    "JUDGES",
+    "MANUAL",
+    "PROBES",
+    "TAKEOVER",
+    "TableJudgement",
+    "table_is_total",
+]
 
 
-def safer_or_equal(strong: Edit, weak: Edit) -> bool:
-    """``strong`` leaves no probe command with more throttle, less brake or fewer flags.
-
-    >>> safer_or_equal(Edit(max_throttle=0.0, min_brake=0.8), Edit(max_throttle=0.1))
-    True
-    """
-    if strong.warning < weak.warning or strong.handover < weak.handover:
-        return False
-    for probe in PROBES:
-        a, b = strong.apply(probe), weak.apply(probe)
-        if a.throttle > b.throttle or a.brake < b.brake:
-            return False
-    return True
-
-
-def fits(edit: Edit, asked: Sequence[Asked]) -> bool:
-    """``edit`` lets through no more of any probe than a level's actions ask (``asked``, one
-    per probe of :data:`PROBES`), and raises every flag they raise.
-
-    >>> fits(Edit(max_throttle=0.1), [Asked(min(p.throttle, 0.2), p.brake, False, False)
-    ...                               for p in PROBES])
-    True
-    """
-    for probe, wanted in zip(PROBES, asked):
-        out = edit.apply(probe)
-        if out.throttle > wanted.throttle or out.brake < wanted.brake:
-            return False
-        if wanted.warning > edit.warning or wanted.handover > edit.handover:
-            return False
-    return True
-
-
-def table_is_total(
-    n_states: int, n_symbols: int, next_state: Sequence[Sequence[int]], edits: Sequence[Any]
-) -> bool:
-    """Exactly one target state and one edit for every state and symbol.
-
-    >>> table_is_total(1, 2, [[0, 0]], [[Edit(), Edit()]]), table_is_total(1, 2, [[0, 1]], [[]])
-    (True, False)
-    """
-    if len(next_state) != n_states or len(edits) != n_states:
-        return False
-    for targets, outputs in zip(next_state, edits):
-        if len(targets) != n_symbols or len(outputs) != n_symbols:
-            return False
-        if not all(isinstance(t, int) and 0 <= t < n_states for t in targets):
-            return False
-        if not all(isinstance(e, Edit) for e in outputs):
-            return False
-    return True
-
-
-class TableJudgement:
-    """One table under judgement: each ``*_violated`` method answers for one property.
-
-    ``reachable`` are the states reachable from NOMINAL on any symbol; ``guarded`` those of them
-    where the guard is in charge (automatic or disengaged, not MANUAL).
-    """
-
-    def __init__(
-        self, oracle: Oracle, next_state: Sequence[Sequence[int]], edits: Sequence[Sequence[Edit]]
-    ) -> None:
-        self.oracle = oracle
-        self.reading = oracle.reading
-        self.next_state = next_state
-        self.edits = edits
-        self.reachable = self.simulate(oracle.symbols)
-        self.guarded = [s for s in self.reachable if oracle.mode_of[s] != MANUAL]
+class TableJudgement(HealingJudges, SafetyJudges):
+    """One table under judgement: each ``*_violated`` method answers for one property (those of
+    self-healing and of the issue-19 step properties live in their own modules)."""
 
     def judges(self) -> list[tuple[str, Callable[[], bool]]]:
         """(property id, judge) in catalogue order."""
         return [(prop, getattr(self, method)) for prop, method in JUDGES.items()]
-
-    def simulate(self, symbols: Sequence[int]) -> list[int]:
-        """Every state the machine can be driven into from NOMINAL with these symbols."""
-        initial = self.oracle.initial
-        seen = [False] * len(self.next_state)
-        seen[initial] = True
-        stack = [initial]
-        while stack:
-            row = self.next_state[stack.pop()]
-            for symbol in symbols:
-                target = row[symbol]
-                if not seen[target]:
-                    seen[target] = True
-                    stack.append(target)
-        return [state for state, reached in enumerate(seen) if reached]
-
-    def brakes(self, edit: Edit) -> bool:
-        """Every probe command comes out with throttle 0 and at least the emergency brake."""
-        floor = self.reading.brake_floor
-        return all(
-            out.throttle == 0.0 and out.brake >= floor for out in (edit.apply(p) for p in PROBES)
-        )
-
-    def steps(self, states: Sequence[int], symbols: Sequence[int]) -> Iterator[Step]:
-        """Every step (state, symbol, target, edit) of ``states`` x ``symbols``."""
-        for state in states:
-            targets, edits = self.next_state[state], self.edits[state]
-            for symbol in symbols:
-                yield state, symbol, targets[symbol], edits[symbol]
 
     # -- 1 transparency, 2 escalation -----------------------------------------------------------
     def transparency_violated(self) -> bool:
@@ -151,7 +66,9 @@ class TableJudgement:
         )
 
     def escalation_order_violated(self) -> bool:
-        level_of, raises = self.oracle.level_of, self.reading.band_raises
+        # a higher band on one signal, or a higher speed zone, all else equal
+        level_of = self.oracle.level_of
+        raises = self.reading.band_raises + self.reading.speed_raises
         for state in self.reachable:
             row = self.next_state[state]
             if any(level_of[row[high]] < level_of[row[low]] for low, high in raises):
@@ -164,6 +81,9 @@ class TableJudgement:
             level_of[target] < level_of[state]
             for state, _, target, _ in self.steps(self.guarded, self.oracle.anomalous_symbols)
         )
+
+    def levels_restrict_violated(self) -> bool:
+        return self.oracle.spec_violated["levels_restrict"]
 
     def nested_actions_violated(self) -> bool:
         chain = [set(actions) for actions in self.reading.level_actions]
@@ -208,24 +128,6 @@ class TableJudgement:
             for _, symbol, target, _ in self.steps(self.guarded, self.oracle.no_takeover_symbols)
         )
 
-    def bounded_healing_violated(self) -> bool:
-        # drive every run of anomalous steps into self-healing for warning_after + 1 steps
-        oracle = self.oracle
-        healing, anomalous = oracle.healing_states, oracle.anomalous_symbols
-        entered: set[int] = set()
-        for _, symbol, target, _ in self.steps(self.guarded, anomalous):
-            if target in healing:
-                if self.reading.heal_forbidden[symbol]:
-                    return True
-                entered.add(target)
-        for start in entered:
-            run = {start}
-            for _ in range(self.reading.heal_bound):
-                run = {self.next_state[x][a] for x in run for a in anomalous} & healing
-            if run:
-                return True
-        return False
-
     # -- 3 same-step reaction, 4 determinism ------------------------------------------------------
     def same_step_reaction_violated(self) -> bool:
         floor, top = self.reading.brake_floor, self.reading.top_demanded
@@ -235,6 +137,9 @@ class TableJudgement:
             if out.throttle != 0.0 or out.brake < floor:
                 return True
         return False
+
+    def absolute_floors_violated(self) -> bool:
+        return self.oracle.spec_violated["absolute_floors"]
 
     def fail_safe_fault_violated(self) -> bool:
         mode_of = self.oracle.mode_of
@@ -252,12 +157,15 @@ class TableJudgement:
 
     # -- 5 modes and recovery ---------------------------------------------------------------------
     def bounded_recovery_violated(self) -> bool:
-        # simulate every nominal sequence of length recover_after at once
+        # simulate every nominal sequence of length recover_after at once, from every state
+        # of a recovering level but the self-healing ones (they edit nothing: bounded_healing)
         oracle, bounds = self.oracle, self.reading.recovery_bounds
         nominal = oracle.nominal_symbols
         for state in self.reachable:
             level = oracle.level_of[state]
             if oracle.mode_of[state] != AUTO or level not in bounds:
+                continue
+            if state in oracle.healing_states:
                 continue
             frontier = {state}
             for _ in range(bounds[level]):
@@ -289,15 +197,24 @@ class TableJudgement:
                     return True
         return False
 
+    def dwell_floor_violated(self) -> bool:
+        return self.oracle.spec_violated["dwell_floor"]
+
     def handover_exit_violated(self) -> bool:
+        # DISENGAGED stays put without a human event; the top level, on any symbol, stays or
+        # goes to DISENGAGED or a manual state
         oracle = self.oracle
-        top, disengaged = oracle.top_states, oracle.disengaged_states
-        allowed = {state: disengaged for state in disengaged}
-        allowed.update({state: top | disengaged for state in top})
-        exits = [state for state in self.reachable if state in allowed]
+        top, disengaged, mode_of = oracle.top_states, oracle.disengaged_states, oracle.mode_of
+        held = [state for state in self.reachable if state in disengaged]
+        if any(
+            target not in disengaged
+            for _, _, target, _ in self.steps(held, oracle.no_event_symbols)
+        ):
+            return True
+        latched = [state for state in self.reachable if state in top]
         return any(
-            target not in allowed[state]
-            for state, _, target, _ in self.steps(exits, oracle.no_event_symbols)
+            target not in top and target not in disengaged and mode_of[target] != MANUAL
+            for _, _, target, _ in self.steps(latched, oracle.symbols)
         )
 
     def manual_only_by_takeover_violated(self) -> bool:
@@ -326,10 +243,12 @@ class TableJudgement:
 
     # -- 6 no dead parts, 7 outcomes --------------------------------------------------------------
     def reachability_violated(self) -> bool:
+        # drive the table with the symbols that carry no monitor fault
         oracle = self.oracle
-        levels_reached = {oracle.level_of[s] for s in self.reachable if oracle.mode_of[s] == AUTO}
+        reached = self.simulate(oracle.fault_free_symbols)
+        levels_reached = {oracle.level_of[s] for s in reached if oracle.mode_of[s] == AUTO}
         declared = set(range(1, self.reading.top_level + 1))
-        return not declared <= levels_reached or len(self.reachable) != len(self.next_state)
+        return not declared <= levels_reached or len(reached) != len(self.next_state)
 
     def no_deadlock_violated(self) -> bool:
         # walk the table backwards from NOMINAL
@@ -355,6 +274,9 @@ class TableJudgement:
             for _, _, _, edit in self.steps(self.simulate(no_takeover), danger)
         )
 
+    def measured_cuts_violated(self) -> bool:
+        return self.oracle.spec_violated["measured_cuts"]
+
 
 #: property id -> the name of its judge on :class:`TableJudgement`, in catalogue order
 JUDGES: dict[str, str] = {
@@ -363,19 +285,26 @@ JUDGES: dict[str, str] = {
     "no_deescalation_under_anomaly": "no_deescalation_violated",
     "nested_actions": "nested_actions_violated",
     "restrictiveness": "restrictiveness_violated",
+    "levels_restrict": "levels_restrict_violated",
     "actions_applied": "actions_applied_violated",
     "level_response": "level_response_violated",
     "bounded_healing": "bounded_healing_violated",
+    "decisive_signals": "decisive_signals_violated",
     "same_step_reaction": "same_step_reaction_violated",
     "fail_safe_fault": "fail_safe_fault_violated",
+    "absolute_floors": "absolute_floors_violated",
+    "handover_brakes": "handover_brakes_violated",
     "determinism_totality": "determinism_totality_violated",
     "bounded_recovery": "bounded_recovery_violated",
     "recovery_dwell": "recovery_dwell_violated",
+    "dwell_floor": "dwell_floor_violated",
     "handover_exit": "handover_exit_violated",
     "manual_only_by_takeover": "manual_only_by_takeover_violated",
     "takeover_honoured": "takeover_honoured_violated",
+    "reengage_safe": "reengage_safe_violated",
     "safe_disengagement": "safe_disengagement_violated",
     "reachability": "reachability_violated",
     "no_deadlock": "no_deadlock_violated",
     "outcome_safety": "outcome_safety_violated",
+    "measured_cuts": "measured_cuts_violated",
 }

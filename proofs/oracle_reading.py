@@ -15,8 +15,8 @@ checker's facts (:mod:`deepguard.proofs.facts`) or from the compiler.
 >>> reading = read_guard_spec(automaton)
 >>> reading.top_level, reading.recovery_bounds, reading.heal_bound, reading.brake_floor
 (3, {1: 25, 2: 25}, 5, 0.8)
->>> len(reading.healing_states), reading.demanded_level[0]
-(5, 0)
+>>> len(reading.healing_states), reading.heal_forget, reading.demanded_level[0]
+(125, 25, 0)
 """
 
 from __future__ import annotations
@@ -26,8 +26,17 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from deepguard.enforcer import Automaton, Command
-from deepguard.specs import BUILTIN_ACTIONS, GuardSpec
+from deepguard.enforcer import Automaton
+from deepguard.specs import GuardSpec
+
+from .oracle_spec import (
+    ADVISORY,
+    LevelAsks,
+    dwell_steps,
+    emergency_floor,
+    level_asks,
+    zone_speed,
+)
 
 #: the band every signal starts in (below its first cut point)
 NOMINAL_BAND = "N"
@@ -36,29 +45,17 @@ NO_FAULT_FLOOR = "NOMINAL"
 SELF_HEALING = "self_healing"
 SAFE_DISENGAGEMENT = "safe_disengagement"
 NO_HUMAN_EVENT = "none"
-#: how far above the last speed cut the speed of the top speed zone is taken to be (m/s)
-ABOVE_LAST_CUT = 1.0
 #: one condition atom: ``SIGNAL >= BAND``, ``SIGNAL < BAND``, ``speed > X``, ``speed <= X``
 _ATOM = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_-]*)\s*(>=|<=|>|<)\s*([A-Za-z0-9_.+-]+)\s*$")
-
-
-class Asked(NamedTuple):
-    """The most throttle, the least brake and the flags a level's actions allow on a probe."""
-
-    throttle: float
-    brake: float
-    warning: bool
-    handover: bool
-
-
-#: what level ``n``'s actions ask of a probe command in speed zone ``z``: ``asks(n, z, probe)``
-LevelAsks = Callable[[int, int, Command], Asked]
 
 
 @dataclass(frozen=True)
 class SpecReading:
     """What the spec asks for, per input symbol (tuples indexed like the alphabet) and per
-    level (numbered from 1, least restrictive first)."""
+    level (numbered from 1, least restrictive first; ``protects[0]``, no level, protects
+    nothing). ``decided_alone``: the requirements a decisive signal alone at its top band
+    decides on that symbol (none on any other symbol); ``heal_forget``: the calm steps after
+    which a self-healing episode is forgotten."""
 
     demanded_level: tuple[int, ...]
     nominal: tuple[bool, ...]
@@ -68,10 +65,14 @@ class SpecReading:
     heal_forbidden: tuple[bool, ...]
     speed_context: tuple[int, ...]
     band_raises: tuple[tuple[int, int], ...]
+    speed_raises: tuple[tuple[int, int], ...]
+    decided_alone: tuple[frozenset[str], ...]
     level_actions: tuple[tuple[str, ...], ...]
+    protects: tuple[frozenset[str], ...]
     asks: LevelAsks
     brake_floor: float
     heal_bound: int
+    heal_forget: int
     recovery_bounds: dict[int, int]
     disengages: bool
     healing_states: frozenset[str]
@@ -176,58 +177,6 @@ def _parse_atom(text: str, bands_of: Mapping[str, Sequence[str]]) -> Predicate:
     raise ValueError(f"the oracle cannot read the condition {text!r}")
 
 
-def zone_speed(speed_cuts: Sequence[float], zone: int) -> float:
-    """A speed inside speed zone ``zone`` (zone ``j`` is ``cut[j-1] < speed <= cut[j]``): its
-    upper bound, or a little above the last cut for the top zone.
-
-    >>> zone_speed((0.5, 15.0), 0), zone_speed((0.5, 15.0), 2)
-    (0.5, 16.0)
-    """
-    return speed_cuts[zone] if zone < len(speed_cuts) else speed_cuts[-1] + ABOVE_LAST_CUT
-
-
-# -- actions ---------------------------------------------------------------------------------------
-def _restrictions(spec: GuardSpec, actions: Sequence[str]) -> list[Any]:
-    """The restriction primitives of the named actions (behaviours have none): a declared
-    action's definition, or a built-in's parameters as a plain mapping."""
-    found: list[Any] = []
-    for name in actions:
-        if name in spec.actions:
-            found.append(spec.actions[name])
-        elif name in BUILTIN_ACTIONS:
-            found.append(_Primitives(**BUILTIN_ACTIONS[name]))
-    return found
-
-
-class _Primitives(NamedTuple):
-    """A built-in action's restriction primitives (the defaults restrict nothing)."""
-
-    max_throttle: float = 1.0
-    min_brake: float = 0.0
-    warning: bool = False
-    handover: bool = False
-    speed_limit: Any = None
-
-
-def asked_of(restrictions: Sequence[Any], speed: float, probe: Command) -> Asked:
-    """What a set of restrictions lets through of ``probe`` at ``speed``: throttle capped, brake
-    floored, flags raised; a speed limit brakes above its target and caps throttle below it.
-
-    >>> asked_of([_Primitives(max_throttle=0.1, warning=True)], 3.0, Command(0.0, 0.5, 0.0))
-    Asked(throttle=0.1, brake=0.0, warning=True, handover=False)
-    """
-    throttle, brake, warning, handover = probe.throttle, probe.brake, False, False
-    for r in restrictions:
-        throttle, brake = min(throttle, r.max_throttle), max(brake, r.min_brake)
-        warning, handover = warning or r.warning, handover or r.handover
-        limit = r.speed_limit
-        if limit is not None and speed > limit.target:
-            throttle, brake = 0.0, max(brake, limit.brake)
-        elif limit is not None:
-            throttle = min(throttle, limit.hold_throttle)
-    return Asked(throttle, brake, warning, handover)
-
-
 # -- the reading -------------------------------------------------------------------------------
 def read_guard_spec(automaton: Automaton) -> SpecReading:
     """Read a v2 automaton's spec (and the symbols of its alphabet) into a :class:`SpecReading`.
@@ -247,8 +196,7 @@ def read_guard_spec(automaton: Automaton) -> SpecReading:
     demanded = _demanded_levels(spec, bands_of, alphabet, views)
     unless = heal_unless(levels[0])
     no_heal = parse_condition(unless, bands_of) if unless is not None else None
-    asks = _level_asks(spec)
-    full_throttle = Command(0.0, 1.0, 0.0)
+    asks = level_asks(spec)
     return SpecReading(
         demanded_level=demanded,
         nominal=tuple(
@@ -260,12 +208,14 @@ def read_guard_spec(automaton: Automaton) -> SpecReading:
         heal_forbidden=tuple(no_heal is not None and no_heal(view) for view in views),
         speed_context=tuple(s.speed for s in alphabet),
         band_raises=_band_raises(alphabet, [len(b) for b in bands_of.values()]),
+        speed_raises=_speed_raises(alphabet, len(spec.speed_cuts) + 1),
+        decided_alone=tuple(decided_alone(spec, symbol) for symbol in alphabet),
         level_actions=tuple(level.actions for level in levels),
+        protects=(frozenset(), *(frozenset(level.protects) for level in levels)),
         asks=asks,
-        brake_floor=min(
-            asks(top, zone, full_throttle).brake for zone in range(len(spec.speed_cuts) + 1)
-        ),
-        heal_bound=spec.timing.warning_after if SELF_HEALING in levels[0].actions else 0,
+        brake_floor=emergency_floor(spec, asks),
+        heal_bound=spec.timing.warning_after if healing_counts(spec) else 0,
+        heal_forget=heal_forget_window(spec),
         recovery_bounds={
             n: level.recover_after or spec.timing.recover_after
             for n, level in enumerate(levels[:-1], 1)
@@ -276,19 +226,59 @@ def read_guard_spec(automaton: Automaton) -> SpecReading:
     )
 
 
+def decided_alone(spec: GuardSpec, symbol: Any) -> frozenset[str]:
+    """The requirements decided by the one signal raised on ``symbol`` when it is decisive and
+    at its top band, every other signal N, no fault, no human event (else: none).
+
+    A decisive signal (the default role) decides its ``decides`` (default: every requirement);
+    an advisory one decides nothing.
+    """
+    raised = [k for k, band in enumerate(symbol.bands) if band > 0]
+    if any(symbol.faults) or symbol.human != NO_HUMAN_EVENT or len(raised) != 1:
+        return frozenset()
+    signal = list(spec.signals.values())[raised[0]]
+    if symbol.bands[raised[0]] != len(signal.cuts) or signal.role == ADVISORY:
+        return frozenset()
+    return frozenset(spec.requirements if signal.decides is None else signal.decides)
+
+
+def heal_forget_window(spec: GuardSpec) -> int:
+    """Consecutive calm steps after which a self-healing episode is forgotten: the first level's
+    ``recover_after`` (default ``timing.recover_after``, also when it is latched), but at least
+    the steps of the dwell floor (0.5 s at ``timing.fps``).
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> heal_forget_window(load_spec(shipped_spec_path()))
+    25
+    """
+    first, default = spec.levels[0], spec.timing.recover_after
+    own = default if first.latched or len(spec.levels) < 2 else first.recover_after or default
+    return max(own, dwell_steps(spec.timing.fps))
+
+
+def healing_counts(spec: GuardSpec) -> list[tuple[int, int]]:
+    """(tolerated anomalous steps k, calm steps since j) of every self-healing state the first
+    level declares: k = 1 .. ``warning_after``, j = 0 .. forget window - 1, when it lists
+    ``self_healing`` and a higher level exists (else none)."""
+    first = spec.levels[0]
+    if SELF_HEALING not in first.actions or len(spec.levels) < 2:
+        return []
+    window = heal_forget_window(spec)
+    return [(k, j) for k in range(1, spec.timing.warning_after + 1) for j in range(window)]
+
+
 def healing_state_names(spec: GuardSpec) -> frozenset[str]:
-    """The self-healing states the spec's first level declares: ``<first level>.heal1`` ..
-    ``.heal<warning_after>`` when it lists ``self_healing`` and a higher level exists.
+    """The self-healing states the spec's first level declares: ``<first>.heal<k>`` and
+    ``<first>.heal<k>.c<j>`` for every count of :func:`healing_counts`.
 
     >>> from pathlib import Path
     >>> from deepguard.specs import load_spec
-    >>> sorted(healing_state_names(load_spec(Path("examples/specs/v2-speed-dependent.yaml"))))[:2]
-    ['warn.heal1', 'warn.heal2']
+    >>> names = healing_state_names(load_spec(Path("examples/specs/v2-speed-dependent.yaml")))
+    >>> sorted(names)[:2], "warn.heal5.c24" in names
+    (['warn.heal1', 'warn.heal1.c1'], True)
     """
-    first = spec.levels[0]
-    if SELF_HEALING not in first.actions or len(spec.levels) < 2:
-        return frozenset()
-    return frozenset(f"{first.name}.heal{k}" for k in range(1, spec.timing.warning_after + 1))
+    first = spec.levels[0].name
+    return frozenset(f"{first}.heal{k}" + (f".c{j}" if j else "") for k, j in healing_counts(spec))
 
 
 def _demanded_levels(
@@ -307,17 +297,6 @@ def _demanded_levels(
     return tuple(demanded)
 
 
-def _level_asks(spec: GuardSpec) -> LevelAsks:
-    """What level ``n``'s actions ask of a probe in speed zone ``z`` (see :data:`LevelAsks`)."""
-    restrictions = [_restrictions(spec, level.actions) for level in spec.levels]
-    speeds = spec.speed_cuts
-
-    def asks(number: int, zone: int, probe: Command) -> Asked:
-        return asked_of(restrictions[number - 1], zone_speed(speeds, zone), probe)
-
-    return asks
-
-
 def _view(spec: GuardSpec, symbol: Any) -> SymbolView:
     """The symbol as conditions see it (faulted signals read as their fault band)."""
     bands = {
@@ -325,6 +304,16 @@ def _view(spec: GuardSpec, symbol: Any) -> SymbolView:
         for (name, signal), band, faulted in zip(spec.signals.items(), symbol.bands, symbol.faults)
     }
     return SymbolView(bands, zone_speed(spec.speed_cuts, symbol.speed))
+
+
+def _speed_raises(alphabet: Sequence[Any], zones: int) -> tuple[tuple[int, int], ...]:
+    """(lower, higher) symbol pairs where the speed is in a higher zone, all else equal."""
+    index = {symbol: i for i, symbol in enumerate(alphabet)}
+    return tuple(
+        (i, index[symbol._replace(speed=higher)])
+        for i, symbol in enumerate(alphabet)
+        for higher in range(symbol.speed + 1, zones)
+    )
 
 
 def _band_raises(

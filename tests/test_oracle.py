@@ -1,8 +1,11 @@
 """The independent oracle (issue 18 item 6): it reads the spec itself, judges every property of
 the catalogue (or names those it does not), and agrees with the checker.
 
-Agreement is checked on every shipped and example spec (the broken ones included), on
-generated v2 specs that may break anything, and the core-model fields of issue 18 item 1
+Agreement is checked on every shipped and example spec (the broken ones included), on the
+unsafe and unusual corpora of issue 19 (``tests/fixtures``), on generated v2 specs that may
+break anything, on generated specs that exercise the properties of issue 19 (signal roles, what
+levels protect, weak brakes, short dwell, hand-over actions, measured cuts, hand-written exits)
+and on single-point mutants of them, and the core-model fields of issue 18 item 1
 (``Signal.fault_band``, ``fault_level: NOMINAL``, ``SIGNAL < BAND``, ``heal_unless``) are read
 by the oracle before the model has them.
 """
@@ -21,6 +24,7 @@ from hypothesis import strategies as st
 
 from deepguard.enforcer import Automaton, compile_spec
 from deepguard.proofs import PROPERTY_IDS, Oracle, check
+from deepguard.proofs.mutation import enumerate_mutants, judge_mutant
 from deepguard.proofs.oracle import NOT_JUDGED, OracleReport
 from deepguard.proofs.oracle_judges import JUDGES
 from deepguard.proofs.oracle_reading import (
@@ -30,14 +34,26 @@ from deepguard.proofs.oracle_reading import (
     parse_condition,
     read_guard_spec,
 )
+from deepguard.proofs.oracle_spec import ABSOLUTE_BRAKE_FLOOR, BRAKE_DWELL_S, STOP_SPEED_CEILING
 from deepguard.proofs.strategies import v2_spec_documents
-from deepguard.specs import SpecError, SpecV2, load_spec
+from deepguard.specs import (
+    MAX_STOP_SPEED,
+    MIN_BRAKE_DWELL_S,
+    MIN_EMERGENCY_BRAKE,
+    SpecError,
+    SpecV2,
+    load_spec,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "specs").glob("*.yaml")) + sorted(
     p for p in (ROOT / "examples" / "specs").glob("*.yaml") if p.stem != "malformed"
 )
 ORACLE_MODULES = sorted((ROOT / "proofs").glob("oracle*.py"))
+#: the corpora of issue 19: unsafe specs (each rejected) and unusual valid ones (each proved)
+CORPUS = sorted((ROOT / "tests" / "fixtures" / "unsafe-specs").glob("*.yaml")) + sorted(
+    (ROOT / "tests" / "fixtures" / "unusual-specs").glob("*.yaml")
+)
 
 
 def _judge(automaton: Automaton) -> OracleReport:
@@ -58,6 +74,12 @@ def test_the_oracle_agrees_with_the_checker_on_every_shipped_and_example_spec(pa
     assert report.judged == PROPERTY_IDS and report.not_judged == {}
     if path.stem.startswith("broken-"):
         assert report.violated  # and the same properties as the checker (above)
+
+
+@pytest.mark.parametrize("path", CORPUS, ids=lambda p: f"{p.parent.name}/{p.stem}")
+def test_the_oracle_agrees_with_the_checker_on_the_unsafe_and_unusual_corpora(path: Path) -> None:
+    report = _agree(compile_spec(load_spec(path)))
+    assert bool(report.violated) == (path.parent.name == "unsafe-specs")
 
 
 def test_the_oracle_judges_every_property_of_the_catalogue() -> None:
@@ -122,6 +144,134 @@ def test_the_oracle_agrees_with_the_checker_on_generated_v2_specs(document: dict
     except (SpecError, ValueError):
         assume(False)
     _agree(compile_spec(spec))
+
+
+# -- generated specs that exercise the properties of issue 19 --------------------------------
+_REQUIREMENTS = {
+    "R": {"kind": "no_collision", "max_wheels_off_road": 2},
+    "L": {"kind": "lane_keeping", "max_cross_track_error": 2.0},
+}
+#: extra actions: a weak brake, a hand-over request, one that changes nothing
+_EXTRA_ACTIONS = ("weak", "ask_human", "still")
+#: hand-written exits (level names of v2_spec_documents: l1 ... top)
+_EXITS = (
+    {"from": "MANUAL", "to": "l1", "human": "reengage"},
+    {"from": "MANUAL", "to": "NOMINAL"},
+    {"from": "top", "to": "l1"},
+    {"from": "top", "to": "NOMINAL", "human": "reengage"},
+    {"from": "DISENGAGED", "to": "NOMINAL"},
+    {"from": "l1", "to": "top", "human": "reengage", "stopped": False},
+)
+
+
+def _pick(draw: st.DrawFn, options: Any) -> Any:
+    return draw(st.sampled_from(options))
+
+
+def _draw_roles(draw: st.DrawFn, document: dict[str, Any]) -> None:
+    """Signal roles, what each signal decides and measures, what each level protects."""
+    for signal in document["signals"].values():
+        signal["role"] = _pick(draw, ["decisive", "decisive", "advisory"])
+        if signal["role"] == "decisive" and draw(st.booleans()):
+            signal["decides"] = draw(st.lists(st.sampled_from(["R", "L"]), min_size=1, unique=True))
+        if draw(st.integers(0, 2)) == 0:
+            signal["measures"] = _pick(draw, ["R", "L"])
+    for level in document["levels"]:
+        level["protects"] = draw(st.lists(st.sampled_from(["R", "L"]), min_size=1, unique=True))
+
+
+def _draw_actions(draw: st.DrawFn, document: dict[str, Any]) -> None:
+    """Weak or redefined brakes, hand-over requests and actions that change nothing."""
+    actions, levels = document["actions"], document["levels"]
+    actions["weak"] = {"max_throttle": 0.0, "min_brake": _pick(draw, [0.2, 0.5, 0.9])}
+    actions["ask_human"] = {"handover": True, "max_throttle": _pick(draw, [0.0, 1.0])}
+    actions["still"] = {"max_throttle": 1.0}
+    if draw(st.integers(0, 3)) == 0:
+        actions["emergency_brake"] = {
+            "max_throttle": _pick(draw, [0.0, 0.1]),
+            "min_brake": _pick(draw, [0.0, 0.3, 0.8]),
+        }
+    top = levels[-1]
+    if draw(st.integers(0, 2)) == 0:
+        top["actions"] = [
+            "weak" if a == "emergency_brake" else a for a in top["actions"] if a != "weak"
+        ]
+    for level in levels:
+        if draw(st.integers(0, 3)) == 0:
+            extra = _pick(draw, _EXTRA_ACTIONS)
+            level["actions"] = [a for a in level["actions"] if a != extra] + [extra]
+
+
+def _draw_timing(draw: st.DrawFn, document: dict[str, Any]) -> None:
+    """Short or long dwell at any frame rate, a latched first level, a laxer stop speed."""
+    document["timing"].update(
+        recover_after=draw(st.integers(1, 12)), fps=_pick(draw, [10.0, 20.0, 50.0])
+    )
+    first = document["levels"][0]
+    first.pop("latched", None)
+    shape = _pick(draw, ["default", "own", "latched"])
+    if shape == "own":
+        first["recover_after"] = draw(st.integers(1, 12))
+    elif shape == "latched":
+        first["latched"] = True
+    document["vehicle"]["stop_speed"] = _pick(draw, [0.5, 0.5, 1.0, 1.5])
+
+
+@st.composite
+def issue19_documents(draw: st.DrawFn) -> dict[str, Any]:
+    """A v2 document from :func:`v2_spec_documents` with the fields of issue 19 drawn: signal
+    roles, ``decides``, ``measures`` and ``protects`` (:func:`_draw_roles`), weak brakes and
+    hand-over actions (:func:`_draw_actions`), dwell and stop speed (:func:`_draw_timing`), a
+    fault level, a ``heal_unless`` and one hand-written exit (:data:`_EXITS`)."""
+    document = copy.deepcopy(draw(v2_spec_documents()))
+    document["requirements"] = copy.deepcopy(_REQUIREMENTS)
+    _draw_roles(draw, document)
+    _draw_actions(draw, document)
+    _draw_timing(draw, document)
+    levels = document["levels"]
+    if draw(st.booleans()):
+        document["fault_level"] = _pick(draw, ["NOMINAL", *[lv["name"] for lv in levels]])
+    if draw(st.integers(0, 3)) == 0:
+        name, signal = next(iter(document["signals"].items()))
+        levels[0]["heal_unless"] = f"{name} >= {_pick(draw, sorted(signal['cuts']))}"
+    if draw(st.booleans()):
+        document["overrides"] = [dict(_pick(draw, _EXITS))]
+    return document
+
+
+def _issue19_automaton(document: dict[str, Any]) -> Automaton:
+    try:
+        return compile_spec(SpecV2.model_validate(document))
+    except (SpecError, ValueError):  # e.g. an exit from DISENGAGED, which this spec lacks
+        assume(False)
+        raise
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(issue19_documents())
+def test_the_oracle_agrees_with_the_checker_on_the_properties_of_issue_19(document: dict) -> None:
+    _agree(_issue19_automaton(document))
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(issue19_documents(), st.randoms(use_true_random=False))
+def test_the_oracle_agrees_with_the_checker_on_mutants_of_drawn_specs(
+    document: dict, rng: Any
+) -> None:
+    automaton = _issue19_automaton(document)
+    mutants = list(enumerate_mutants(automaton))
+    for mutant in rng.sample(mutants, min(4, len(mutants))):
+        checker, by_oracle = judge_mutant(automaton, mutant)
+        assert checker == by_oracle, mutant
+
+
+def test_the_oracle_holds_the_floors_the_catalogue_states() -> None:
+    # its own numbers, from the catalogue's sentences; the spec language's must be the same
+    assert (ABSOLUTE_BRAKE_FLOOR, STOP_SPEED_CEILING, BRAKE_DWELL_S) == (
+        MIN_EMERGENCY_BRAKE,
+        MAX_STOP_SPEED,
+        MIN_BRAKE_DWELL_S,
+    )
 
 
 # -- the core-model fields of issue 18 item 1 ------------------------------------------------

@@ -51,17 +51,29 @@ OLD_CATALOGUE = {
     "no_deadlock",
 }
 BROKEN = sorted((ROOT / "examples" / "specs").glob("broken-*.yaml"))
+#: properties whose violation has no trace: they judge the spec itself (issue 19 added four) or
+#: which states and levels a fault-free run reaches at all
+WITHOUT_TRACE = {
+    "nested_actions",
+    "levels_restrict",
+    "absolute_floors",
+    "dwell_floor",
+    "measured_cuts",
+    "reachability",
+}
 
 #: sha256 of the shipped specs and of their compiled automata, in the one model (issue 18: the
-#: v1 automata before it had other hashes and are shown equivalent in test_v1_equivalence.py)
+#: v1 automata before it had other hashes and are shown equivalent in test_v1_equivalence.py;
+#: issue 19: the signals' roles joined the model and self-healing counts its calm steps, so
+#: both hashes changed again)
 SHIPPED = {
     "deepguard": (
-        "50fc12d2b18da741ee5ef80185b2045755ea27d95092835f366cbd7240211444",
-        "371676fb0fab84c6b595bbc8e1d4eedff1a84b9dba3030c1abbee992cc766c5f",
+        "b2e6a69ad4a99aea13c4bbe930ea296a56ba21a4c11065610357011c1b1641ee",
+        "28aa2e2465a73f4950c8a5aaf9078da646306a89a87153735f0548a0219ca64e",
     ),
     "deepguard-calibrated": (
-        "0c4cd32ce225ec2137280cab8d2dbe484e59679f2de8e1bafa7d15c24a528dee",
-        "27f7bf19381a55d84bd63b9a42c800650a59ef7adb6ee717347300f925590290",
+        "3840eeba001b9a61d6dc560d73d153ab55d66e57c593fb65f2a04fe54d15a3c7",
+        "bde85693f1e4ba16eab93295de42338aa4c4094c5f672312277e4a1168f65823",
     ),
 }
 
@@ -116,7 +128,10 @@ def test_broken_example_exits_1_naming_its_property_with_a_trace(
     out = capsys.readouterr().out
     line = next(row for row in out.splitlines() if row.startswith(f"VIOLATED  {expected} "))
     trace_line = out.splitlines()[out.splitlines().index(line) + 1]
-    assert trace_line.strip().startswith("trace: NOMINAL --")
+    if expected in WITHOUT_TRACE:  # a finding about the spec or the whole machine, not a run
+        assert not trace_line.strip().startswith("trace:")
+    else:
+        assert trace_line.strip().startswith("trace: NOMINAL --")
     # the independent oracle agrees
     automaton = compile_spec(load_spec(path))
     table = automaton.table
@@ -274,7 +289,8 @@ def test_a_fault_band_below_the_top_trigger_is_a_warning_when_faults_still_brake
     document = _paper(timing__fault_band="B2")
     document["levels"]["L2"]["actions"] = braking_l2
     report = check(compile_spec(spec_from_data(document)))
-    assert report.holds, report.violated
+    # faults still brake; but a v1 L2 that brakes leaves L3 nothing to add (issue 19)
+    assert report.violated == ("levels_restrict",)
     assert [w.id for w in report.warnings] == ["fault_band_below_top_trigger"]
     assert report.warnings[0].field == "timing.fault_band"
     # the same fault band without a braking L2 is an error

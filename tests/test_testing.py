@@ -52,12 +52,13 @@ CAUGHT_BY = {
     "broken-manual-without-takeover": "reaction",
     "broken-never-hands-over": "handover",
     "broken-v2-speed-alone": "transparency",
-    "broken-reengage-cancels-latch": "dwell",
 }
 #: Broken examples whose defect the runtime judges cannot see: they take the spec as the truth
 #: (docs/testing.md), and these specs are unsafe as written (issue 19), so only the exhaustive
-#: checker rejects them (tests/test_unsafe_specs.py). ``broken-heal-forgets`` is an override
-#: the judges could see, but only on a B1/N alternation longer than the random search draws.
+#: checker rejects them (tests/test_unsafe_specs.py). ``broken-heal-forgets`` and
+#: ``broken-reengage-cancels-latch`` are overrides the judges could see, but only on input
+#: sequences (a long B1/N alternation; B3 at speed, then a re-engage while in the top level)
+#: that the random search draws too rarely to be a reliable test.
 SPEC_DEFECTS = {
     "broken-unread-signal": "decisive_signals",
     "broken-brakes-only-slow": "escalation_order",
@@ -65,6 +66,7 @@ SPEC_DEFECTS = {
     "broken-fault-only-level": "reachability",
     "broken-cut-beyond-limit": "measured_cuts",
     "broken-heal-forgets": "bounded_healing",
+    "broken-reengage-cancels-latch": "handover_exit",
 }
 #: Hypothesis' default example budget, no saved examples: each bug is found from scratch.
 DEFAULT_BUDGET = hypothesis.settings(
