@@ -176,9 +176,9 @@ def test_the_broken_v2_example_is_rejected_with_a_signal_valued_trace(capsys) ->
 
 def test_the_automaton_exports_the_public_api_for_other_exporters() -> None:
     automaton = _automaton("v2-two-signals")
-    assert (len(automaton.states), len(automaton.alphabet)) == (109, 150)
+    assert (len(automaton.states), len(automaton.alphabet)) == (229, 150)  # 5 x 25 healing
     assert automaton.initial == "NOMINAL" and len(automaton.sha256()) == 64
-    assert len(automaton.edges) == 109 * 150
+    assert len(automaton.edges) == 229 * 150
     assert automaton.describe_symbol(0) == "novelty=N uncertainty=N stopped"
     assert automaton.table.next_state[0][0] == 0
     from deepguard.enforcer.export import export
