@@ -4,37 +4,45 @@ The automaton becomes one Promela process, ``env``: a nondeterministic environme
 input symbol of every step (one ``d_step`` option per symbol, plus one per extra target of a
 non-deterministic machine), the step looks the target and the edit up in the transition tables
 and records, in one bit per property, whether that transition satisfies the property. Each
-property of :data:`~deepguard.proofs.catalogue.CATALOGUE` is a named never claim ``[]
-ok_<property>`` on these bits (docs/spin.md lists the encoding of every one).
+property SPIN decides is a named never claim ``[] ok_<property>`` on these bits (docs/spin.md
+lists the encoding of every one).
 
 The meaning of a symbol, a state and an edit enters only as plain data, read from
 :func:`~deepguard.proofs.facts.guard_facts` (the facts the built-in checker decides from, for
 v1 and v2 automata alike): per symbol nominal, anomalous, demanded level, top, danger, no-heal,
-stopped, human event, fault, context (v2: the speed zone) and its lower-band partners; per
-state level, mode, self-healing; per edit brakes, hand-over, identity, covers; the temporal
-part — which states and transitions are reachable, which counters can overflow — is left to
-SPIN. Properties over runs need bounded counters, each in a *group* of its own (chosen once, at
-the start, so that the state spaces add up instead of multiplying): bounded healing (a counter
-0..heal_bound+1), bounded recovery (a window 0..R opened nondeterministically in a state of a
-recovering level, R its bound), recovery dwell (the level that acted and a counter 0..R),
-restrictiveness (one transition frozen, then a second run from NOMINAL compared with it in the
-same context), outcome safety (a run without takeover events). Reachability and deadlock
-freedom use one labelled block per state, walked forwards and backwards; SPIN's *unreached
-code* report names the states not reached. Determinism/totality and the nesting of the declared
-actions are structural: they are decided on the transition list and the spec
-(:mod:`deepguard.proofs.spin`), not by SPIN.
+stopped, human event, fault, context (v2: the speed zone), its decisive signal alone at its top
+band (and which levels protect what that signal decides) and its lower partners in the product
+order (one band lower on one signal, or one speed zone lower); per state level, mode,
+self-healing; per edit brakes, hand-over, identity, covers; the temporal part — which states
+and transitions are reachable, which counters can overflow — is left to SPIN. Properties over
+runs need bounded counters, each in a *group* of its own (chosen once, at the start, so that
+the state spaces add up instead of multiplying): bounded healing (per self-healing episode its
+anomalous steps 0..heal_bound+1 and the calm run 0..heal_forget since its last anomalous
+step), bounded recovery (a window 0..R opened nondeterministically in a state of a recovering
+level that does not self-heal, R its bound), recovery dwell (the level that acted and a counter
+0..R), restrictiveness (one transition frozen, then a second run from NOMINAL compared with it
+in the same context),
+outcome safety (a run without takeover events). Reachability and deadlock freedom use three
+walks over per-state tables of next states (forwards over the fault-free transitions,
+backwards and forwards over all of them); embedded C prints each state the first time SPIN's
+search enters it. The claim ``every`` watches all claims at once, each in its own group.
+Determinism/totality, the nesting of the declared actions, the properties of the spec itself
+(levels_restrict, absolute_floors, dwell_floor, measured_cuts) and decisive_signals' rule that
+every requirement is decided by some decisive signal are structural: they are decided on the
+transition list and the spec (:mod:`deepguard.proofs.spin`), not by SPIN.
 
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> model = promela_model(compile_spec(load_spec(shipped_spec_path())))
 >>> "never outcome_safety" in model.text, len(model.claims)
-(True, 17)
+(True, 21)
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import accumulate
 from typing import NamedTuple
 
 from deepguard.enforcer import IDENTITY, Automaton, Edit
@@ -42,16 +50,17 @@ from deepguard.enforcer import IDENTITY, Automaton, Edit
 from .facts import GuardFacts, guard_facts
 from .promela_text import (
     GLOBALS,
-    GROUP_BACKWARD,
     GROUP_FORWARD,
     GROUPS,
     STEP,
+    WALKS,
     claim,
+    claim_every,
     constants,
     tables_text,
 )
 
-#: properties decided by SPIN through an never claim (the others: see module docstring)
+#: properties decided by SPIN through a never claim (the others: see module docstring)
 LTL_PROPERTIES: tuple[str, ...] = (
     "transparency",
     "escalation_order",
@@ -60,13 +69,16 @@ LTL_PROPERTIES: tuple[str, ...] = (
     "actions_applied",
     "level_response",
     "bounded_healing",
+    "decisive_signals",
     "same_step_reaction",
     "fail_safe_fault",
+    "handover_brakes",
     "bounded_recovery",
     "recovery_dwell",
     "handover_exit",
     "manual_only_by_takeover",
     "takeover_honoured",
+    "reengage_safe",
     "safe_disengagement",
     "outcome_safety",
 )
@@ -83,8 +95,6 @@ class PromelaModel:
     claims: tuple[str, ...]
     states: tuple[str, ...]
     edits: tuple[Edit, ...]
-    forward_lines: dict[int, str]  # line of a state's forward block -> state name
-    backward_lines: dict[int, str]
 
 
 class _Cells(NamedTuple):
@@ -126,7 +136,7 @@ def _symbol_tables(facts: GuardFacts, contexts: list[int]) -> dict[str, Table]:
     lower: list[list[int]] = [[] for _ in fx]  # lower-band partners of each symbol
     for low, high in facts.band_pairs:
         lower[high].append(low)
-    offsets = [sum(len(x) for x in lower[:i]) for i in range(len(fx))]
+    offsets = [0, *accumulate(len(x) for x in lower[:-1])]
     return {
         "T_nom": ("byte", [f.nominal for f in fx]),
         "T_anm": ("byte", [f.anomalous for f in fx]),
@@ -138,6 +148,15 @@ def _symbol_tables(facts: GuardFacts, contexts: list[int]) -> dict[str, Table]:
         "T_hum": ("byte", [_HUMAN[f.human] for f in fx]),
         "T_flt": ("byte", [f.fault for f in fx]),
         "T_ctx": ("byte", [contexts.index(f.context) for f in fx]),
+        "T_dcs": ("byte", [bool(f.decisive) for f in fx]),
+        "T_dpr": (
+            "byte",
+            [
+                bool(f.decisive) and set(facts.decides[f.decisive]) <= facts.protects[n]
+                for f in fx
+                for n in range(facts.top + 1)
+            ],
+        ),
         "T_lon": ("byte", [len(x) for x in lower]),
         "T_lof": ("int", offsets),
         "T_low": ("short", [b for x in lower for b in x]),
@@ -177,34 +196,35 @@ def _state_and_edit_tables(
 
 
 def _environment(n_sym: int, most_targets: int, fill: list[str]) -> list[str]:
-    """The ``env`` process up to its reachability blocks: the group chosen once, the tables
-    filled, then the walk (one option per symbol and per further target; the outcome group
-    offers no takeover)."""
+    """The ``env`` process up to its reachability walks: the group chosen once, the tables
+    filled, then the walk (one option per symbol and per further target, the outcome group
+    offering no takeover; choice and step are one atomic sequence, so SPIN stores no state
+    between them)."""
     options = [
         f"     :: d_step {{ {'' if k == 0 else f'(T_cnt[s * NSYM + {x}] ^ 1) > {k} && '}"
         f"(G != GOUTCOME || T_hum[{x}] != HTAKE) -> a = {x}; k = {k} }}"
         for k in range(most_targets)
         for x in range(n_sym)
     ]
-    walks = f"G == {GROUP_FORWARD} -> goto fwd :: G == {GROUP_BACKWARD} -> goto bwd"
     return [
         "active proctype env() {",
         "  if",
-        *(f"  :: G = {n}" for n in (*GROUPS.values(), GROUP_FORWARD, GROUP_BACKWARD)),
+        *(f"  :: G = {n}" for n in (*GROUPS.values(), *(g for _, g in WALKS.values()))),
         "  fi;",
         *fill,
-        f"  if :: {walks} :: else fi;",
+        f"  if :: G >= {GROUP_FORWARD} -> ws = (G - {GROUP_FORWARD}) * NSTATES; goto reach"
+        " :: else fi;",
         "walk:",
         "  do",
         "  :: stuck -> break",
-        "  :: G == GRECOVERY && rc == OFF && T_mdl[s] == AUTO && T_rcv[T_lvl[s]] > 0 ->"
-        " rb = T_rcv[T_lvl[s]]; rc = 0",  # rb first: the claim reads rc < rb
+        "  :: G == GRECOVERY && rc == OFF && T_mdl[s] == AUTO && !T_hel[s] &&"
+        " T_rcv[T_lvl[s]] > 0 -> rb = T_rcv[T_lvl[s]]; rc = 0",  # rb first: the claim reads rc < rb
         "  :: G == GRESTRICT && fz == 0 -> fz = 1",
-        "  :: !stuck ->",
+        "  :: !stuck -> atomic {",  # the state between choice and step is not stored
         "     if",
         *options,
         "     fi;",
-        "     d_step { step() }",
+        "     d_step { step() } }",
         "  od;",
         "  goto done;",
     ]
@@ -219,8 +239,10 @@ def promela_model(automaton: Automaton) -> PromelaModel:
     cells = _cells(automaton, index)
     facts = guard_facts(automaton)
     contexts = sorted({f.context for f in facts.symbols})
-    tables = _symbol_tables(facts, contexts) | _state_and_edit_tables(
-        automaton, facts, cells, contexts
+    tables = (
+        _symbol_tables(facts, contexts)
+        | _state_and_edit_tables(automaton, facts, cells, contexts)
+        | _walk_tables(automaton, facts, index)
     )
     decls, fill = tables_text(tables)
     lines = [
@@ -229,54 +251,61 @@ def promela_model(automaton: Automaton) -> PromelaModel:
         f"/* automaton sha256 {automaton.sha256()} */",
         *constants(automaton, facts, names, len(cells.edits), len(contexts)),
         *decls,
+        f"c_decl {{ static unsigned char dg_seen[{len(WALKS) * len(names)}]; }}",
         *(f"bit ok_{p} = 1;" for p in LTL_PROPERTIES if p != "bounded_recovery"),
         GLOBALS,
         STEP,
         *_environment(len(automaton.alphabet), max(cells.count, default=1), fill),
     ]
-    forward, backward = _reach_blocks(automaton, names, index, lines)  # by state index
-    lines += ["done: skip", "}"]
+    lines += [*_walks(len(names)), "done: skip", "}"]
     lines.append(
-        f"never reach {{ /* [] true over the forward and backward walks (groups "
-        f"{GROUP_FORWARD}, {GROUP_BACKWARD}) */\n"
+        f"never reach {{ /* [] true over the reachability walks (groups "
+        f"{', '.join(str(g) for _, g in WALKS.values())}) */\n"
         f"start: if :: G == 0 -> goto start :: G >= {GROUP_FORWARD} -> goto loop fi;\n"
         "loop: do :: skip od\n}"
     )
     lines += [claim(p) for p in LTL_PROPERTIES]
+    lines.append(claim_every(LTL_PROPERTIES))
     text = "\n".join(lines) + "\n"
-    marker_line = {
-        line.split(":", 1)[0]: number for number, line in enumerate(text.splitlines(), 1)
-    }
     return PromelaModel(
         text=text,
-        claims=("reach", *LTL_PROPERTIES),
+        claims=("reach", *LTL_PROPERTIES, "every"),
         states=tuple(names),
         edits=tuple(cells.edits),
-        forward_lines={marker_line[f"f{i}"]: name for i, name in forward.items()},
-        backward_lines={marker_line[f"b{i}"]: name for i, name in backward.items()},
     )
 
 
-def _reach_blocks(
-    automaton: Automaton, names: list[str], index: dict[str, int], lines: list[str]
-) -> tuple[dict[int, str], dict[int, str]]:
-    """Append one labelled block per state, walked forwards (``fwd``) and over the reversed
-    transitions (``bwd``); return the line of each block's marker statement."""
-    succ: dict[int, set[int]] = {i: set() for i in range(len(names))}
-    pred: dict[int, set[int]] = {i: set() for i in range(len(names))}
-    for src, _, dst, _, _ in automaton.edges:
-        succ[index[src]].add(index[dst])
-        pred[index[dst]].add(index[src])
-    found: dict[str, dict[int, str]] = {"f": {}, "b": {}}
-    start = index[automaton.initial]
-    for tag, label, links in (("f", "fwd", succ), ("b", "bwd", pred)):
-        lines.append(f"{label}: goto {tag}{start};")
-        for i, name in enumerate(names):
-            lines.append(f'{tag}{i}: printf("DG{tag.upper()} {i}\\n");')
-            found[tag][i] = name
-            if links[i]:
-                lines.append("  if " + " ".join(f":: goto {tag}{t}" for t in sorted(links[i])))
-                lines.append("  fi;")
-            else:
-                lines.append("  goto done;")
-    return found["f"], found["b"]
+def _walk_tables(
+    automaton: Automaton, facts: GuardFacts, index: dict[str, int]
+) -> dict[str, Table]:
+    """The links of the reachability walks (:data:`~.promela_text.WALKS`, in that order):
+    forwards over the fault-free transitions, backwards, forwards over all transitions; per
+    walk and state the number of distinct next states and their offset in ``T_wto``."""
+    links: dict[str, list[set[int]]] = {tag: [set() for _ in index] for tag in WALKS}
+    for src, sym, dst, _, _ in automaton.edges:
+        if not facts.symbols[sym].fault:
+            links["f"][index[src]].add(index[dst])
+        links["g"][index[src]].add(index[dst])
+        links["b"][index[dst]].add(index[src])
+    rows = [sorted(targets) for tag in WALKS for targets in links[tag]]
+    return {
+        "T_wn": ("short", [len(row) for row in rows]),
+        "T_wof": ("int", [0, *accumulate(len(row) for row in rows[:-1])]),
+        "T_wto": ("short", [t for row in rows for t in row]),
+    }
+
+
+def _walks(n_states: int) -> list[str]:
+    """The reachability walks: from NOMINAL, one next state of ``T_wto`` at a time; the first
+    time SPIN's search enters a state, embedded C prints ``DGW <walk * NSTATES + state>``."""
+    seen = "dg_seen[now.ws + now.s]"
+    return [
+        "reach:",
+        "  do",
+        "  :: T_wn[ws + s] == 0 -> break",
+        "  :: T_wn[ws + s] > 0 ->",
+        "     do :: q + 1 < T_wn[ws + s] -> q++ :: break od;",
+        "     s = T_wto[T_wof[ws + s] + q]; q = 0;",
+        f'     c_code {{ if (!{seen}) {{ {seen} = 1; printf("DGW %d\\n", now.ws + now.s); }} }}',
+        "  od;",
+    ]

@@ -2,12 +2,17 @@
 
 :func:`check_with_spin` exports the automaton with
 :func:`~deepguard.proofs.promela.promela_model`, builds SPIN's verifier once (``spin -a``, then
-``cc`` on ``pan.c``) and runs it once per never claim (``pan -N <property>``); a violation's
-trail is replayed (``pan -r``: the model embeds C) and read back into the same input-symbol
-trace as the built-in checker's (:mod:`~deepguard.proofs.machine` steps). Reachability and
-deadlock freedom come from SPIN's *unreached code* report on the forward and backward walks;
-determinism/totality and the nesting of the declared actions are structural and decided here on
-the transition list and the spec (stated in each result's message).
+``cc`` on ``pan.c``) and runs it on the never claim ``every`` (all claims, each in its run
+group, in one search); when that finds a violation, it runs once per never claim (``pan -N
+<property>``) to tell which properties fail, and a violation's trail is replayed (``pan -r``:
+the model embeds C) and read back into the same input-symbol trace as the built-in checker's
+(:mod:`~deepguard.proofs.machine` steps). Reachability and deadlock freedom come from the
+states SPIN's search enters on the reachability walks (forwards over the fault-free
+transitions, backwards and forwards over all of them: printed by embedded C the first time);
+determinism/totality, the nesting of the declared actions, the four properties of the spec
+itself (levels_restrict, absolute_floors, dwell_floor, measured_cuts) and decisive_signals' rule
+that every requirement is decided by some decisive signal are structural and decided here on the
+transition list and the spec (stated in each result's message).
 
 SPIN is Debian's ``spin`` package; :func:`spin_available` says whether it (and a C compiler)
 can be found. The result is a :class:`~deepguard.proofs.checker.CheckReport`, as from
@@ -17,7 +22,7 @@ can be found. The result is a :class:`~deepguard.proofs.checker.CheckReport`, as
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> if spin_available():
 ...     report = check_with_spin(compile_spec(load_spec(shipped_spec_path())))
-...     assert report.holds and len(report.results) == 20
+...     assert report.holds and len(report.results) == 27
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import subprocess
 import tempfile
 from collections import Counter
 from collections.abc import Iterable
+from dataclasses import replace
 from pathlib import Path
 
 from deepguard.enforcer import Automaton
@@ -37,14 +43,17 @@ from .catalogue import CATALOGUE, PROPERTY_IDS, Property
 from .checker import CheckReport
 from .errors import ProofError
 from .facts import guard_facts
-from .machine import PropertyResult, TraceStep
+from .machine import Machine, PropertyResult, TraceStep
 from .promela import LTL_PROPERTIES, PromelaModel, promela_model
+from .promela_text import WALKS
+from .properties_spec import DECISIONS as SPEC_DECISIONS
 
 #: pan's search depth bound and hash table size (2**HASH_BITS slots; collisions are resolved)
 MAX_DEPTH = 1_000_000
 HASH_BITS = 18
 _STEP = re.compile(r"DGSTEP (\d+) (\d+) (\d+) (\d+) (\d+)")
-_UNREACHED = re.compile(r"model\.pml:(\d+), state")
+_WALKED = re.compile(r"^DGW (\d+)$", re.MULTILINE)
+_ON_THE_SPEC = "structural (decided on the spec, not by SPIN)"
 
 
 def spin_available() -> bool:
@@ -126,13 +135,18 @@ def _trace(model: PromelaModel, automaton: Automaton, workdir: Path, claim: str)
     return tuple(steps)
 
 
+def _verdict(out: str) -> tuple[bool, int]:
+    """(no error found, states stored) of a pan run."""
+    stored = int(re.search(r"(\d+) states, stored", out).group(1))  # type: ignore[union-attr]
+    return int(re.search(r"errors: (\d+)", out).group(1)) == 0, stored  # type: ignore[union-attr]
+
+
 def _ltl_result(
     model: PromelaModel, automaton: Automaton, workdir: Path, prop: Property
 ) -> PropertyResult:
-    out = _pan(workdir, prop.id)
-    stored = int(re.search(r"(\d+) states, stored", out).group(1))  # type: ignore[union-attr]
+    holds, stored = _verdict(_pan(workdir, prop.id))
     trail = workdir / "model.pml.trail"
-    if int(re.search(r"errors: (\d+)", out).group(1)) == 0:  # type: ignore[union-attr]
+    if holds:
         return PropertyResult(prop, True, stored)
     trail.unlink()
     _pan(workdir, prop.id, shortest=True)  # iterative search for the shortest counterexample
@@ -142,37 +156,42 @@ def _ltl_result(
 
 
 def _reach_results(
-    model: PromelaModel, automaton: Automaton, workdir: Path, props: dict[str, Property]
+    model: PromelaModel, automaton: Automaton, out: str, props: dict[str, Property]
 ) -> tuple[list[PropertyResult], int]:
-    out = _pan(workdir, "reach")
-    section = out.split("unreached in proctype env", 1)[-1].split("unreached in claim", 1)[0]
-    missed = {int(n) for n in _UNREACHED.findall(section)}
-    forward = {name for line, name in model.forward_lines.items() if line not in missed}
-    backward = {name for line, name in model.backward_lines.items() if line not in missed}
+    """Reachability (forwards over the fault-free transitions) and deadlock freedom (the states
+    reached over all transitions that the backward walk does not reach) from the states the
+    walks printed in pan's output ``out``."""
+    size = len(model.states)
+    walked = {tag: {automaton.initial} for tag in WALKS}
+    for x in map(int, _WALKED.findall(out)):
+        walked[list(WALKS)[x // size]].add(model.states[x % size])
+    forward, reached, backward = walked["f"], walked["g"], walked["b"]
     infos = {st.name: st for st in automaton.states}
-    results = []
     reached_levels = {infos[n].level for n in forward if infos[n].mode == "auto"}
     names = guard_facts(automaton).level_names
     missing = [names[n - 1] for n in range(1, len(names) + 1) if n not in reached_levels]
     dead = [n for n in model.states if n not in forward]
+    more = f" and {len(dead) - 10} more" if len(dead) > 10 else ""
+    how = " (reached only through a monitor fault)" if set(dead) <= reached else ""
     why = (
-        f"level(s) {', '.join(missing)} unreachable"
+        f"level(s) {', '.join(missing)} unreachable from NOMINAL without a monitor fault"
         if missing
-        else f"state(s) {', '.join(dead[:10])} unreachable from NOMINAL"
+        else f"state(s) {', '.join(dead[:10])}{more} unreachable from NOMINAL on fault-free "
+        f"inputs{how}"
         if dead
         else ""
     )
-    results.append(PropertyResult(props["reachability"], not why, len(model.states), why))
-    stuck = [n for n in model.states if n in forward and n not in backward]
-    results.append(
+    stuck = [n for n in model.states if n in reached and n not in backward]
+    results = [
+        PropertyResult(props["reachability"], not why, len(model.states), why),
         PropertyResult(
             props["no_deadlock"],
             not stuck,
-            len(forward),
+            len(reached),
             f"NOMINAL cannot be reached from {stuck[0]}" if stuck else "",
-        )
-    )
-    return results, len(forward)
+        ),
+    ]
+    return results, len(reached)
 
 
 def _structural(automaton: Automaton, props: dict[str, Property]) -> list[PropertyResult]:
@@ -212,9 +231,36 @@ def _structural(automaton: Automaton, props: dict[str, Property]) -> list[Proper
         props["nested_actions"],
         not missing,
         max(len(names) - 1, 0),
-        "; ".join(missing) or "structural (decided on the spec, not by SPIN)",
+        "; ".join(missing) or _ON_THE_SPEC,
     )
-    return [det, nested]
+    return [det, nested, *_on_the_spec(automaton, props)]
+
+
+def _on_the_spec(automaton: Automaton, props: dict[str, Property]) -> list[PropertyResult]:
+    """The properties of the spec itself (levels_restrict, absolute_floors, dwell_floor,
+    measured_cuts): the machine plays no part in them, so they are the checker's own decisions
+    on the spec (:mod:`~deepguard.proofs.properties_spec`), not SPIN's."""
+    machine = Machine(automaton)
+    results = []
+    for pid, decide in SPEC_DECISIONS.items():
+        result = decide(machine, props[pid])
+        results.append(result if not result.holds else replace(result, message=_ON_THE_SPEC))
+    return results
+
+
+def _every_requirement_decided(automaton: Automaton, result: PropertyResult) -> PropertyResult:
+    """``decisive_signals``' part on the spec: every requirement is decided by some decisive
+    signal (otherwise SPIN's verdict on the steps does not matter)."""
+    requirements = automaton.spec.requirements
+    decided = {req for reqs in guard_facts(automaton).decides.values() for req in reqs}
+    undecided = [req for req in requirements if req not in decided]
+    if not undecided:
+        return result
+    why = (
+        f"no decisive signal decides {', '.join(undecided)}: no evidence alone ever stops the "
+        "car for it (decided on the spec, not by SPIN)"
+    )
+    return PropertyResult(result.property, False, len(requirements), why)
 
 
 def check_with_spin(
@@ -238,11 +284,23 @@ def check_with_spin(
         folder.mkdir(parents=True, exist_ok=True)
         build_verifier(model, folder)
         results = {r.id: r for r in _structural(automaton, props)}
-        reach, reachable = _reach_results(model, automaton, folder, props)
+        holds, stored = _verdict(out := _pan(folder, "every"))  # all claims in one search
+        if not holds:
+            (folder / "model.pml.trail").unlink(missing_ok=True)
+            out = _pan(folder, "reach")
+        reach, reachable = _reach_results(model, automaton, out, props)
         results.update({r.id: r for r in reach})
         for pid in LTL_PROPERTIES:
             if pid in wanted:
-                results[pid] = _ltl_result(model, automaton, folder, props[pid])
+                results[pid] = (
+                    PropertyResult(props[pid], True, stored)
+                    if holds
+                    else _ltl_result(model, automaton, folder, props[pid])
+                )
+    if "decisive_signals" in results:
+        results["decisive_signals"] = _every_requirement_decided(
+            automaton, results["decisive_signals"]
+        )
     return CheckReport(
         spec_name=automaton.spec.name,
         spec_sha256=automaton.spec.sha256(),

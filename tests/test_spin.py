@@ -35,6 +35,21 @@ pytestmark = pytest.mark.skipif(not spin_available(), reason="SPIN (Debian: spin
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "specs"
 BROKEN = sorted(EXAMPLES.glob("broken-*.yaml"))
 V2_EXAMPLES = sorted(EXAMPLES.glob("v2-*.yaml"))
+OTHER_SHIPPED = sorted(
+    p for p in shipped_spec_path().parent.glob("*.yaml") if p != shipped_spec_path()
+)
+#: violated without a trace: decided on the spec (issue 19's spec-level properties, the nesting
+#: of the actions) or from the reachability walks
+TRACELESS = frozenset(
+    {
+        "reachability",
+        "nested_actions",
+        "levels_restrict",
+        "absolute_floors",
+        "dwell_floor",
+        "measured_cuts",
+    }
+)
 
 
 def assert_agree(automaton: Automaton) -> None:
@@ -68,7 +83,15 @@ def mutants(automaton: Automaton, count: int, seed: int) -> list[Automaton]:
 
 def test_spin_proves_the_shipped_spec() -> None:
     report = check_with_spin(compile_spec(load_spec(shipped_spec_path())))
-    assert report.holds and len(report.results) == 20
+    assert report.holds and len(report.results) == 27
+
+
+@pytest.mark.parametrize("path", OTHER_SHIPPED, ids=lambda p: p.stem)
+def test_spin_and_the_checker_prove_the_other_shipped_specs(path: Path) -> None:
+    automaton = compile_spec(load_spec(path))
+    report = check_with_spin(automaton)
+    assert report.holds and len(report.results) == 27, report.violated
+    assert check(automaton).holds
 
 
 @pytest.mark.parametrize("path", BROKEN, ids=lambda p: p.stem)
@@ -77,7 +100,7 @@ def test_spin_refutes_every_broken_spec_with_a_trace(path: Path) -> None:
     report, ours = check_with_spin(automaton), check(automaton)
     assert not report.holds
     assert report.violated == ours.violated
-    assert all(report.result(p).trace for p in report.violated if p != "reachability")
+    assert all(report.result(p).trace for p in report.violated if p not in TRACELESS)
     # pan -i on the -DREACH verifier: as short as the built-in checker's shortest traces
     assert [len(report.result(p).trace) for p in report.violated] == [
         len(ours.result(p).trace) for p in ours.violated
@@ -88,7 +111,7 @@ def test_spin_refutes_every_broken_spec_with_a_trace(path: Path) -> None:
 def test_spin_and_the_checker_prove_every_v2_example(path: Path) -> None:
     automaton = compile_spec(load_spec(path))
     report = check_with_spin(automaton)
-    assert report.holds and len(report.results) == 20, report.violated
+    assert report.holds and len(report.results) == 27, report.violated
     assert check(automaton).holds
 
 
