@@ -84,6 +84,10 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
     top = len(spec.levels)
     demand = demanded_levels(spec, a.alphabet)  # the spec's semantics, not the machine's edges
     skip_heal = spec.heal_unless()
+    decisive_tops = tuple(  # (name, top band) of every signal, name "" when advisory
+        (name if spec.decided(name) else "", len(signal.cuts))
+        for name, signal in spec.signals.items()
+    )
     symbols = tuple(
         SymbolFacts(
             demand=d,
@@ -96,7 +100,7 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
             danger=d == top or sym.fault,
             no_heal=skip_heal is not None and holds(skip_heal, read_bands(spec, sym), sym.speed),
             context=sym.speed,
-            decisive=_decisive_alone(spec, sym),
+            decisive=_decisive_alone(decisive_tops, sym),
         )
         for sym, d in zip(a.alphabet, demand)
     )
@@ -129,18 +133,16 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
     )
 
 
-def _decisive_alone(spec: Any, sym: Any) -> str:
+def _decisive_alone(decisive_tops: tuple[tuple[str, int], ...], sym: Any) -> str:
     """The decisive signal alone at its top band on ``sym`` (every other signal N, no fault,
-    no human event), or ``""``."""
+    no human event), or ``""``; ``decisive_tops``: (name or ``""``, top band) per signal."""
     if sym.human != "none" or any(sym.faults):
         return ""
     raised = [k for k, band in enumerate(sym.bands) if band]
     if len(raised) != 1:
         return ""
-    (k,) = raised
-    name, signal = list(spec.signals.items())[k]
-    top_band = sym.bands[k] == len(signal.cuts)
-    return name if top_band and spec.decided(name) else ""
+    name, top = decisive_tops[raised[0]]
+    return name if sym.bands[raised[0]] == top else ""
 
 
 def _band_pairs(a: Automaton) -> tuple[tuple[int, int], ...]:

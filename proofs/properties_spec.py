@@ -159,10 +159,9 @@ def measured_cuts(m: Machine, prop: Property) -> PropertyResult:
         requirement = spec.requirements[signal.measures]
         if isinstance(requirement, LaneKeeping):
             breaks, what = requirement.max_cross_track_error, "max_cross_track_error"
-            late = [(band, v) for band, v in signal.cuts.items() if v >= breaks]
         else:
             breaks, what = requirement.max_wheels_off_road + 1, "max_wheels_off_road + 1"
-            late = [(band, v) for band, v in signal.cuts.items() if v >= breaks]
+        late = [(band, v) for band, v in signal.cuts.items() if v >= breaks]
         if late:
             bands = ", ".join(f"{band} = {v:g}" for band, v in late)
             return PropertyResult(

@@ -26,7 +26,6 @@ from .core import (
     SpeedLimit,
     TimingV2,
     Vehicle,
-    action_restriction,
 )
 from .errors import CalibrationError, DeepGuardError, DeepGuardWarning, SpecError
 from .floors import MAX_STOP_SPEED, MIN_BRAKE_DWELL_S, MIN_EMERGENCY_BRAKE
@@ -39,6 +38,7 @@ from .loader import (
     spec_from_data,
 )
 from .model import ACTIONS, HUMAN_EVENTS, LaneKeeping, NoCollision
+from .restrictions import action_restriction
 from .v1 import LEVEL_NAMES, WARN_ZONE, SpecV1
 from .v1_front_end import V1_SIGNAL, source_field, to_guard_spec
 from .verdict import NOMINAL_ZONE, ResolvedBands, Verdict

@@ -19,7 +19,8 @@ if TYPE_CHECKING:
 
 def check_spec(spec: GuardSpec) -> None:
     """Raise the first cross-reference problem of ``spec`` (see the module docstring)."""
-    from .core import BEHAVIOURS, MAX_CELLS, NO_FAULT_FLOOR, action_restriction
+    from .core import BEHAVIOURS, MAX_CELLS, NO_FAULT_FLOOR
+    from .restrictions import action_restriction
 
     for i, level in enumerate(spec.levels):
         _check_level(spec, i, level)

@@ -17,8 +17,8 @@ are grouped by the class of design error their name starts with (``c1`` ... ``c7
 
 Every file of ``tests/fixtures/unusual-specs`` must be proved (exit 0). Both corpora are also
 checked with SPIN; one spec per class (:data:`SPIN_FAST`) runs by default, the rest are
-``slow`` (``pytest -m slow tests/test_unsafe_specs.py``). Unsafe specs the checker still
-proves are listed in :data:`KNOWN_HOLES` and expected to fail (strictly) until it rejects them.
+``slow`` (``pytest -m slow tests/test_unsafe_specs.py``). The three holes this corpus found
+were closed (issue 19): no unsafe spec here is proved.
 """
 
 from __future__ import annotations
@@ -38,9 +38,6 @@ ROOT = Path(__file__).resolve().parents[1]
 UNSAFE = sorted((ROOT / "tests" / "fixtures" / "unsafe-specs").glob("*.yaml"))
 UNUSUAL = sorted((ROOT / "tests" / "fixtures" / "unusual-specs").glob("*.yaml"))
 CLASSES = ("c1", "c2", "c3", "c4", "c5", "c6", "c7")
-#: Unsafe specs the checker still proves (holes, reported; strict xfail: fixing the hole turns
-#: them into failures that ask for the marker to be dropped).
-KNOWN_HOLES: dict[str, str] = {}
 #: The one unsafe spec per class whose SPIN check runs in the default (fast) suite.
 SPIN_FAST = {
     "c1-v2-drift-warns-unless-unfamiliar.yaml",
@@ -70,13 +67,10 @@ def violated(output: str) -> set[str]:
 
 
 def _params(paths: list[Path], fast: set[str] | None = None) -> list[object]:
-    """One parameter per spec: a known hole is a strict xfail; with ``fast``, a spec not in it
-    is marked slow."""
+    """One parameter per spec; with ``fast``, a spec not in it is marked slow."""
     params = []
     for path in paths:
         marks = []
-        if path.name in KNOWN_HOLES:
-            marks.append(pytest.mark.xfail(reason=f"hole: {KNOWN_HOLES[path.name]}", strict=True))
         if fast is not None and path.name not in fast:
             marks.append(pytest.mark.slow)
         params.append(pytest.param(path, id=path.name, marks=marks))
@@ -91,8 +85,7 @@ def test_the_corpus_covers_every_class_in_both_languages() -> None:
     for cls in ("c1", "c2", "c3", "c4", "c5", "c6"):
         assert any(p.name.startswith(f"{cls}-v1-") for p in UNSAFE), cls
         assert any(p.name.startswith(f"{cls}-v2-") for p in UNSAFE), cls
-    assert {p.name for p in UNSAFE} >= SPIN_FAST | set(KNOWN_HOLES)
-    assert not SPIN_FAST & set(KNOWN_HOLES)
+    assert {p.name for p in UNSAFE} >= SPIN_FAST
     assert len(UNUSUAL) >= 10
 
 
