@@ -70,7 +70,7 @@ SPEC_DEFECTS = {
 }
 #: Hypothesis' default example budget, no saved examples: each bug is found from scratch.
 DEFAULT_BUDGET = hypothesis.settings(
-    max_examples=100, deadline=None, database=None, report_multiple_bugs=False
+    max_examples=100, deadline=None, database=None, report_multiple_bugs=False, derandomize=True
 )
 FAST = hypothesis.settings(max_examples=40, deadline=None, database=None)
 
