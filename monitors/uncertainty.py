@@ -2,7 +2,10 @@
 own steering under MC-dropout, or across a deep ensemble, on the frame the ADS sees.
 
 - :class:`MCDropout`: ``passes`` (T) stochastic forward passes of one torch ADS, batched into one
-  forward of T copies of the preprocessed frame, with *only* the dropout modules in train mode
+  forward of T copies of the preprocessed frame (for an ``nn.Sequential`` ADS only from its
+  first dropout on: the layers before it are deterministic, so they run once on the frame and
+  their output is copied T times, the same numbers at a fraction of the cost; DAVE-2's
+  convolutions all come before its dropout), with *only* the dropout modules in train mode
   (everything else in eval mode; every module's mode is restored afterwards, so the ADS can
   share the module). The score is the standard deviation (population, ddof 0; or the variance,
   ``statistic="var"``) of the T steering outputs (``output_index`` of the flattened output,
@@ -207,6 +210,24 @@ def _check_saved(config: dict[str, Any], preprocess: Any, models: Sequence[Any])
         raise SignalError(f"saved for models {config.get('model_classes')}, given {names}")
 
 
+def _split_at_dropout(
+    model: torch.nn.Module, dropouts: Sequence[torch.nn.Module]
+) -> tuple[torch.nn.Sequential | None, torch.nn.Sequential | None]:
+    """An ``nn.Sequential`` ADS cut before its first layer that is or holds a dropout module:
+    (the layers before, the layers from there on); ``(None, None)`` for another model or a
+    dropout first."""
+    if not isinstance(model, torch.nn.Sequential):
+        return None, None
+    ids = {id(m) for m in dropouts}
+    layers = list(model)
+    for i, layer in enumerate(layers):
+        if any(id(m) in ids for m in layer.modules()):
+            if i == 0:
+                return None, None
+            return torch.nn.Sequential(*layers[:i]), torch.nn.Sequential(*layers[i:])
+    return None, None  # pragma: no cover - a dropout is always found (checked by the caller)
+
+
 class MCDropout:
     """MC-dropout spread of one ADS (module doc)."""
 
@@ -247,6 +268,19 @@ class MCDropout:
         self._states: dict[str, torch.Tensor] = {}
         self._modes = _Modes([model], self._dropouts)
         self._param = _first_parameter(model)
+        self._prefix, self._suffix = _split_at_dropout(model, self._dropouts)
+
+    @property
+    def shared_layers(self) -> int:
+        """How many leading layers of the ADS run once per frame, not T times (0: the whole
+        model runs on the T copies; see the module doc).
+
+        >>> net = torch.nn.Sequential(torch.nn.Linear(4, 4), torch.nn.ReLU(),
+        ...                           torch.nn.Dropout(0.5), torch.nn.Linear(4, 1))
+        >>> MCDropout(net, lambda f: f).shared_layers
+        2
+        """
+        return len(self._prefix) if self._prefix is not None else 0
 
     def reset(self) -> None:
         """Start a new run: the dropout masks restart from ``seed``."""
@@ -274,9 +308,14 @@ class MCDropout:
         """Spread of the steering over T passes on ``frame``."""
         x = _input(self.preprocess, frame)
         device = _device(self._param)
-        batch = x.unsqueeze(0).expand(self.passes, *x.shape).contiguous().to(device)
         with self._rng(device), self._modes, torch.inference_mode():
-            out = self.model(batch)
+            if self._prefix is None:
+                batch = x.unsqueeze(0).expand(self.passes, *x.shape).contiguous().to(device)
+                out = self.model(batch)
+            else:
+                shared = self._prefix(x.unsqueeze(0).to(device))
+                batch = shared.expand(self.passes, *shared.shape[1:]).contiguous()
+                out = self._suffix(batch)
         self.raw = _spread(out, self.passes, self.output_index, self.statistic)
         self.prediction = float(out.reshape(self.passes, -1)[:, self.output_index].mean())
         return self.raw

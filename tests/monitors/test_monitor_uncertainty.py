@@ -90,10 +90,36 @@ def test_mc_dropout_score_is_the_std_of_t_batched_passes_with_dropout_only_in_tr
         model[2].train()
         with torch.no_grad():
             out = model(torch.from_numpy(scale(FRAME))[None].expand(10, 3, 8, 8).contiguous())
-    assert score == pytest.approx(float(out.double().std(unbiased=False)), rel=1e-9)
-    assert mc.prediction == pytest.approx(float(out.mean()), rel=1e-6)
+    # the conv before the dropout runs once on the frame (float32: batch 1 and batch 10 may
+    # round the last bit differently)
+    assert mc.shared_layers == 2
+    assert score == pytest.approx(float(out.double().std(unbiased=False)), rel=1e-5)
+    assert mc.prediction == pytest.approx(float(out.mean()), rel=1e-5)
     var = MCDropout(model, scale, passes=10, seed=7, statistic="var").update(FRAME)
     assert var == pytest.approx(score**2, rel=1e-9)
+
+
+def test_sharing_the_layers_before_the_dropout_gives_the_scores_of_t_whole_passes() -> None:
+    """DAVE-2's convolutions all come before its dropout: they run once per frame, and the
+    score is that of T full passes with the same masks."""
+    from deepguard.testbed.models import preprocess
+    from deepguard.testbed.networks import build_model
+
+    class Wrapped(torch.nn.Module):  # not a Sequential: the whole model runs on the T copies
+        def __init__(self, inner: torch.nn.Module) -> None:
+            super().__init__()
+            self.inner = inner
+
+        def forward(self, x: torch.Tensor) -> torch.Tensor:
+            return self.inner(x)
+
+    model = build_model("dave2").eval()
+    frame = np.random.default_rng(3).integers(0, 255, (96, 96, 3), dtype=np.uint8)
+    shared = MCDropout(model, preprocess, passes=8, seed=5)
+    whole = MCDropout(Wrapped(model), preprocess, passes=8, seed=5)
+    assert (shared.shared_layers, whole.shared_layers) == (10, 0)  # five conv + ELU pairs
+    for _ in range(3):
+        assert shared.update(frame) == pytest.approx(whole.update(frame), rel=1e-5)
 
 
 def test_mc_dropout_keeps_batch_norm_in_eval_mode() -> None:
