@@ -17,6 +17,10 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _EXPORTS: dict[str, str] = {
+    "BACKENDS": "backends",
+    "BackendName": "backends",
+    "make_scorer": "backends",
+    "onnx_available": "backends",
     "MAX_EXTRAPOLATION": "calibration",
     "MAX_QUANTILE_RATIO": "calibration",
     "MIN_SAMPLES": "calibration",
@@ -81,12 +85,14 @@ _EXPORTS: dict[str, str] = {
 }
 
 __all__ = [
+    "BACKENDS",
     "DETECTORS",
     "MAX_EXTRAPOLATION",
     "MAX_QUANTILE_RATIO",
     "MIN_SAMPLES",
     "ARFilter",
     "ArtifactError",
+    "BackendName",
     "BatchScores",
     "CalibrationError",
     "DataError",
@@ -122,8 +128,10 @@ __all__ = [
     "load_frames",
     "load_image_folder",
     "load_udacity",
+    "onnx_available",
     "make_detector",
     "make_filter",
+    "make_scorer",
     "resolve_bands",
     "SignalCalibration",
     "calibrate_signal",
@@ -146,6 +154,7 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover
     from .artifact import MonitorMeta
+    from .backends import BACKENDS, BackendName, make_scorer, onnx_available
     from .calibration import (
         MAX_EXTRAPOLATION,
         MAX_QUANTILE_RATIO,

@@ -27,6 +27,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from deepguard.specs import ResolvedBands, Signal
 
+from .backends import BackendName
 from .calibration import GammaCalibration
 from .detectors.config import DetectorMeta
 from .errors import ArtifactError, one_line
@@ -68,6 +69,8 @@ class MonitorMeta(BaseModel):
     weights_file: str = WEIGHTS_FILE
     weights_sha256: str
     torch_version: str
+    #: The scoring backend the monitor was saved with (``Monitor.load`` may choose another).
+    backend: BackendName = "torch"
     #: sha256 of the canonical JSON of all other fields (see :func:`metadata_digest`).
     metadata_sha256: str = ""
 

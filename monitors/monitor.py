@@ -49,6 +49,7 @@ from deepguard.specs import (
 )
 
 from .artifact import METADATA_FILE, WEIGHTS_FILE, MonitorMeta, load_artifact, save_artifact
+from .backends import BackendName, make_scorer
 from .calibration import GammaCalibration
 from .detectors import Detector
 from .errors import ArtifactError, DetectorError
@@ -126,6 +127,8 @@ class Monitor:
     (its ``novelty`` signal, or its only one: :func:`frame_signal`); ``scale: far`` cuts are
     resolved with ``calibration``, by default the policy's (module doc) on the detector's
     ``val_errors_`` (or the detector's ``calibration_`` when there is no filter).
+    ``backend`` names who computes the errors (:mod:`deepguard.monitors.backends`: ``torch``,
+    ``onnx``, ``onnx-int8``); the calibration and the cut points are the same for every one.
     """
 
     def __init__(
@@ -135,6 +138,7 @@ class Monitor:
         filter: ScoreFilter | None = None,
         *,
         calibration: GammaCalibration | None = None,
+        backend: BackendName = "torch",
     ) -> None:
         if not detector.is_fitted:
             raise DetectorError("a Monitor needs a fitted detector")
@@ -151,7 +155,33 @@ class Monitor:
             bands = bands.resolve(calibration.threshold if calibration is not None else None)
         self.bands: ResolvedBands = bands
         self._shape = tuple(detector.preprocessing.input_shape)
-        self._stream = detector.stream()
+        self._scorer = make_scorer(detector, backend)
+
+    @property
+    def backend(self) -> str:
+        """The scoring backend's name (``torch``, ``onnx`` or ``onnx-int8``)."""
+        return self._scorer.name
+
+    def use_backend(self, backend: BackendName, *, threads: int | None = None) -> Monitor:
+        """Score with ``backend`` from now on (a new run starts); returns the monitor.
+        ``threads``: ONNX Runtime's intra-op threads (default: torch's current number).
+
+        >>> import numpy as np, torch
+        >>> _ = torch.set_num_threads(1)
+        >>> from deepguard.specs import load_spec, shipped_spec_path
+        >>> from deepguard.monitors import make_detector, onnx_available
+        >>> frames = np.random.default_rng(0).integers(0, 255, (200, 24, 24, 3), dtype=np.uint8)
+        >>> det = make_detector("sae", crop=(0, 0, 0, 0), resize=(12, 12), epochs=2,
+        ...                     val_fraction=0.3, progress=False).fit(frames)
+        >>> mon = Monitor.from_detector(det, load_spec(shipped_spec_path("deepguard-calibrated")))
+        >>> reference = mon.score_batch(frames[:50]).scores
+        >>> if onnx_available():
+        ...     fast = mon.use_backend("onnx").score_batch(frames[:50]).scores
+        ...     assert np.allclose(fast, reference, rtol=1e-4)
+        """
+        self._scorer = make_scorer(self.detector, backend, threads=threads)
+        self.reset()
+        return self
 
     def _policy_calibration(self) -> GammaCalibration | None:
         det = self.detector
@@ -175,6 +205,7 @@ class Monitor:
         errors: np.ndarray | None = None,
         horizon: int | None = None,
         mode: Mode | None = None,
+        backend: BackendName = "torch",
     ) -> Monitor:
         """A monitor calibrated by the policy (module doc): the filter fitted on nominal
         ``errors`` (default: the detector's ``val_errors_``, in recording order), the FAR bands
@@ -182,7 +213,8 @@ class Monitor:
 
         ``filter`` is a filter kind, with the AR ``horizon`` and ``mode`` beside it (default 1
         and ``"max"``), or a :class:`FilterSettings` that holds them all (then without
-        ``horizon`` and ``mode``).
+        ``horizon`` and ``mode``). ``backend``: who scores (the class doc); the calibration is
+        always of the detector's own float32 errors.
 
         >>> import numpy as np, torch
         >>> _ = torch.set_num_threads(1)
@@ -213,13 +245,13 @@ class Monitor:
             maxlag=settings.maxlag,
             window=settings.window,
         )
-        return cls(detector, spec, flt, calibration=cal)
+        return cls(detector, spec, flt, calibration=cal, backend=backend)
 
     # ------------------------------------------------------------------ online
     def reset(self) -> None:
         """Start a new run: forget the filter history and the frame window."""
         self.filter.reset()
-        self._stream.reset()
+        self._scorer.reset()
 
     def step(self, frame: np.ndarray) -> Verdict:
         """Score one ``(H, W, C)`` frame; never raises (faults become fault verdicts)."""
@@ -227,7 +259,7 @@ class Monitor:
             checked = check_frame(frame, self._shape)
             if isinstance(checked, str):
                 return Verdict.faulted(checked)
-            error = self._stream.update(checked)
+            error = self._scorer.error(checked)
             if not math.isfinite(error):
                 return Verdict.faulted(f"detector produced a non-finite error ({error})")
             score = float(self.filter.update(error))
@@ -249,7 +281,7 @@ class Monitor:
         reasons = list(checked.reasons)
         errors, scores = np.full(n, math.nan), np.full(n, math.nan)
         bands = np.full(n, NOMINAL_ZONE, dtype=np.int64)
-        raw = self.detector.decision_function(checked.frames) if len(checked.index) else []
+        raw = self._scorer.errors(checked.frames) if len(checked.index) else []
         self.reset()
         for i, error in zip(checked.index.tolist(), raw):
             error = float(error)
@@ -301,6 +333,7 @@ class Monitor:
             calibration=self.calibration,
             weights_sha256="",
             torch_version=torch.__version__,
+            backend=self.backend,
         )
 
     def save(self, directory: str | os.PathLike[str]) -> Path:
@@ -309,9 +342,12 @@ class Monitor:
         return save_artifact(directory, self.meta, self.detector.state_dict())
 
     @classmethod
-    def load(cls, directory: str | os.PathLike[str]) -> Monitor:
+    def load(
+        cls, directory: str | os.PathLike[str], *, backend: BackendName | None = None
+    ) -> Monitor:
         """Load a saved monitor; refuses a corrupted, edited or mismatched one with
-        ``ArtifactError``.
+        ``ArtifactError``. ``backend``: who scores (default: the one it was saved with); an
+        ONNX backend is exported from the checked float32 weights.
 
         >>> Monitor.load("/nonexistent")  # doctest: +IGNORE_EXCEPTION_DETAIL
         Traceback (most recent call last):
@@ -323,12 +359,19 @@ class Monitor:
             det = Detector.from_meta(meta.detector, state)
         except (RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise ArtifactError(f"{weights} does not fit the metadata's detector: {exc}") from None
-        mon = cls(det, meta.bands, filter_from_meta(meta.filter), calibration=meta.calibration)
+        mon = cls(
+            det,
+            meta.bands,
+            filter_from_meta(meta.filter),
+            calibration=meta.calibration,
+            backend=backend or meta.backend,
+        )
         mon.spec_bands = meta.spec_bands
         return mon
 
     def __repr__(self) -> str:
         return (
             f"<Monitor {self.detector.name} filter={self.filter.meta().kind} "
+            f"backend={self.backend} "
             f"cuts={tuple(round(c, 6) for c in self.bands.cuts)}>"
         )
