@@ -62,6 +62,7 @@ def test_table_says_when_the_loop_was_skipped() -> None:
     assert "skipped: --no-loop" in text
 
 
+@pytest.mark.slow  # a real benchmark run (~15-30 s); the table rendering is tested by default
 def test_quick_run_writes_every_signal(tmp_path: Path) -> None:
     pytest.importorskip("torch")
     pytest.importorskip("gymnasium")

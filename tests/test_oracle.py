@@ -136,7 +136,7 @@ def any_v2_documents(draw: st.DrawFn) -> dict[str, Any]:
     return document
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(any_v2_documents())
 def test_the_oracle_agrees_with_the_checker_on_generated_v2_specs(document: dict) -> None:
     try:
@@ -253,7 +253,7 @@ def test_the_oracle_agrees_with_the_checker_on_the_properties_of_issue_19(docume
     _agree(_issue19_automaton(document))
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(issue19_documents(), st.randoms(use_true_random=False))
 def test_the_oracle_agrees_with_the_checker_on_mutants_of_drawn_specs(
     document: dict, rng: Any

@@ -355,11 +355,17 @@ def test_mutation_runs_without_tqdm(
     assert report.mutants == 30 and report.score == 1.0
 
 
-def test_new_properties_kill_mutants_the_old_catalogue_missed(paper_automaton: Automaton) -> None:
-    report = run_mutation_campaign(paper_automaton, sample=1500, seed=0)
+@pytest.mark.parametrize(
+    ("sample", "new_kills"),
+    [(300, 20), pytest.param(1500, 100, marks=pytest.mark.slow)],
+)
+def test_new_properties_kill_mutants_the_old_catalogue_missed(
+    paper_automaton: Automaton, sample: int, new_kills: int
+) -> None:
+    report = run_mutation_campaign(paper_automaton, sample=sample, seed=0)
     assert report.score == 1.0 and report.false_alarms == 0
     new = {p.id for p in CATALOGUE} - OLD_CATALOGUE
-    assert sum(report.kills_by_property[p] for p in new) > 100, report.kills_by_property
+    assert sum(report.kills_by_property[p] for p in new) > new_kills, report.kills_by_property
 
 
 # -- the largest timings the schema allows ---------------------------------------------------

@@ -135,6 +135,7 @@ def test_spin_agrees_on_mutants_of_the_shipped_automaton() -> None:
         assert_agree(automaton)
 
 
+@pytest.mark.slow  # ~20-40 s; the shipped automaton's mutants are checked by default
 def test_spin_agrees_on_mutants_of_a_v2_automaton() -> None:
     for automaton in mutants(compile_spec(load_spec(EXAMPLES / "v2-speed-dependent.yaml")), 3, 2):
         assert_agree(automaton)
