@@ -36,6 +36,7 @@ from .loader import (
     parse_yaml_model,
     shipped_spec_path,
     spec_from_data,
+    spec_source,
 )
 from .model import ACTIONS, HUMAN_EVENTS, LaneKeeping, NoCollision
 from .restrictions import action_restriction
@@ -104,5 +105,6 @@ __all__ = [
     "shipped_spec_path",
     "source_field",
     "spec_from_data",
+    "spec_source",
     "to_guard_spec",
 ]

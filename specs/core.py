@@ -314,10 +314,11 @@ class GuardSpec(_Frozen):
 
     def triggers(self) -> tuple[Any, ...]:
         """The compiled trigger of every level, in level order."""
-        return tuple(
-            compile_condition(lv.trigger, self, ("levels", i, "trigger"))
-            for i, lv in enumerate(self.levels)
-        )
+        return tuple(self.trigger(i) for i in range(len(self.levels)))
+
+    def trigger(self, index: int) -> Any:
+        """The compiled trigger of level ``index`` (0-based); a located error if it is bad."""
+        return compile_condition(self.levels[index].trigger, self, ("levels", index, "trigger"))
 
     def heal_unless(self) -> Any:
         """The compiled ``heal_unless`` of the first level, or ``None``."""

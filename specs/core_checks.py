@@ -9,7 +9,8 @@ loader reports the YAML line.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from .model import LocatedValueError
 
@@ -18,13 +19,37 @@ if TYPE_CHECKING:
 
 
 def check_spec(spec: GuardSpec) -> None:
-    """Raise the first cross-reference problem of ``spec`` (see the module docstring)."""
-    from .core import BEHAVIOURS, MAX_CELLS, NO_FAULT_FLOOR
-    from .restrictions import action_restriction
+    """Raise every cross-reference problem of ``spec`` found (see the module docstring): the
+    checks that do not depend on each other all run, so two bad triggers are two problems."""
+    problems: list[LocatedValueError] = []
 
-    for i, level in enumerate(spec.levels):
-        _check_level(spec, i, level)
-    _check_signal_roles(spec)
+    def attempt(check: Callable[..., object], *args: Any) -> bool:
+        try:
+            check(*args)
+        except LocatedValueError as exc:
+            problems.extend(exc.problems)
+            return False
+        return True
+
+    levels_ok = all([attempt(_check_level, spec, i, lv) for i, lv in enumerate(spec.levels)])
+    attempt(_check_signal_roles, spec)
+    attempt(_check_fault_level, spec)
+    actions_ok = attempt(_check_action_names, spec)
+    if levels_ok and actions_ok:  # the top level's restriction reads its (known) actions
+        attempt(_check_top_brakes, spec)
+    attempt(_check_cells, spec)
+    for i in range(len(spec.levels)):
+        attempt(spec.trigger, i)
+    attempt(spec.heal_unless)
+    attempt(_check_overrides, spec)
+    if spec.spec_version == 2:
+        attempt(_check_speeds, spec)
+    LocatedValueError.raise_all(problems)
+
+
+def _check_fault_level(spec: GuardSpec) -> None:
+    from .core import NO_FAULT_FLOOR
+
     names = [lv.name for lv in spec.levels]
     if spec.fault_level not in (None, NO_FAULT_FLOOR, *names):
         raise LocatedValueError(
@@ -32,9 +57,19 @@ def check_spec(spec: GuardSpec) -> None:
             f"(or {NO_FAULT_FLOOR}: no floor)",
             ("fault_level",),
         )
+
+
+def _check_action_names(spec: GuardSpec) -> None:
+    from .core import BEHAVIOURS
+
     for name in spec.actions:
         if name in BEHAVIOURS:
             raise LocatedValueError(f"{name!r} is a behaviour, not an edit", ("actions", name))
+
+
+def _check_top_brakes(spec: GuardSpec) -> None:
+    from .restrictions import action_restriction
+
     top = spec.levels[-1]
     cap, floor, _, _ = action_restriction(spec, top.actions, 0)
     if spec.spec_version == 2 and (cap > 0.0 or floor <= 0.0):
@@ -43,6 +78,11 @@ def check_spec(spec: GuardSpec) -> None:
             "emergency_brake or an action with max_throttle 0 and min_brake > 0",
             ("levels", len(spec.levels) - 1, "actions"),
         )
+
+
+def _check_cells(spec: GuardSpec) -> None:
+    from .core import MAX_CELLS
+
     states, symbols = spec.cells()
     if states * symbols > MAX_CELLS:
         raise LocatedValueError(
@@ -53,11 +93,6 @@ def check_spec(spec: GuardSpec) -> None:
             "states)",
             ("levels",),
         )
-    spec.triggers()
-    spec.heal_unless()
-    _check_overrides(spec)
-    if spec.spec_version == 2:
-        _check_speeds(spec)
 
 
 def _check_signal_roles(spec: GuardSpec) -> None:
@@ -142,16 +177,23 @@ def _check_level(spec: GuardSpec, i: int, level: LevelV2) -> None:
 
 
 def _check_overrides(spec: GuardSpec) -> None:
+    """Every band an override names is a band of a declared signal (all problems at once)."""
+    problems = []
     for i, override in enumerate(spec.overrides):
         for name, band in override.bands.items():
+            loc = ("overrides", i, "bands", name)
             if name not in spec.signals:
-                raise LocatedValueError(
-                    f"unknown signal {name!r}; declared: {', '.join(spec.signals)}",
-                    ("overrides", i, "bands", name),
+                problems.append(
+                    LocatedValueError(
+                        f"unknown signal {name!r}; declared: {', '.join(spec.signals)}", loc
+                    )
                 )
+                continue
             zones = spec.signals[name].zones
             if band != "fault" and band not in zones:
-                raise LocatedValueError(
-                    f"{band!r} is not a band of {name} ({', '.join(zones)}, or fault)",
-                    ("overrides", i, "bands", name),
+                problems.append(
+                    LocatedValueError(
+                        f"{band!r} is not a band of {name} ({', '.join(zones)}, or fault)", loc
+                    )
                 )
+    LocatedValueError.raise_all(problems)

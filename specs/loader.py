@@ -58,7 +58,7 @@ SHIPPED_SPECS = ("deepguard", "deepguard-calibrated", "deepguard-aware")
 
 
 def shipped_spec_path(name: str = "deepguard") -> Path:
-    """Path of a spec shipped with the package (``deepguard`` or ``deepguard-calibrated``).
+    """Path of a spec shipped with the package (one of :data:`SHIPPED_SPECS`).
 
     >>> shipped_spec_path("deepguard").name
     'deepguard.yaml'
@@ -66,6 +66,19 @@ def shipped_spec_path(name: str = "deepguard") -> Path:
     if name not in SHIPPED_SPECS:
         raise SpecError(f"no shipped spec {name!r}; shipped: {', '.join(SHIPPED_SPECS)}")
     return Path(str(resources.files("deepguard.specs").joinpath(f"{name}.yaml")))
+
+
+def spec_source(ref: str | os.PathLike[str]) -> Path:
+    """The spec file a command-line reference names: a shipped spec's name (``deepguard``,
+    ``deepguard-calibrated``, ``deepguard-aware``) is that spec, whatever the working directory
+    holds (as ``serve --spec``, ``--guard`` and campaign ``guards:`` read it); anything else is
+    a path.
+
+    >>> spec_source("deepguard-aware").name, spec_source("specs/mine.yaml").as_posix()
+    ('deepguard-aware.yaml', 'specs/mine.yaml')
+    """
+    text = os.fspath(ref)
+    return shipped_spec_path(text) if text in SHIPPED_SPECS else Path(text)
 
 
 def looks_like_yaml_text(source: str) -> bool:
@@ -92,7 +105,8 @@ def load_spec(source: str | bytes | os.PathLike[str]) -> GuardSpec:
     """Parse and validate a spec from a file path, from YAML text or from UTF-8 bytes.
 
     A ``str`` is YAML text or a path as :func:`looks_like_yaml_text` says, or the name of a
-    shipped spec (``deepguard-aware``) when no file of that name exists. Every spec, v1 or v2,
+    shipped spec (``deepguard-aware``) when no regular file of that name exists (the command
+    line reads shipped names first: :func:`spec_source`). Every spec, v1 or v2,
     comes back as the one model :class:`~deepguard.specs.core.GuardSpec`. Raises
     :class:`SpecError` carrying the field path and the 1-based line/column of the node that is
     wrong; ``err.errors`` lists every problem found.
@@ -101,20 +115,31 @@ def load_spec(source: str | bytes | os.PathLike[str]) -> GuardSpec:
         text, name = decode_spec_bytes(bytes(source), "<spec>"), "<spec>"
     elif isinstance(source, os.PathLike):
         path = Path(source)
-        text, name = read_spec_file(path), str(path)
+        text, name = _read_spec(path), str(path)
     elif isinstance(source, str):
         if looks_like_yaml_text(source):
             text, name = source, "<spec>"
         else:
             path = Path(source.strip())
-            if source.strip() in SHIPPED_SPECS and not path.exists():
+            if source.strip() in SHIPPED_SPECS and not path.is_file():
                 path = shipped_spec_path(source.strip())
-            text, name = read_spec_file(path), str(path)
+            text, name = _read_spec(path), str(path)
     else:
         raise SpecError(
             f"a spec is given as a path, YAML text or bytes, not {type(source).__name__}"
         )
     return parse_spec(text, source=name)
+
+
+def _read_spec(path: Path) -> str:
+    """:func:`read_spec_file`; a missing file's error names the shipped specs."""
+    try:
+        return read_spec_file(path)
+    except SpecError as exc:
+        if isinstance(exc.__cause__, FileNotFoundError):
+            message = f"{exc.message} (shipped specs: {', '.join(SHIPPED_SPECS)})"
+            raise SpecError(message, source=exc.source) from None
+        raise
 
 
 def read_spec_file(path: str | os.PathLike[str]) -> str:

@@ -31,11 +31,37 @@ def _finite(**constraints: float) -> Any:
 
 
 class LocatedValueError(ValueError):
-    """A validation problem found by a whole-spec check, with the field it belongs to."""
+    """A validation problem found by a whole-spec check, with the field it belongs to; the
+    check that finds several raises the first carrying the others (``also``), and the loader
+    reports each at its own field and YAML line.
 
-    def __init__(self, message: str, loc: tuple[str | int, ...]) -> None:
+    >>> err = LocatedValueError("bad", ("levels", 0, "trigger"),
+    ...                         also=(LocatedValueError("worse", ("levels", 1, "trigger")),))
+    >>> [(str(e), e.loc[1]) for e in err.problems]
+    [('bad', 0), ('worse', 1)]
+    """
+
+    def __init__(
+        self,
+        message: str,
+        loc: tuple[str | int, ...],
+        also: tuple[LocatedValueError, ...] = (),
+    ) -> None:
         super().__init__(message)
         self.loc = loc
+        self.also = also
+
+    @property
+    def problems(self) -> tuple[LocatedValueError, ...]:
+        """This problem and the others found with it, in order."""
+        return (self, *self.also)
+
+    @classmethod
+    def raise_all(cls, problems: list[LocatedValueError]) -> None:
+        """Raise ``problems`` as one error (the first carrying the others); nothing if empty."""
+        if problems:
+            first = problems[0]
+            raise cls(str(first), first.loc, also=tuple(problems[1:]))
 
 
 def unique_actions(actions: tuple[str, ...]) -> tuple[str, ...]:

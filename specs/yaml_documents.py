@@ -102,11 +102,22 @@ def parse_yaml_model(
         return model.model_validate(data)
     except ValidationError as exc:
         index: dict[int, dict[str, tuple[yaml.Node, yaml.Node]]] = {}
-        problems = [_located(err, root, source, index) for err in exc.errors()[:MAX_REPORTED]]
-        if exc.error_count() > MAX_REPORTED:
-            more = exc.error_count() - MAX_REPORTED
+        each = [one for err in exc.errors() for one in _each_problem(err)]
+        problems = [_located(one, root, source, index) for one in each[:MAX_REPORTED]]
+        if len(each) > MAX_REPORTED:
+            more = len(each) - MAX_REPORTED
             problems.append(SpecError(f"... and {more} more problems", source=source))
         raise _all_of(problems, source) from None
+
+
+def _each_problem(err: Any) -> list[Any]:
+    """A pydantic error as one error per problem: a whole-spec check that found several
+    (:attr:`~deepguard.specs.model.LocatedValueError.problems`) gives one for each."""
+    cause = err.get("ctx", {}).get("error")
+    problems = getattr(cause, "problems", None)
+    if not problems or len(problems) == 1:
+        return [err]
+    return [{**err, "msg": str(p), "ctx": {**err["ctx"], "error": p}} for p in problems]
 
 
 def _all_of(problems: list[SpecError], source: str) -> SpecError:
