@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from deepguard.specs import DeepGuardError, SpecError
-from deepguard.specs.tool import EXIT_INVALID, EXIT_OK, EXIT_VIOLATED, __version__
+from deepguard.specs.tool import EXIT_INVALID, EXIT_OK, EXIT_VIOLATED, __version__, install_command
 from deepguard.specs.tool import run_standalone as run_standalone  # plugins used it from here
 
 if TYPE_CHECKING:
@@ -36,13 +36,16 @@ PLUGINS = (
     "deepguard.enforcer.cli",
 )
 
-#: The extra (``pip install 'deepguard-rt[EXTRA]'``) a plugin's commands need; a plugin not
-#: named here runs on the core install.
+#: The extra (:func:`install_hint`) a plugin's commands need; a plugin not named here runs on
+#: the core install.
 PLUGIN_EXTRAS = {
     "deepguard.monitors.cli": "monitors",
     "deepguard.testbed.cli": "testbed",
     "deepguard.testbed.udacity.cli": "udacity",
 }
+#: Commands that need less than their plugin's extra (training on a recording needs no
+#: Socket.IO).
+COMMAND_EXTRAS = {"train-udacity": "monitors"}
 
 _MONITORS = ("numpy", "PIL", "scipy", "statsmodels", "torch", "tqdm")
 #: The modules each extra installs (the import names of pyproject's optional dependencies).
@@ -54,12 +57,13 @@ EXTRA_MODULES: dict[str, tuple[str, ...]] = {
 
 
 def install_hint(extra: str) -> str:
-    """The command that installs ``extra``.
+    """The command that installs ``extra`` here (:func:`~deepguard.specs.tool.install_command`:
+    ``deepguard-rt`` is not on the package index, so from a checkout it is ``pip install -e``).
 
-    >>> install_hint("testbed")
-    "pip install 'deepguard-rt[testbed]'"
+    >>> install_hint("testbed") in ('pip install -e ".[testbed]"', install_command("testbed"))
+    True
     """
-    return f"pip install 'deepguard-rt[{extra}]'"
+    return install_command(extra)
 
 
 def missing_modules(extra: str) -> tuple[str, ...]:
@@ -95,16 +99,18 @@ def extra_of_module(module: str) -> str:
     return "all"
 
 
-def _load(path: str) -> Spec:
-    from deepguard.specs import load_spec
+def _load(ref: str) -> Spec:
+    """The spec a command names: a shipped spec's name or a YAML file (``spec_source``)."""
+    from deepguard.specs import load_spec, spec_source
 
-    return load_spec(path)
+    return load_spec(spec_source(ref))
 
 
 def cmd_check(args: argparse.Namespace) -> int:
     """Prove the property catalogue on a spec; 0 = all proved, 1 = violated, 2 = invalid."""
     from deepguard.enforcer import compile_spec
     from deepguard.proofs import check, make_certificate
+    from deepguard.proofs.checker import render_result
 
     spec = _load(args.spec)
     automaton = compile_spec(spec)
@@ -122,8 +128,10 @@ def cmd_check(args: argparse.Namespace) -> int:
             f"({report.reachable} reachable) x {report.symbols} input symbols, automaton sha256 "
             f"{report.automaton_sha256[:12]}"
         )
+        if spec.spec_version == 2:  # the terms the properties are worded in
+            print(_spec_terms(spec))
         for result in report.results:
-            print(result.render())
+            print(render_result(result, spec))
         for warning in report.warnings:
             print(warning.render())
         n = len(report.results)
@@ -137,6 +145,18 @@ def cmd_check(args: argparse.Namespace) -> int:
         make_certificate(report, automaton).write(args.certificate)
         print(f"certificate written to {args.certificate}", file=sys.stderr)
     return EXIT_OK if report.holds else EXIT_VIOLATED
+
+
+def _spec_terms(spec: Spec) -> str:
+    """A v2 spec's levels and signal bands, the words ``check`` states its properties in.
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> print(_spec_terms(load_spec(shipped_spec_path("deepguard-aware"))))
+    levels caution < ease < slow < stop; bands novelty N < B1 < B2, cte N < B1 < B2 < B3
+    """
+    levels = " < ".join(lv.name for lv in spec.levels)
+    bands = ", ".join(f"{name} {' < '.join(s.zones)}" for name, s in spec.signals.items())
+    return f"levels {levels}; bands {bands}"
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
@@ -208,49 +228,96 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INVALID, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-class _CommandRecorder:
-    """Stands in for the sub-parser set: records a plugin's commands and help, adds nothing."""
-
-    def __init__(self) -> None:
-        self.commands: list[tuple[str, str]] = []
-        self._scratch = _Parser().add_subparsers()
-
-    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
-        self.commands.append((name, str(kwargs.get("help") or "")))
-        return self._scratch.add_parser(name, **kwargs)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._scratch, name)
-
-
 def _needs_extra(command: str, extra: str) -> Callable[[argparse.Namespace], int]:
-    """The handler of a command whose extra is missing: one line naming it, exit 2."""
+    """The handler of a command whose extra is missing: one line naming every missing module
+    and the install command, exit 2."""
 
     def handler(args: argparse.Namespace) -> int:
-        missing = missing_modules(extra)
-        names = ", ".join(missing[:3])
-        if len(missing) > 3:
-            names += f" and {len(missing) - 3} more"
-        print(
-            f"deepguard {command}: needs the {extra} extra ({names} not installed): "
-            f"{install_hint(extra)}",
-            file=sys.stderr,
-        )
+        print(_needs_extra_line(command, extra), file=sys.stderr)
         return EXIT_INVALID
 
     return handler
 
 
+def _needs_extra_line(command: str, extra: str) -> str:
+    missing = ", ".join(missing_modules(extra)) or "some modules"
+    return (
+        f"deepguard {command}: needs the {extra} extra ({missing} not installed): "
+        f"{install_hint(extra)}"
+    )
+
+
+def _parser_tree(parser: argparse.ArgumentParser, path: str) -> list[tuple[str, Any]]:
+    """``parser`` and every sub-command parser below it, with their command paths."""
+    found = [(path, parser)]
+    for action in parser._actions:  # noqa: SLF001 - argparse has no public walk
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for name, child in action.choices.items():
+                found += _parser_tree(child, f"{path} {name}")
+    return found
+
+
+def _require_extra(parser: argparse.ArgumentParser, command: str, extra: str) -> None:
+    """Keep ``parser`` (and its sub-commands) whole — ``--help`` shows the real options and
+    the install line — but make running it, or a usage error, print the install line."""
+    for path, node in _parser_tree(parser, command):
+        line = _needs_extra_line(path, extra)
+        node.epilog = f"{node.epilog}\n\n{line}" if node.epilog else line
+        node.set_defaults(takes_any_arguments=True)
+        if node.get_default("func") is not None:
+            node.set_defaults(func=_needs_extra(path, extra))
+
+        def refuse(message: str, line: str = line) -> NoReturn:
+            print(line, file=sys.stderr)
+            raise SystemExit(EXIT_INVALID)
+
+        node.error = refuse  # type: ignore[method-assign]
+
+
+class _PluginCommands:
+    """Stands in for the sub-parser set while a plugin registers: adds its commands, marking
+    those whose extra (:data:`COMMAND_EXTRAS`, else the plugin's) is missing here."""
+
+    def __init__(self, sub: Any, extra: str) -> None:
+        self._sub, self._extra = sub, extra
+        self.needing: list[tuple[str, str, argparse.ArgumentParser]] = []
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        needs = COMMAND_EXTRAS.get(name, self._extra)
+        missing = bool(missing_modules(needs))
+        if missing:
+            kwargs["help"] = f"{kwargs.get('help') or ''} (needs the {needs} extra)".lstrip()
+        parser = self._sub.add_parser(name, **kwargs)
+        if missing:
+            self.needing.append((name, needs, parser))
+        return parser
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._sub, name)
+
+
+class _Scratch:
+    """A sub-parser set that adds nothing: a plugin's registration tried out first."""
+
+    def __init__(self) -> None:
+        self._sub = _Parser().add_subparsers()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._sub, name)
+
+
 def _add_plugin(sub: Any, name: str) -> None:
-    """Register plugin ``name``'s commands; stand-ins that name the extra when it is missing."""
+    """Register plugin ``name``'s commands; a command whose extra is missing keeps its help but
+    prints the install line when run (a plugin that needs its extra even to register: hidden).
+    """
     extra = PLUGIN_EXTRAS.get(name)
     try:
         module = importlib.import_module(name)
-        if extra is None or not missing_modules(extra):
+        if extra is None:
             module.register(sub)
             return
-        recorder = _CommandRecorder()
-        module.register(recorder)
+        if missing_modules(extra):
+            module.register(_Scratch())  # a registration that fails must add nothing
     except ModuleNotFoundError as exc:
         missing = exc.name or ""
         if missing == name or name.startswith(f"{missing}."):
@@ -258,14 +325,16 @@ def _add_plugin(sub: Any, name: str) -> None:
         if extra is not None and missing.split(".")[0] in EXTRA_MODULES[extra]:
             return  # it needs its extra even to register: hidden
         raise
-    for command, help_text in recorder.commands:
-        p = sub.add_parser(
-            command,
-            help=f"{help_text} (needs the {extra} extra)".lstrip(),
-            description=f"Needs the {extra} extra: {install_hint(extra)}",
-            add_help=False,  # any arguments, --help included, get the install line
-        )
-        p.set_defaults(func=_needs_extra(command, extra), takes_any_arguments=True)
+    commands = _PluginCommands(sub, extra)
+    module.register(commands)
+    for command, needs, parser in commands.needing:
+        _require_extra(parser, command, needs)
+
+
+_SPEC_HELP = (
+    "a shipped spec (deepguard, deepguard-calibrated, deepguard-aware) or the path of a spec "
+    "YAML file"
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -279,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     p = sub.add_parser("check", help="prove the property catalogue on a spec")
-    p.add_argument("spec", help="path of a guard spec (YAML)")
+    p.add_argument("spec", help=_SPEC_HELP)
     p.add_argument("--certificate", metavar="FILE", help="write a JSON certificate")
     p.add_argument("--json", action="store_true", help="print the certificate instead of text")
     p.add_argument(
@@ -291,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("compile", help="compile a spec and write its automaton")
-    p.add_argument("spec")
+    p.add_argument("spec", help=_SPEC_HELP)
     p.add_argument("--format", choices=("dot", "json", "mermaid", "promela", "c"), default="dot")
     p.add_argument("-o", "--output", metavar="FILE")
     p.add_argument("--out", metavar="DIR", help="folder to write into (required for --format c)")
@@ -301,7 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_schema)
 
     p = sub.add_parser("mutate", help="mutation-test the checker on a spec's automaton")
-    p.add_argument("spec")
+    p.add_argument("spec", help=_SPEC_HELP)
     p.add_argument("--sample", type=int, default=None, help="random sample size (default: all)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")

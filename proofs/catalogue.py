@@ -14,11 +14,19 @@ the top level, fault-free reachability).
 ['outcome_safety', 'measured_cuts']
 >>> len(PROPERTY_IDS)
 27
+
+The statements are written in the terms of the paper's one-score guard (levels L1/L2/L3, bands
+N < B1 < B2 < B3); :func:`describe` words a property in a v2 spec's own level and band names,
+as ``deepguard check`` prints it.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
+
+if TYPE_CHECKING:
+    from deepguard.specs import GuardSpec
 
 
 class Property(NamedTuple):
@@ -204,3 +212,152 @@ CATALOGUE: tuple[Property, ...] = (
     ),
 )
 PROPERTY_IDS: tuple[str, ...] = tuple(p.id for p in CATALOGUE)
+
+
+# --------------------------------------------------------------------------- spec wording
+def describe(prop: Property, spec: GuardSpec) -> str:
+    """``prop``'s statement in ``spec``'s own terms: a v1 spec (levels L1/L2/L3, one score in
+    bands N < B1 < B2 < B3) gets the catalogue's statement; a v2 spec its level names, its
+    signals' band names and its triggers instead. Wording only: the decision is the same.
+
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> nested = next(p for p in CATALOGUE if p.id == "nested_actions")
+    >>> describe(nested, load_spec(shipped_spec_path())) == nested.statement
+    True
+    >>> describe(nested, load_spec(shipped_spec_path("deepguard-aware")))
+    'guard actions are nested: actions(caution) ⊆ actions(ease) ⊆ actions(slow) ⊆ actions(stop)'
+    """
+    if spec.spec_version == 1:
+        return prop.statement
+    wording = _V2_WORDING.get(prop.id)
+    return prop.statement if wording is None else wording(_Terms(spec))
+
+
+class _Terms:
+    """The words of one v2 spec the statements use."""
+
+    def __init__(self, spec: GuardSpec) -> None:
+        names = [lv.name for lv in spec.levels]
+        self.first, self.top = names[0], names[-1]
+        self.below_top = names[:-1]
+        self.chain = " ⊆ ".join(f"actions({n})" for n in names)
+        self.heals = "self_healing" in spec.levels[0].actions and len(names) > 1
+        self.heal_unless = spec.levels[0].heal_unless
+        self.decisive = [
+            f"{name} at {signal.zones[-1]}"
+            for name, signal in spec.signals.items()
+            if signal.role == "decisive"
+        ]
+
+    @property
+    def recovering(self) -> str:
+        """The levels below the top, as "a, b or c" (``"no level"`` when there is none)."""
+        return _either(self.below_top, "or") if self.below_top else "no level"
+
+
+def _either(words: list[str], last: str) -> str:
+    """``a``, ``a or b``, ``a, b or c``."""
+    return words[0] if len(words) == 1 else f"{', '.join(words[:-1])} {last} {words[-1]}"
+
+
+def _condition_text(cond: object) -> str:
+    """A trigger as written: ``'cte >= B3'``, ``any of (...)``, ``all of (...)``."""
+    if isinstance(cond, str):
+        return cond
+    for key in ("any", "all"):
+        parts = getattr(cond, key, None)
+        if parts is not None:
+            return f"{key} of ({', '.join(_condition_text(c) for c in parts)})"
+    return str(cond)
+
+
+def _bounded_healing(t: _Terms) -> str:
+    if not t.heals:
+        return (
+            f"self-healing stays short: {t.first} does not list self_healing, so the guard has "
+            "no self-healing state and no step ends in one (the bounds on self-healing "
+            "episodes hold vacuously)"
+        )
+    unless = (
+        f"; a step on which {t.first}'s heal_unless ({_condition_text(t.heal_unless)}) holds "
+        "never ends in a self-healing state"
+        if t.heal_unless is not None
+        else ""
+    )
+    return (
+        "self-healing stays short, also under intermittent anomalies: a self-healing episode "
+        f"(from entering {t.first}'s self-healing states until leaving them) starts only from "
+        "NOMINAL, answers at most warning_after anomalous steps with self-healing and returns "
+        f"to NOMINAL only after max({t.first}'s recover_after, 0.5 s) consecutive calm steps "
+        f"(every signal at N, no fault, no takeover){unless}"
+    )
+
+
+def _decisive(t: _Terms) -> str:
+    which = f" ({_either(t.decisive, 'and')})" if t.decisive else " (this spec declares none)"
+    return (
+        "in every automatic or disengaged state and every speed zone, a decisive signal at its "
+        f"top band{which} alone (every other signal at N, no fault, no human event) is answered "
+        "that very step by a brake step into a level that protects every requirement the "
+        "signal decides; and every requirement is decided by some decisive signal"
+    )
+
+
+_V2_WORDING: dict[str, Callable[[_Terms], str]] = {
+    "transparency": lambda t: (
+        "from NOMINAL, a nominal symbol (every signal at N, no fault, no human event) keeps "
+        "NOMINAL and outputs the identity edit: under nominal verdicts O' = O"
+    ),
+    "no_deescalation_under_anomaly": lambda t: (
+        f"while the signals' bands trigger a level ({t.first} or above) and no human takes "
+        "over, the level never decreases"
+    ),
+    "nested_actions": lambda t: f"guard actions are nested: {t.chain}",
+    "actions_applied": lambda t: (
+        "every transition into a state of a level outputs an edit at least as restrictive as "
+        "that level's declared actions"
+        + (f" ({t.first}'s self-healing states excepted)" if t.heals else "")
+    ),
+    "level_response": lambda t: (
+        "in every automatic or disengaged state, a symbol without a takeover leads to at least "
+        "the level the spec's triggers assign to its signals' bands (after the fault mapping)"
+    ),
+    "bounded_healing": _bounded_healing,
+    "decisive_signals": _decisive,
+    "same_step_reaction": lambda t: (
+        f"a symbol whose bands trigger {t.top} (or a fault that demands it) yields, in that "
+        "very step, throttle 0 and brake at least the emergency floor (in every automatic or "
+        "disengaged state, no takeover)"
+    ),
+    "absolute_floors": lambda t: (
+        f"no spec lowers the absolute floors: the top level ({t.top}) and every action named "
+        "emergency_brake output throttle 0 and brake at least 0.5 in every speed zone, and "
+        "stop_speed is at most 1.0 m/s"
+    ),
+    "bounded_recovery": lambda t: (
+        f"from every state of {t.recovering} (self-healing states aside: they edit nothing, "
+        "and bounded_healing judges how they end), the level's recover_after consecutive "
+        "nominal symbols reach NOMINAL (a latched level aside)"
+    ),
+    "recovery_dwell": lambda t: (
+        f"once {t.recovering} acts (its state entered on an anomalous step; self-healing a "
+        "transient from NOMINAL aside), the level holds until its recover_after consecutive "
+        "calm steps (every signal at N, no fault, no takeover) have passed"
+    ),
+    "handover_exit": lambda t: (
+        f"DISENGAGED is left only by a human event; {t.top} is left only towards DISENGAGED "
+        "or MANUAL (no self-healing back into driving, and a re-engage does not cancel the "
+        "latch)"
+    ),
+    "safe_disengagement": lambda t: (
+        f"when {t.top} lists safe_disengagement: in every {t.top} state, a stopped step "
+        "without a human event requests the hand-over, with throttle 0 and brake at least the "
+        "emergency floor"
+    ),
+    "outcome_safety": lambda t: (
+        "along every input sequence from NOMINAL without a takeover event, every step whose "
+        f"bands trigger {t.top}, or with a faulted verdict, while the vehicle moves outputs "
+        "throttle 0 and brake at least the emergency floor, whatever state the machine is in"
+    ),
+}
+assert set(_V2_WORDING) <= set(PROPERTY_IDS), "wording only for catalogue entries"

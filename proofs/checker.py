@@ -26,7 +26,7 @@ from . import properties as core
 from . import properties_healing as healing
 from . import properties_modes as modes
 from . import properties_safety as safety
-from .catalogue import CATALOGUE, PROPERTY_IDS, Property
+from .catalogue import CATALOGUE, PROPERTY_IDS, Property, describe
 from .errors import ProofError
 from .lints import CheckWarning, lint
 from .machine import Machine, PropertyResult, TraceStep, render_trace
@@ -34,6 +34,8 @@ from .properties_spec import DECISIONS as SPEC_DECISIONS
 
 if TYPE_CHECKING:
     import networkx as nx
+
+    from deepguard.specs import GuardSpec
 
 __all__ = [
     "CATALOGUE",
@@ -44,6 +46,7 @@ __all__ = [
     "PropertyResult",
     "TraceStep",
     "check",
+    "render_result",
     "render_trace",
 ]
 
@@ -137,6 +140,23 @@ def check(
         results=results,
         warnings=lint(machine),
     )
+
+
+def render_result(result: PropertyResult, spec: GuardSpec) -> str:
+    """``result`` as ``deepguard check`` prints it, a proved property's statement worded in
+    ``spec``'s own level and band names (:func:`~deepguard.proofs.catalogue.describe`).
+
+    >>> from deepguard.enforcer import compile_spec
+    >>> from deepguard.specs import load_spec, shipped_spec_path
+    >>> aware = compile_spec(load_spec(shipped_spec_path("deepguard-aware")))
+    >>> line = render_result(check(aware, ["handover_exit"]).results[0], aware.spec)
+    >>> line.split(") ", 1)[1][:60]
+    'DISENGAGED is left only by a human event; stop is left only '
+    """
+    if not result.holds:
+        return result.render()
+    worded = result.property._replace(statement=describe(result.property, spec))
+    return PropertyResult(worded, True, result.cases).render()
 
 
 def prove(automaton: Automaton, *, allow_unproved: bool = False) -> Automaton:

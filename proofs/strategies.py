@@ -2,8 +2,8 @@
 
 hypothesis is a test dependency (the ``test`` extra), so this module imports it only when a
 strategy is built: importing (or listing) :mod:`deepguard.proofs` never needs it, and a
-strategy built without it raises :class:`ModuleNotFoundError` naming
-``pip install 'deepguard-rt[test]'``.
+strategy built without it raises :class:`ModuleNotFoundError` naming the install command
+(from a checkout ``pip install -e ".[test]"``).
 
 ``guard_specs()`` draws arbitrary *well-designed* specs: any bands in order (absolute or FAR,
 with or without the warning cut), any timing within the absolute floors (a braking level holds
@@ -27,14 +27,14 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from deepguard.specs import GuardSpec, SpecV1, to_guard_spec
+from deepguard.specs.tool import install_command
 
 if TYPE_CHECKING:
     from hypothesis.strategies import DrawFn, SearchStrategy
 
 #: What a strategy built without hypothesis says.
 MISSING_HYPOTHESIS = (
-    "deepguard.proofs.strategies needs hypothesis (a test dependency): "
-    "pip install 'deepguard-rt[test]'"
+    f"deepguard.proofs.strategies needs hypothesis (a test dependency): {install_command('test')}"
 )
 
 

@@ -28,7 +28,14 @@ from .cli_drive import register_drive, warn_unproved
 from .cli_inputs import _cache, _cache_option, _valid, writable_file, writable_folder
 from .names import MODEL_NAMES
 
-__all__ = ["main", "register", "warn_unproved", "writable_file", "writable_folder"]
+__all__ = [
+    "campaign_argument",
+    "main",
+    "register",
+    "warn_unproved",
+    "writable_file",
+    "writable_folder",
+]
 
 
 # --------------------------------------------------------------------------- collect, train
@@ -121,10 +128,29 @@ def _demo(args: argparse.Namespace) -> int:
     return _evaluate(cfg, args)
 
 
+def campaign_argument(args: argparse.Namespace) -> str:
+    """The campaign file of ``evaluate``: ``CAMPAIGN.yaml`` or ``--campaign CAMPAIGN.yaml``
+    (both: the same file), refused in one line when neither or two different ones are given.
+
+    >>> campaign_argument(argparse.Namespace(campaign_file="c.yaml", campaign=None))
+    'c.yaml'
+    """
+    from .errors import TestbedError
+
+    given = [c for c in (args.campaign_file, args.campaign) if c is not None]
+    if not given:
+        raise TestbedError("evaluate: name the campaign YAML: deepguard evaluate CAMPAIGN.yaml")
+    if len(given) == 2 and given[0] != given[1]:
+        raise TestbedError(
+            f"evaluate: two campaigns given ({given[0]} and --campaign {given[1]}): name one"
+        )
+    return given[0]
+
+
 def _evaluate_campaign(args: argparse.Namespace) -> int:
     from .config import load_campaign
 
-    cfg = load_campaign(args.campaign)
+    cfg = load_campaign(campaign_argument(args))
     return _evaluate(cfg, args)
 
 
@@ -200,7 +226,8 @@ def _register_evaluation(sub: Any) -> None:
         "evaluate",
         help="run (or resume) a campaign declared in YAML: ADS x detectors x anomalies x tracks",
     )
-    p.add_argument("--campaign", required=True, help="campaign YAML")
+    p.add_argument("campaign_file", nargs="?", metavar="CAMPAIGN", help="campaign YAML")
+    p.add_argument("--campaign", default=None, help="campaign YAML (the same as CAMPAIGN)")
     p.add_argument("--out", default=None, help="output folder (default runs/<campaign name>)")
     _cache_option(p)
     _executor_options(p)

@@ -16,6 +16,8 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+from deepguard.specs.tool import install_command
+
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Each package folder and the folders it may import: specs ← enforcer ← proofs;
@@ -169,4 +171,4 @@ def test_the_strategies_import_and_list_without_hypothesis() -> None:
     assert done.returncode == 0, done.stderr
     name, message = done.stdout.strip().split(" | ")
     assert name == "hypothesis"
-    assert "pip install 'deepguard-rt[test]'" in message
+    assert install_command("test") in message and "deepguard-rt[" not in message

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from deepguard.cli import EXIT_INVALID, EXIT_OK, EXIT_VIOLATED, main
+from deepguard.cli import EXIT_INVALID, EXIT_OK, EXIT_VIOLATED, install_hint, main
 from deepguard.proofs import CATALOGUE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -152,7 +152,6 @@ def test_core_install_runs_the_formal_core(argv: list[str]) -> None:
     ("argv", "extra"),
     [
         (["drive"], "testbed"),
-        (["drive", "--help"], "testbed"),
         (["demo", "--quick"], "testbed"),
         (["evaluate", "--campaign", "full.yaml"], "testbed"),
         (["train-ads", "--model", "dave2"], "testbed"),
@@ -163,7 +162,16 @@ def test_core_install_names_the_extra_in_one_line(argv: list[str], extra: str) -
     done = _on_core_install(*argv)
     assert done.returncode == EXIT_INVALID
     assert done.stdout == "" and len(done.stderr.splitlines()) == 1, done.stderr
-    assert f"pip install 'deepguard-rt[{extra}]'" in done.stderr
+    assert install_hint(extra) in done.stderr
+    assert "deepguard-rt[" not in done.stderr  # not on the package index: no such command
+
+
+def test_core_install_shows_a_commands_help_with_the_install_line() -> None:
+    done = _on_core_install("drive", "--help")
+    assert done.returncode == EXIT_OK, done.stderr
+    text = " ".join(done.stdout.split())
+    assert "--model" in text and "numpy, torch, tqdm, gymnasium not installed" in text
+    assert install_hint("testbed") in text
 
 
 # --------------------------------------------------------------------------- errors: one line, 2
@@ -210,7 +218,7 @@ def test_a_missing_module_in_a_command_names_its_extra(
     monkeypatch.setattr(deepguard.cli, "cmd_schema", needs_torch)
     assert main(["schema"]) == EXIT_INVALID
     err = capsys.readouterr().err
-    assert err == "error: torch is not installed: pip install 'deepguard-rt[monitors]'\n"
+    assert err == f"error: torch is not installed: {install_hint('monitors')}\n"
 
 
 def test_a_plugin_that_does_not_exist_is_skipped(monkeypatch: pytest.MonkeyPatch) -> None:

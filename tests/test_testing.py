@@ -22,6 +22,7 @@ import pytest
 from deepguard.enforcer import Command, Enforcer
 from deepguard.proofs import check
 from deepguard.specs import SHIPPED_SPECS
+from deepguard.specs.tool import install_command
 from deepguard.testing import (
     MISSING_HYPOTHESIS,
     PROPERTIES,
@@ -235,7 +236,7 @@ def test_importing_without_hypothesis_names_the_extra() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == f"ModuleNotFoundError {MISSING_HYPOTHESIS}"
-    assert "pip install 'deepguard-rt[test]'" in out.stdout
+    assert install_command("test") in out.stdout and "deepguard-rt[" not in out.stdout
     code = "import sys, deepguard; deepguard.Enforcer; print('hypothesis' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

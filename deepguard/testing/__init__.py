@@ -3,10 +3,11 @@ catalogue's runtime properties judged on *any* ``step(inputs)`` callable — you
 around the enforcer (speed conversion, signal mapping, hand-over code), not only
 :meth:`Enforcer.step <deepguard.enforcer.Enforcer.step>`.
 
-hypothesis is a test dependency: ``pip install 'deepguard-rt[test]'``. ``import deepguard``
-never imports this module (nor hypothesis). The exhaustive checker
-(:func:`deepguard.proofs.check`) *proves* the compiled automaton; this module *samples* the
-code around it, against the spec's own semantics (docs/testing.md).
+hypothesis is a test dependency: the ``test`` extra (from a checkout,
+``pip install -e ".[test]"``). ``import deepguard`` never imports this module (nor
+hypothesis). The exhaustive checker (:func:`deepguard.proofs.check`) *proves* the compiled
+automaton; this module *samples* the code around it, against the spec's own semantics
+(docs/testing.md).
 
 >>> from deepguard.enforcer import Enforcer, compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -35,9 +36,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from deepguard.specs.tool import install_command
+
 #: What importing this module without hypothesis says.
 MISSING_HYPOTHESIS = (
-    "deepguard.testing needs hypothesis (a test dependency): pip install 'deepguard-rt[test]'"
+    f"deepguard.testing needs hypothesis (a test dependency): {install_command('test')}"
 )
 
 try:
