@@ -35,6 +35,17 @@ from pathlib import Path
 from typing import IO, Any
 
 from .errors import EnforcerError
+from .logrender import printable, render_summary
+
+__all__ = [
+    "audit_files",
+    "json_safe",
+    "parse_record",
+    "printable",
+    "read_audit",
+    "render_summary",
+    "summarize_audit",
+]
 
 #: Most reasons listed in a summary (the rest are summed up as "other").
 TOP_REASONS = 12
@@ -185,18 +196,6 @@ def json_safe(value: Any) -> Any:
     return value
 
 
-_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2066-\u2069]")
-
-
-def printable(text: object) -> str:
-    """``text`` with control characters (ESC, OSC, CR, bidi overrides, …) escaped for a terminal.
-
-    >>> print(printable("L3\\x1b]0;pwned\\x07"))
-    L3\\x1b]0;pwned\\x07
-    """
-    return _CONTROL.sub(lambda m: ascii(m.group())[1:-1], str(text))
-
-
 def _moment(record: dict[str, Any]) -> dict[str, Any]:
     keys = ("seq", "step", "state", "level", "band", "wall_time", "reason")
     plain = (int, float, type(None))  # anything else (a string, a list, …) as a cut string
@@ -209,6 +208,8 @@ class _Summary:
     def __init__(self) -> None:
         self.files: list[str] = []
         self.decisions = self.sessions = self.interventions = self.faults = self.records = 0
+        self.runs = 0
+        self.last_step: int | None = None
         self.by_state: Counter[str] = Counter()
         self.by_level: Counter[str] = Counter()
         self.by_band: Counter[str] = Counter()
@@ -246,11 +247,25 @@ class _Summary:
             )
         self.expected = seq + 1
 
+    def _run(self, step: object) -> None:
+        """Count runs: one starts at a session's first decision and wherever the step counter
+        does not increase (the enforcer was reset: a bridge's new simulator connection, a new
+        cell), since one run records at most one decision per step."""
+        if not isinstance(step, int) or isinstance(step, bool):
+            return
+        if self.last_step is None or step <= self.last_step or self.runs == 0:
+            self.runs += 1
+        self.last_step = step
+
+    def _moment(self, record: dict[str, Any]) -> dict[str, Any]:
+        """A record's place: its :func:`_moment` fields, the session and the run."""
+        return {**_moment(record), "session": self.sessions, "run": self.runs}
+
     def add(self, record: dict[str, Any]) -> None:
         self.records += 1
         if record.get("kind") == "open":
             self.sessions += 1
-            self.expected, self.handing_over = 1, False
+            self.expected, self.handing_over, self.last_step = 1, False, None
             return
         if self.sessions == 0:
             self.sessions = 1  # a file that starts mid-session (its head was rotated away)
@@ -260,6 +275,7 @@ class _Summary:
             _count(self.notes, kind)
             return
         self.decisions += 1
+        self._run(record.get("step"))
         _count(self.by_state, record.get("state"))
         _count(self.by_level, record.get("level"))
         _count(self.by_band, record.get("band"))
@@ -268,14 +284,14 @@ class _Summary:
         self.faults += bool(record.get("fault"))
         if record.get("escalated"):
             self.escalations += 1
-            self.escalation_last = _moment(record)
+            self.escalation_last = self._moment(record)
             self.escalation_first = self.escalation_first or self.escalation_last
         edit = record.get("edit")
         handover = bool(edit.get("handover")) if isinstance(edit, dict) else False
         if handover and not self.handing_over:
             self.handovers += 1
             if len(self.handovers_first) < 5:
-                self.handovers_first.append(_moment(record))
+                self.handovers_first.append(self._moment(record))
         self.handing_over = handover
         stamp = record.get("wall_time")
         if isinstance(stamp, (int, float)) and not isinstance(stamp, bool) and math.isfinite(stamp):
@@ -290,6 +306,7 @@ class _Summary:
                 "files": self.files,
                 "records": self.records,
                 "sessions": self.sessions,
+                "runs": self.runs,
                 "decisions": self.decisions,
                 "interventions": self.interventions,
                 "faults": self.faults,
@@ -339,57 +356,3 @@ def summarize_audit(paths: Sequence[str | os.PathLike[str]]) -> dict[str, Any]:
         else:
             summary.add(record)
     return summary.result()
-
-
-def _escaped(value: Any) -> Any:
-    if isinstance(value, str):
-        return printable(value)
-    if isinstance(value, dict):
-        return {printable(k): _escaped(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_escaped(v) for v in value]
-    return value
-
-
-def render_summary(summary: dict[str, Any]) -> str:
-    """The summary as text for a terminal (control characters from the file escaped).
-
-    >>> print(render_summary(summarize_audit([])).splitlines()[0])
-    audit log: 0 decisions in 0 session(s), 0 interventions, 0 faults
-    """
-    s = _escaped(summary)
-    out = [
-        f"audit log: {s['decisions']} decisions in {s['sessions']} session(s), "
-        f"{s['interventions']} interventions, {s['faults']} faults"
-    ]
-    for title, key in (("state", "by_state"), ("level", "by_level"), ("band", "by_band")):
-        out.append(f"by {title}: " + ", ".join(f"{k} {v}" for k, v in s[key].items()))
-    out.append("by reason:")
-    out += [f"  {n:>8}  {reason}" for reason, n in s["by_reason"].items()]
-    esc = s["escalations"]
-    out.append(f"escalations: {esc['count']}")
-    for which in ("first", "last"):
-        if esc[which]:
-            m = esc[which]
-            out.append(f"  {which}: seq {m['seq']}, step {m['step']}, {m['state']} ({m['band']})")
-    out.append(f"hand-over requests: {s['handovers']['count']}")
-    out += [f"  seq {m['seq']}, step {m['step']}" for m in s["handovers"]["first"]]
-    gaps = s["gaps"]
-    count = s.get("gap_count", len(gaps))
-    out.append(f"sequence gaps: {count}" + (" (records lost)" if count else ""))
-    out += [
-        f"  session {g['session']}: seq {g['missing_from']}..{g['missing_to']} missing"
-        for g in gaps[:20]
-    ]
-    if s["backwards"]:
-        back = s.get("backwards_count", len(s["backwards"]))
-        out.append(f"sequence going back without an open header: {back}")
-    for kind, n in s.get("notes", {}).items():
-        out.append(f"notes {kind}: {n}" + (" (a guard ran unproved)" if kind == "unproved" else ""))
-    torn = s["torn_lines"]
-    out.append(f"unreadable lines: {s.get('unreadable_lines', len(torn))}")
-    out += [
-        f"  {t['file']}:{t['line']}" + (" (last line: torn by a crash)" if t["final"] else "")
-        for t in torn[:20]
-    ]
-    return "\n".join(out)

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .artifacts import CampaignArtifacts, campaign_artifacts
+from .campaign_progress import Stages, gamma_fit_summary
 from .cells import CellStore, check_artifacts
 from .config import AnomalySetting, CampaignConfig, demo_config, load_campaign, quick_demo_config
 from .executors import Executor, SerialExecutor, WorkerContext, drive_cells
@@ -176,34 +177,62 @@ def run_campaign(
     _warn_unproved(guards)
     paper = load_spec(shipped_spec_path(cfg.spec))  # its requirements judge every run
     campaign = _Campaign(cfg, store, guards, paper, progress)
-    arts = campaign_artifacts(cfg, cache_path, progress, guards)
-    torch.set_num_threads(1)  # the cells and their scoring are single-threaded, as ADSDriver sets
-    prints = arts.fingerprints(guards)
-    check_artifacts(out, prints)
-    guarding = {name: arts.monitors[name] for name in cfg.guarded_by}
-    runner = CellRunner(cfg, store, arts.drivers, guarding, guards, arts.signals)
-    context = WorkerContext(cfg, store.root, cache_path, prints, guards)
-    cells = campaign_cells(cfg, tuple(guards))
-    drive_cells(executor or SerialExecutor(), cells, runner, context, progress)
-    for ads in cfg.ads:
-        runs = run_set(cfg, f"unguarded/{ads}")
-        logs = read_logs(store, runs)
-        flags = {k: np.asarray(log["misbehaviour"], int).astype(bool) for k, log in logs.items()}
-        unguarded = _Unguarded(ads, runs, logs, flags)
-        campaign.survivors += survivor_rows(
-            ads, runs, flags, cfg.ramp_start, cfg.ramp_steps, cfg.steps
+    stages = Stages(4, progress)
+    with gamma_fit_summary():  # the poor Gamma fits of the run: one line at its end
+        stages.start(
+            "artifacts",
+            f"dataset, {len(cfg.ads)} ADS, {len(cfg.detectors)} detector(s), calibration "
+            f"drives (cached in {cache_path}: minutes the first time, seconds after)",
         )
-        dg_scores = _score_unguarded(campaign, unguarded, arts.monitors, arts.validator)
-        stage = _signals_alone(campaign, unguarded, arts)
-        for name in cfg.guarded_by:
-            for plan in guards.values():
-                scores = {**stage, "novelty": dg_scores[name]}
-                levels = _replay(campaign, unguarded, plan, name, arts, scores)
-                _guarded(campaign, unguarded, plan, name, arts.monitors[name], levels)
-    results = campaign.results(time.perf_counter() - t0)
-    results.write(out / "results.json")
-    write_report(results, campaign.traces, out)
+        arts = campaign_artifacts(cfg, cache_path, progress, guards)
+        stages.done()
+        torch.set_num_threads(1)  # the cells and their scoring are single-threaded, as ADSDriver
+        prints = arts.fingerprints(guards)
+        check_artifacts(out, prints)
+        guarding = {name: arts.monitors[name] for name in cfg.guarded_by}
+        runner = CellRunner(cfg, store, arts.drivers, guarding, guards, arts.signals)
+        context = WorkerContext(cfg, store.root, cache_path, prints, guards)
+        cells = campaign_cells(cfg, tuple(guards))
+        stages.start("driving", f"{len(cells)} runs (cells; the bar estimates the time left)")
+        drive_cells(executor or SerialExecutor(), cells, runner, context, progress)
+        stages.done()
+        _score_all(campaign, stages, arts)
+        stages.start("report", "results.json, report.md and plots")
+        results = campaign.results(time.perf_counter() - t0)
+        results.write(out / "results.json")
+        write_report(results, campaign.traces, out)
+        stages.done()
     return results
+
+
+def _score_all(campaign: _Campaign, stages: Stages, arts: CampaignArtifacts) -> None:
+    """Stage 3: score the recorded frames of every ADS's unguarded runs with every approach,
+    replay and tabulate every guard (a bar over these units, with the time left)."""
+    cfg, guards = campaign.cfg, campaign.guards
+    units = len(cfg.ads) * (2 + 2 * len(cfg.guarded_by) * len(guards))
+    stages.start("scoring", f"detectors, signals and guards on the recorded frames ({units} steps)")
+    with stages.bar(units, "scoring") as bar:
+        for ads in cfg.ads:
+            runs = run_set(cfg, f"unguarded/{ads}")
+            logs = read_logs(campaign.store, runs)
+            flags = {k: np.asarray(v["misbehaviour"], int).astype(bool) for k, v in logs.items()}
+            unguarded = _Unguarded(ads, runs, logs, flags)
+            campaign.survivors += survivor_rows(
+                ads, runs, flags, cfg.ramp_start, cfg.ramp_steps, cfg.steps
+            )
+            bar.set_postfix_str(f"{ads}: detectors")
+            dg_scores = _score_unguarded(campaign, unguarded, arts.monitors, arts.validator)
+            bar.update()
+            stage = _signals_alone(campaign, unguarded, arts)
+            bar.update()
+            for name in cfg.guarded_by:
+                for plan in guards.values():
+                    bar.set_postfix_str(f"{ads}: {plan.name} with {name}")
+                    scores = {**stage, "novelty": dg_scores[name]}
+                    levels = _replay(campaign, unguarded, plan, name, arts, scores)
+                    _guarded(campaign, unguarded, plan, name, arts.monitors[name], levels)
+                    bar.update(2)
+    stages.done()
 
 
 def near_miss_cte(paper: Any) -> float:

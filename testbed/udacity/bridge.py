@@ -65,7 +65,15 @@ from .protocol import (
     steer_reply,
 )
 
-__all__ = ["MPH", "BridgeConfig", "BridgeStats", "Frame", "UdacityBridge", "latched_state"]
+__all__ = [
+    "MPH",
+    "BridgeConfig",
+    "BridgeStats",
+    "Frame",
+    "UdacityBridge",
+    "fault_line",
+    "latched_state",
+]
 
 _log = logging.getLogger("deepguard.udacity")
 
@@ -174,6 +182,27 @@ def _confidence(decision: Any) -> int:
     if decision.fault or decision.level >= 2:
         return -1
     return 0 if decision.level == 1 else 1
+
+
+def fault_line(frame_id: int, decision: Any, verdict: Any = None) -> str:
+    """What a faulted frame was and how the guard answered it, in words: the telemetry's (or
+    the monitor's) own problem, not the enforcer's note on the command the ADS never gave.
+
+    >>> from deepguard.enforcer import Enforcer, compile_spec
+    >>> from deepguard.specs import Verdict, load_spec, shipped_spec_path
+    >>> enforcer = Enforcer(compile_spec(load_spec(shipped_spec_path())))
+    >>> verdict = Verdict.faulted("telemetry: image is not valid base64")
+    >>> line = fault_line(7, enforcer.step(verdict, None, 3.0), verdict)
+    >>> for part in line.split(": answered "):
+    ...     print(part)
+    frame 7: faulted telemetry (image is not valid base64)
+    fail-safe, L3 (throttle<=0, brake>=0.8, warning)
+    """
+    why = str(getattr(verdict, "reason", "") or decision.reason)
+    what = "faulted telemetry" if why.startswith("telemetry: ") else "fault"
+    why = why.removeprefix("telemetry: ")
+    answer = f"{decision.state} ({decision.edit.describe()})"
+    return f"frame {frame_id}: {what} ({why[:200]}): answered fail-safe, {answer}"
 
 
 class UdacityBridge:
@@ -300,26 +329,22 @@ class UdacityBridge:
             loss=loss,
             max_laps=self.config.max_laps,
         )
-        self._count(decision)
+        self._count(decision, verdict)
         if self.recorder is not None:
             self.recorder.write(**self._row(tel, verdict, command, decision))
         self.frame_id += 1
         self._run_frames += 1
         return Frame(STEER, reply, tel, verdict, command, decision)
 
-    def _count(self, decision: Any) -> None:
+    def _count(self, decision: Any, verdict: Any = None) -> None:
         stats = self.stats
         stats.frames += 1
         stats.interventions += int(decision.intervened)
         if decision.fault:
             stats.faults += 1
             if stats.faults <= 20 or stats.faults % 500 == 0:
-                _log.warning(
-                    "frame %d: fault (%s), answered fail-safe [%d faults so far]",
-                    self.frame_id,
-                    decision.reason[:200],
-                    stats.faults,
-                )
+                line = fault_line(self.frame_id, decision, verdict)
+                _log.warning("%s [%d faults so far]", line, stats.faults)
 
     def _row(self, tel: Telemetry, verdict: Any, command: Any, decision: Any) -> dict[str, Any]:
         """The run-log row of a frame (columns: :data:`~deepguard.testbed.recording.FIELDS`)."""

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import TestbedError
 from .protocol import MANUAL, STEER, TELEMETRY
-from .server import HOST
+from .server import HOST, import_quietly
 
 __all__ = [
     "Reply",
@@ -129,7 +129,7 @@ class SimulatorReplay:
     """
 
     def __init__(self, port: int, timeout: float = 10.0) -> None:
-        import socketio
+        socketio = import_quietly("socketio")  # without eventlet's deprecation notice
 
         self.port, self.timeout = port, timeout
         self._replies: queue.Queue[tuple[str, dict[str, str]]] = queue.Queue()

@@ -74,11 +74,28 @@ class SimulatorHandshake:
         return self.app(environ, start_response)
 
 
+#: eventlet's multi-line notice on import that it is maintained in bugfix mode only (the
+#: simulator's Socket.IO revision needs python-socketio 4.x, whose server runs on eventlet).
+EVENTLET_NOTICE = r"\s*Eventlet is deprecated"
+
+
+def import_quietly(module: str) -> Any:
+    """``import module`` without eventlet's deprecation notice (python-socketio 4.x imports
+    eventlet too, also for the client ``replay-udacity`` uses); other warnings pass.
+
+    >>> import_quietly("json").__name__
+    'json'
+    """
+    import importlib
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=EVENTLET_NOTICE)
+        return importlib.import_module(module)
+
+
 def _import_eventlet() -> Any:
-    with warnings.catch_warnings():  # eventlet announces its bugfix-only maintenance on import
-        warnings.simplefilter("ignore")
-        import eventlet
-        import eventlet.wsgi
+    eventlet = import_quietly("eventlet")
+    import_quietly("eventlet.wsgi")
     return eventlet
 
 
@@ -109,8 +126,8 @@ class UdacityServer:
     # ------------------------------------------------------------------ the Socket.IO app
     def build_app(self) -> Any:
         """The WSGI application: the handshake fix around python-socketio's app."""
-        import socketio
-        from engineio.async_drivers.eventlet import WebSocketWSGI
+        socketio = import_quietly("socketio")
+        WebSocketWSGI = import_quietly("engineio.async_drivers.eventlet").WebSocketWSGI  # noqa: N806
 
         sio = socketio.Server(
             async_mode="eventlet",
