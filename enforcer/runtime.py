@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_left, bisect_right
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 from deepguard.specs import ResolvedBands
 
@@ -140,6 +140,11 @@ class Enforcer:
     raises: bad input is a fault (see the module's table) recorded in :attr:`audit`.
     ``audit_errors`` counts exceptions raised by a custom ``audit`` object (an
     :class:`AuditLog` never raises).
+
+    ``backend="c"`` steps the generated C enforcer instead of the Python table
+    (:mod:`deepguard.enforcer.native`: compiled once per automaton with the system C compiler;
+    :class:`EnforcerError` if it cannot be built): the same decisions, faults, notes and audit
+    records, at a fraction of the cost per step.
     """
 
     def __init__(
@@ -147,12 +152,17 @@ class Enforcer:
         automaton: Automaton,
         bands: Mapping[str, ResolvedBands] | ResolvedBands | None = None,
         audit: AuditLog | None = None,
+        *,
+        backend: Literal["python", "c"] = "python",
     ) -> None:
+        if backend not in ("python", "c"):
+            raise EnforcerError(f"unknown enforcer backend {backend!r}; choose 'python' or 'c'")
         table = automaton.table
         spec = automaton.spec
         self.automaton = automaton
-        self.audit = audit if audit is not None else AuditLog()
-        self.audit_errors = 0
+        self._native: Any = None
+        self._audit = audit if audit is not None else AuditLog()
+        self._audit_errors = 0
         self._names = tuple(s.name for s in automaton.states)
         self._levels = tuple(s.level for s in automaton.states)
         self._modes = tuple(s.mode for s in automaton.states)
@@ -171,6 +181,30 @@ class Enforcer:
         self._initial = automaton.state_index(automaton.initial)
         self._state = self._initial
         self._step = 0
+        #: ``"python"`` or ``"c"``.
+        self.backend = backend
+        if backend == "c":
+            from .native import native_stepper
+
+            self._native = native_stepper(self, bands)
+            self.step = self._native.step  # type: ignore[method-assign]  # no Python frame
+
+    @property
+    def audit(self) -> AuditLog:
+        """The audit log every intervention, fault and state change is appended to."""
+        return self._audit
+
+    @audit.setter
+    def audit(self, audit: AuditLog) -> None:
+        self._audit = audit
+        if self._native is not None:
+            append = getattr(audit, "append", None)
+            self._native.set_audit(append if callable(append) else None)
+
+    @property
+    def audit_errors(self) -> int:
+        """Exceptions raised by a custom ``audit`` object (counted, never raised)."""
+        return self._native.audit_errors if self._native is not None else self._audit_errors
 
     @property
     def bands(self) -> dict[str, ResolvedBands]:
@@ -182,24 +216,30 @@ class Enforcer:
         }
 
     @property
+    def _current(self) -> int:
+        return self._native.state if self._native is not None else self._state
+
+    @property
     def state(self) -> str:
         """Name of the current state."""
-        return self._names[self._state]
+        return self._names[self._current]
 
     @property
     def level(self) -> int:
         """Guard level in force (0 = none)."""
-        return self._levels[self._state]
+        return self._levels[self._current]
 
     @property
     def mode(self) -> str:
         """``auto``, ``disengaged`` or ``manual``."""
-        return self._modes[self._state]
+        return self._modes[self._current]
 
     def reset(self) -> None:
         """Back to NOMINAL, step counter at 0 (the audit log is kept)."""
         self._state = self._initial
         self._step = 0
+        if self._native is not None:
+            self._native.reset()
 
     def _read(self, verdicts: Any) -> tuple[list[int], list[bool], str, bool]:
         """(bands, faulted, note, whole-step fault) of every signal; never raises: a mapping
@@ -286,6 +326,13 @@ class Enforcer:
         human: str = "none",
     ) -> Decision:
         """One control step over every signal: the :class:`Decision` with O′; never raises."""
+        return self._apply(*self._read_step(verdicts, command, speed, human))
+
+    def _read_step(
+        self, verdicts: Any, command: Any, speed: Any, human: Any
+    ) -> tuple[int, int, int, tuple[float, float, float], str]:
+        """A step's inputs as the table reads them: the signal values' mixed-radix index, the
+        speed zone, the human code, the command and the fault note (empty: none)."""
         note, everything = "", False
         valid = False
         if type(command) in _FAST_SEQUENCES and len(command) == 3:
@@ -321,7 +368,7 @@ class Enforcer:
         if values is None:
             values, signal_note, everything = self._values(verdicts, everything)
             note = join_notes(signal_note, note) if note else signal_note
-        return self._apply(values, zone, h, (steer, throttle, brake), note)
+        return values, zone, h, (steer, throttle, brake), note
 
     def _apply(
         self, values: int, zone: int, human: int, command: tuple[float, float, float], note: str
@@ -355,9 +402,9 @@ class Enforcer:
         self._step += 1
         if intervened or note or state != previous:
             try:
-                self.audit.append(decision, escalated=level > self._levels[previous])
+                self._audit.append(decision, escalated=level > self._levels[previous])
             except Exception:  # noqa: BLE001 - a custom audit object; AuditLog never raises
-                self.audit_errors += 1
+                self._audit_errors += 1
         return decision
 
 
