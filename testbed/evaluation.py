@@ -38,6 +38,7 @@ from .executors import Executor, SerialExecutor, WorkerContext, drive_cells
 from .guard_builder import GuardMonitors, build_guard
 from .guards import GuardPlan, load_guards
 from .report import GuardedTrace, write_report
+from .report_traces import guarded_trace
 from .results import (
     Approach,
     CampaignResults,
@@ -229,8 +230,8 @@ def _score_all(campaign: _Campaign, stages: Stages, arts: CampaignArtifacts) -> 
                 for plan in guards.values():
                     bar.set_postfix_str(f"{ads}: {plan.name} with {name}")
                     scores = {**stage, "novelty": dg_scores[name]}
-                    levels = _replay(campaign, unguarded, plan, name, arts, scores)
-                    _guarded(campaign, unguarded, plan, name, arts.monitors[name], levels)
+                    levels, bands = _replay(campaign, unguarded, plan, name, arts, scores)
+                    _guarded(campaign, unguarded, plan, name, bands, levels)
                     bar.update(2)
     stages.done()
 
@@ -333,9 +334,10 @@ def _replay(
     detector: str,
     arts: CampaignArtifacts,
     scores: dict[str, dict[str, np.ndarray]],
-) -> dict[str, np.ndarray]:
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """The guard replayed open loop along each unguarded run (its per-step level) and its
-    survival rows (alarm: the stop level). Returns the levels by cell key."""
+    survival rows (alarm: the stop level). Returns the levels by cell key and every signal's
+    resolved bands (the guarded cells' guards are built alike, :func:`build_guard`)."""
     ads, runs = unguarded.ads, unguarded.runs
     calibrated = arts.signals[ads].get(plan.name, {})
     guard = build_guard(plan, GuardMonitors(arts.monitors[detector], calibrated))
@@ -348,7 +350,7 @@ def _replay(
         float(plan.stop_level),
         campaign.cfg.protocol,
     )
-    return levels
+    return levels, guard.enforcer.bands
 
 
 def _guarded(
@@ -356,13 +358,14 @@ def _guarded(
     unguarded: _Unguarded,
     plan: GuardPlan,
     name: str,
-    monitor: Monitor,
+    bands: dict[str, Any],
     levels: dict[str, np.ndarray],
 ) -> None:
     """The runs of one ADS guarded by ``plan`` with detector ``name``'s monitor (driven by
     then): its Table 5 rows (all anomalies, then each one) and the guarded trace of the first
-    anomalous run (for the score-and-level plot). ``levels``: the guard replayed along the
-    unguarded runs (a misbehaviour is *predicted* when the replay left the nominal level)."""
+    anomalous run (for the score-and-level plot: every signal with its ``bands``). ``levels``:
+    the guard replayed along the unguarded runs (a misbehaviour is *predicted* when the replay
+    left the nominal level)."""
     cfg, ads, runs = campaign.cfg, unguarded.ads, unguarded.runs
     g_runs = run_set(cfg, guarded_prefix(ads, plan.name, name))
     g_logs = read_logs(campaign.store, g_runs)
@@ -391,11 +394,10 @@ def _guarded(
         labels=[r.setting.label for r in anomalous if r.setting],
     )
     if anomalous:
-        first = paired[(anomalous[0].setting, anomalous[0].track)]
+        run = anomalous[0]
+        first = paired[(run.setting, run.track)]
         primary = plan.name == next(iter(campaign.guards))
-        campaign.traces[(ads, name if primary else f"{name}-{plan.name}")] = GuardedTrace(
-            scores=np.nan_to_num(np.asarray(first["score"], float)).tolist(),
-            level=np.asarray(first["level"], int).tolist(),
-            mode=np.asarray(first["mode"]).astype(str).tolist(),
-            cuts=tuple(monitor.bands.cuts),
+        label = f"{run.setting.label if run.setting else 'nominal'}, track {run.track}"
+        campaign.traces[(ads, name if primary else f"{name}-{plan.name}")] = guarded_trace(
+            first, plan.spec, bands, detector=name, run=label
         )

@@ -1,19 +1,21 @@
-"""``report.md`` and its plots for a campaign's results (matplotlib, Agg backend).
+"""``report.md`` and its plots for a campaign's results.
 
-Tables (:mod:`.report_tables`): Table 4, the survival-aware prediction, Table 5 per guard spec
-and per anomaly, how survivors are decided, DeepGuard's score by outcome. Plots: score over time
-with θ and the bands coloured by guard level (paper Figs. 2/4), TPR/FPR bars per approach
-(Fig. 8), AUC-PRC over time-to-misbehaviour (Fig. 9).
+A summary first (:mod:`.report_summary`: what each table and figure says, from the run's own
+numbers), then the tables (:mod:`.report_tables`): Table 4, the survival-aware prediction,
+Table 5 per guard spec and per anomaly, how survivors are decided, DeepGuard's score by outcome;
+then the plots (:mod:`.report_plots`): every signal a guard reads along a guarded run, with its
+own cut points, coloured by the guard's named levels (paper Figs. 2/4), TPR/FPR per approach
+(Fig. 8), AUC-PRC and TPR over time to misbehaviour (Fig. 9).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
+from .report_plots import write_plots
+from .report_summary import summary_lines
 from .report_tables import (
     T5_COLUMNS,
     markdown_table,
@@ -22,6 +24,7 @@ from .report_tables import (
     survivor_lines,
 )
 from .report_tables import format_cell as _cell
+from .report_traces import GuardedTrace
 from .results import CampaignResults, OutcomeRow, PredictionRow, TTMRow
 
 __all__ = [
@@ -49,114 +52,6 @@ T4_COLUMNS = (
     "f1",
     "precision",
 )
-
-
-@dataclass(frozen=True)
-class GuardedTrace:
-    """One guarded run for the score-and-level plot: the filtered score, the guard level and
-    the driving mode per step, and the monitor's cut points."""
-
-    scores: list[float]
-    level: list[int]
-    mode: list[str]
-    cuts: tuple[float, ...]
-
-
-#: Band colours of the score-and-level plot, per guard level (the human driving: blue).
-_LEVEL_COLOURS = {0: "#d9f0d3", 1: "#fff3b0", 2: "#ffd19a", 3: "#f4a3a3"}
-_MANUAL_COLOUR = "#cfe3ff"
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _cut_names(cuts: tuple[float, ...]) -> tuple[str, ...]:
-    return ("θ = B1", "B1+", "B2", "B3") if len(cuts) == 4 else ("θ = B1", "B2", "B3")
-
-
-def _score_level_plot(ads: str, det: str, trace: GuardedTrace, out: Path) -> str:
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(9, 3.2))
-    for i, (level, mode) in enumerate(zip(trace.level, trace.mode)):
-        colour = _MANUAL_COLOUR if mode == "manual" else _LEVEL_COLOURS.get(level, "white")
-        ax.axvspan(i - 0.5, i + 0.5, color=colour, lw=0)
-    # log scale: the bands sit close together near θ while an anomaly drives the score
-    # an order of magnitude above them
-    floor = min(trace.cuts) / 10 if trace.cuts else 1e-6
-    ax.plot([max(v, floor) for v in trace.scores], color="black", lw=0.8, label="AR-filtered score")
-    ax.set_yscale("log")
-    for cut, name in zip(trace.cuts, _cut_names(trace.cuts)):
-        ax.axhline(cut, ls="--", lw=0.7, color="grey")
-        ax.text(len(trace.scores), cut, f" {name}", va="center", fontsize=7)
-    ax.set(
-        xlabel="step",
-        ylabel="score",
-        title=f"Guarded {ads} with {det}: score and level\n"
-        "(green N, yellow L1, orange L2, red L3, blue: the human drives)",
-    )
-    ax.title.set_fontsize(9)
-    fig.tight_layout()
-    name = f"score-levels-{ads}-{det}.png"
-    fig.savefig(out / name, dpi=110)
-    plt.close(fig)
-    return name
-
-
-def _tpr_fpr_plot(table4: Sequence[PredictionRow], out: Path) -> str:
-    plt = _pyplot()
-    many = len(table4) > 8  # a full campaign: one narrow bar pair per row, labels upright
-    fig, ax = plt.subplots(figsize=(max(9, 0.3 * len(table4)), 5 if many else 3.5))
-    sep = " " if many else "\n"
-    labels = [f"{r.approach}{sep}{r.ads}/{r.detector}" for r in table4]
-    x = range(len(table4))
-    ax.bar([i - 0.2 for i in x], [r.tpr or 0 for r in table4], 0.4, label="TPR")
-    ax.bar([i + 0.2 for i in x], [r.fpr or 0 for r in table4], 0.4, label="FPR")
-    ax.set_xticks(list(x), labels, fontsize=7, rotation=90 if many else 0)
-    ax.set(ylim=(0, 1), title="TPR / FPR at θ(FAR)")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "tpr-fpr.png", dpi=110)
-    plt.close(fig)
-    return "tpr-fpr.png"
-
-
-def _ttm_plot(ttm: Sequence[TTMRow], out: Path) -> str:
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    groups: dict[str, list[TTMRow]] = {}
-    for row in ttm:
-        groups.setdefault(f"{row.approach} {row.ads}/{row.detector}", []).append(row)
-    for label, rows in groups.items():
-        ax.plot(
-            [r.ttm_seconds for r in rows],
-            [r.auc_prc if r.auc_prc is not None else math.nan for r in rows],
-            marker="o",
-            label=label,
-        )
-    ax.set(xlabel="time to misbehaviour (s)", ylabel="AUC-PRC", title="AUC-PRC over TTM")
-    ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(out / "auc-prc-ttm.png", dpi=110)
-    plt.close(fig)
-    return "auc-prc-ttm.png"
-
-
-def _plots(
-    results: CampaignResults, traces: Mapping[tuple[str, str], GuardedTrace], out: Path
-) -> list[str]:
-    """Write the plots to ``out``; their file names."""
-    written = [_score_level_plot(ads, det, t, out) for (ads, det), t in traces.items()]
-    if results.table4:
-        written.append(_tpr_fpr_plot(results.table4, out))
-    if results.ttm:
-        written.append(_ttm_plot(results.ttm, out))
-    return written
 
 
 OUTCOME_COLUMNS = (
@@ -244,7 +139,7 @@ def write_report(
 ) -> Path:
     """Write ``report.md`` (tables + plots) to ``out``; returns its path. ``traces``: the
     guarded run to plot per (ADS, detector)."""
-    plots = _plots(results, traces, out)
+    plots = write_plots(results, traces, out)
     meta = results.meta
     lines = [
         f"# DeepGuard evaluation: {meta.campaign}",
@@ -255,6 +150,7 @@ def write_report(
         f"{meta.machine} (finished cells of an earlier, interrupted or partial run are "
         "reused, not redone).",
         "",
+        *summary_lines(results, traces),
         "## Table 4 — prediction (window protocol)",
         "",
         markdown_table(results.table4, T4_COLUMNS),

@@ -155,7 +155,11 @@ def survival_lines(results: CampaignResults) -> list[str]:
         "Positives: the anomaly windows before each misbehaviour of the anomalous runs that "
         "misbehave (unguarded). Negatives: the normal windows of the nominal runs *and* of the "
         "anomalous runs the unguarded ADS survives — an alarm in a survivor is a false alarm "
-        "here, while Table 4 ignores survivors. Same window protocol and θ as Table 4.",
+        "here, while Table 4 ignores survivors. Same window protocol and θ as Table 4. "
+        "`first_onset_*`: the same with only each failing run's first misbehaviour as a "
+        "positive. A single signal's row has θ at its own FAR cut; a guard's row "
+        "(`guard:<spec>`) scores each window by the level its open-loop replay reached, and its "
+        "θ is its stop level.",
         "",
         markdown_table(overall, SURVIVAL_COLUMNS),
         "",
