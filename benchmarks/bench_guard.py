@@ -6,21 +6,26 @@ Rows (each skipped, with the reason, when its extra is not installed):
   overhead subtracted), on one random score trace; rtamt runs the persistence check the
   enforcer's self-healing window decides, ``historically[0:k](score > θ)`` with k =
   ``timing.warning_after`` and θ = B1 (the enforcer does more: band abstraction, automaton
-  step, command edit, audit). Also the enforcer with a durable ``JsonlSink``;
-- ``monitors``: ``Monitor.step`` p50/p99 per detector (each trained one epoch on synthetic
-  road-like frames) and batched ``score_batch`` frames/s;
+  step, command edit, audit). Also the enforcer with a durable ``JsonlSink``, and the C backend
+  (``Enforcer(..., backend="c")``) through the same Python call, on that trace (where most
+  steps intervene and are audited, in Python) and on a nominal trace (no step audited);
+- ``monitors``: ``Monitor.step`` p50/p99 per detector and scoring backend (each detector
+  trained one epoch on synthetic road-like frames), batched ``score_batch`` frames/s, and the
+  share of frames whose band equals the float32 torch monitor's;
 - ``loop``: guarded / unguarded CarRacing steps per second with a small (untrained) DAVE-2
-  ADS and a VAE monitor trained on frames the expert collects, guarded by the testbed's one
-  guard builder; the human never takes over in the guarded run, so both runs spend every step
-  on the ADS. Runs alternate; the ratio is of the best run of each (other load only slows a run
-  down), the median of pairs is shown too;
+  ADS, per guard and camera-monitor backend and for the MC-dropout signal, as the median of
+  interleaved pairs (:mod:`bench_guard_loop`), the VAE monitor trained on frames the expert
+  collects;
 - ``rss``: peak RSS (``ru_maxrss``) of a fresh process that imports only
   ``deepguard.enforcer`` + ``deepguard.specs`` and steps 100,000 times
   (``rss_enforcer_only.py``), and of one that loads a saved monitor and steps its guard
   (``rss_monitor_guard.py``).
 
-Targets (issue 10): enforcer ≤ 2 µs/step median and ≥ 3× faster than rtamt, loop ratio ≥ 0.8,
-enforcer-only peak RSS ≤ 60 MB. A program of this folder, not of a package (it uses every
+Targets (issues 10 and 21): enforcer ≤ 2 µs/step median and ≥ 3× faster than rtamt; the C
+backend ≤ 0.5 µs/step including the Python call; the fastest camera-monitor backend
+``Monitor.step`` p50 ≤ 0.3 ms and p99 ≤ 0.6 ms; loop ratio ≥ 0.9 with the paper guard and with
+``deepguard-aware`` (fastest backend), ≥ 0.75 with MC-dropout T = 8; enforcer-only peak RSS
+≤ 60 MB. A program of this folder, not of a package (it uses every
 package): ``deepguard bench`` runs it, or run it directly.
 
 Run: ``python benchmarks/bench_guard.py [--quick] [--json FILE]``.
@@ -32,7 +37,6 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -41,6 +45,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from bench_guard_loop import loop_rows
 from bench_report import render_bench
 from bench_timing import clock_overhead_ns, latency_stats, score_trace, time_calls
 
@@ -50,9 +55,16 @@ HERE = Path(__file__).resolve().parent
 TARGETS = {
     "enforcer_median_us": 2.0,
     "speedup_vs_rtamt": 3.0,
-    "loop_ratio": 0.8,
+    "c_backend_median_us": 0.5,
+    "monitor_p50_ms": 0.3,
+    "monitor_p99_ms": 0.6,
+    "loop_ratio_paper": 0.9,
+    "loop_ratio_aware": 0.9,
+    "loop_ratio_mc_dropout_t8": 0.75,
     "enforcer_only_rss_mb": 60.0,
 }
+#: The fast path the targets are checked on: the fastest backend (issue 21).
+FAST_MONITOR = "onnx-int8"
 COMMAND = (0.05, 0.5, 0.0)
 
 # ru_maxrss survives fork + exec: a child forked from this (large) process would report this
@@ -85,6 +97,7 @@ def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
             time_calls(lambda i, s: durable.step(s, COMMAND, 8.0), jsonl_scores), overhead
         )
         out["enforcer_jsonl"]["audited"] = log.last_seq
+    out.update(bench_c_backend(automaton, bands, scores, overhead))
     try:
         import rtamt
     except ImportError:
@@ -109,6 +122,34 @@ def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
     return out
 
 
+def _stepper(step: Callable[..., Any]) -> Callable[[int, float], Any]:
+    """``step`` as :func:`time_calls` calls it, with the benchmark's command and speed."""
+    return lambda i, s: step(s, COMMAND, 8.0)
+
+
+def bench_c_backend(automaton: Any, bands: Any, scores: list[float], overhead: float) -> dict:
+    """The Python and the C backend through the same call, on ``scores`` and on a nominal
+    trace (every step calm: nothing audited), interleaved."""
+    from deepguard.enforcer import Enforcer
+    from deepguard.enforcer.native import native_available
+
+    why = native_available()
+    if why is not None:
+        return {"enforcer_c": {"skipped": why}}
+    nominal = [0.01 + 0.002 * (i % 7) for i in range(len(scores))]
+    out: dict[str, Any] = {}
+    for trace, suffix in ((scores, ""), (nominal, "_nominal")):
+        for backend in ("python", "c"):
+            enforcer = Enforcer(automaton, bands=bands, backend=backend)
+            call = _stepper(enforcer.step)
+            time_calls(call, trace[:5000])  # warm up
+            enforcer.reset()
+            row = latency_stats(time_calls(call, trace), overhead)
+            row["audited"] = enforcer.audit.last_seq
+            out[f"enforcer{'_c' if backend == 'c' else ''}{suffix}"] = row
+    return out
+
+
 def synthetic_frames(n: int, seed: int = 0) -> Any:
     """Road-like 96×96×3 uint8 frames: grass, a grey road band that drifts, noise."""
     import numpy as np
@@ -123,10 +164,43 @@ def synthetic_frames(n: int, seed: int = 0) -> Any:
     return np.clip(out.astype(np.int16) + noise, 0, 255).astype(np.uint8)
 
 
-def bench_monitors(detectors: tuple[str, ...], steps: int, batch: int) -> dict[str, Any]:
-    """``Monitor.step`` p50/p99 (ms) and batched frames/s per detector."""
+def monitor_backends() -> tuple[str, ...]:
+    """The camera-monitor backends this machine can run (ONNX Runtime is an extra)."""
+    from deepguard.monitors import BACKENDS, onnx_available
+
+    return BACKENDS if onnx_available() else ("torch",)
+
+
+def _monitor_row(mon: Any, frames: Any, steps: int, batch: int, reference: Any) -> dict:
+    """``Monitor.step`` p50/p99 (ms), batched frames/s, and bands equal to ``reference``'s."""
     import numpy as np
 
+    for frame in frames[:20]:
+        mon.step(frame)
+    mon.reset()
+    lat = np.empty(steps)
+    faults = 0
+    for i in range(steps):
+        t0 = time.perf_counter()
+        faults += mon.step(frames[i]).fault
+        lat[i] = time.perf_counter() - t0
+    mon.score_batch(frames[:64])
+    t0 = time.perf_counter()
+    bands = mon.score_batch(frames[:batch]).bands
+    fps = batch / (time.perf_counter() - t0)
+    p50, p99 = np.percentile(lat * 1e3, [50, 99])
+    return {
+        "p50_ms": round(float(p50), 3),
+        "p99_ms": round(float(p99), 3),
+        "batch_frames_per_s": round(fps),
+        "same_band_pct": round(100 * float(np.mean(bands == reference)), 2),
+        "faults": int(faults),
+    }
+
+
+def bench_monitors(detectors: tuple[str, ...], steps: int, batch: int) -> dict[str, Any]:
+    """Per detector and backend: ``Monitor.step`` p50/p99 (ms), batched frames/s and the
+    share of frames banded as the float32 torch monitor bands them."""
     from deepguard.monitors import Monitor, make_detector
     from deepguard.specs import load_spec, shipped_spec_path
 
@@ -139,40 +213,26 @@ def bench_monitors(detectors: tuple[str, ...], steps: int, batch: int) -> dict[s
         det.fit(frames[:400])
         mon = Monitor.from_detector(det, spec, filter="ar")
         fit_s = time.perf_counter() - t0
-        for frame in frames[:20]:
-            mon.step(frame)
-        mon.reset()
-        lat = np.empty(steps)
-        faults = 0
-        for i in range(steps):
-            t0 = time.perf_counter()
-            faults += mon.step(frames[i]).fault
-            lat[i] = time.perf_counter() - t0
-        mon.score_batch(frames[:64])
-        t0 = time.perf_counter()
-        mon.score_batch(frames[:batch])
-        fps = batch / (time.perf_counter() - t0)
-        p50, p99 = np.percentile(lat * 1e3, [50, 99])
-        rows[name] = {
-            "p50_ms": round(float(p50), 3),
-            "p99_ms": round(float(p99), 3),
-            "batch_frames_per_s": round(fps),
-            "fit_s": round(fit_s, 1),
-            "faults": int(faults),
-        }
+        reference = mon.score_batch(frames[:batch]).bands
+        for backend in monitor_backends():
+            if backend != "torch" and det.window != 1:
+                continue  # window detectors score on torch only
+            row = _monitor_row(mon.use_backend(backend), frames, steps, batch, reference)
+            rows[name if backend == "torch" else f"{name}/{backend}"] = row
+        rows[name]["fit_s"] = round(fit_s, 1)
     return rows
 
 
-def bench_loop(steps: int, repeats: int, workdir: Path, threads: int) -> dict[str, Any]:
-    """Guarded vs unguarded CarRacing loop speed; saves the VAE monitor for the RSS row."""
+def bench_loop(
+    steps: int, repeats: int, workdir: Path, threads: int, echo: Callable[[str], object] = print
+) -> dict[str, Any]:
+    """Guarded vs unguarded CarRacing loop speed (:mod:`bench_guard_loop`); saves the VAE
+    monitor for the RSS row."""
     import numpy as np
 
     from deepguard.monitors import Monitor, make_detector
     from deepguard.specs import load_spec, shipped_spec_path
     from deepguard.testbed.data import CollectConfig, collect
-    from deepguard.testbed.guard_builder import guard_of_spec
-    from deepguard.testbed.loop import DriveConfig, drive
-    from deepguard.testbed.models import ADSDriver, build_model
 
     t0 = time.perf_counter()
     data = collect(CollectConfig(seeds=(3,), steps=400, every=1), save=False, progress=False)
@@ -187,30 +247,10 @@ def bench_loop(steps: int, repeats: int, workdir: Path, threads: int) -> dict[st
     import torch
 
     torch.set_num_threads(threads)
-    driver = ADSDriver(build_model("dave2"), "dave2")
-    guard_of_run = guard_of_spec("deepguard-calibrated", monitor)
-    plain = DriveConfig(track=1000, steps=steps)
-    guarded = DriveConfig(track=1000, steps=steps, guarded=True, human_delay=steps + 1)
-    raw, guard = [], []
-    for _ in range(repeats):  # alternate, so both see the same machine load
-        raw.append(drive(plain, driver).steps_per_second)
-        guard.append(drive(guarded, driver, guard_of_run).steps_per_second)
-    pairs = [g / r for g, r in zip(guard, raw)]
-    return {
-        "steps": steps,
-        "repeats": repeats,
-        "threads": threads,
-        "unguarded_steps_per_s": round(max(raw), 1),
-        "guarded_steps_per_s": round(max(guard), 1),
-        # best of each: other load only ever slows a run down
-        "ratio": round(max(guard) / max(raw), 3),
-        "ratio_median_of_pairs": round(statistics.median(pairs), 3),
-        "unguarded_runs": [round(x, 1) for x in raw],
-        "guarded_runs": [round(x, 1) for x in guard],
-        "setup_s": round(setup_s, 1),
-        "ads": "dave2 (untrained weights: speed only)",
-        "monitor": "vae, 2 epochs on 400 expert frames (track 3)",
-    }
+    rows = loop_rows(workdir / "monitor", steps, repeats, monitor_backends(), echo)
+    rows.update(threads=threads, setup_s=round(setup_s, 1))
+    rows["monitor"] = "vae, 2 epochs on 400 expert frames (track 3)"
+    return rows
 
 
 def _child(program: str, *args: object) -> dict[str, Any]:
@@ -252,18 +292,30 @@ def _row(make: Callable[[], dict[str, Any]], needs: str) -> dict[str, Any]:
         return {"error": f"{type(exc).__name__}: {exc}"}
 
 
+def _fast_backend(results: dict[str, Any]) -> str:
+    """The backend the fast-path targets are read on: :data:`FAST_MONITOR` when it ran."""
+    return FAST_MONITOR if f"vae/{FAST_MONITOR}" in results["monitors"] else "torch"
+
+
 def _checks(results: dict[str, Any]) -> dict[str, Any]:
-    enf = results["enforcer"]
+    enf, loop = results["enforcer"], results["loop"]
+    fast = _fast_backend(results) if "skipped" not in results["monitors"] else "torch"
+    vae = results["monitors"].get("vae" if fast == "torch" else f"vae/{fast}", {})
     figures = {
         "enforcer_median_us": enf.get("enforcer", {}).get("median_us"),
         "speedup_vs_rtamt": enf.get("speedup_vs_rtamt"),
-        "loop_ratio": results["loop"].get("ratio"),
+        "c_backend_median_us": enf.get("enforcer_c_nominal", {}).get("median_us"),
+        "monitor_p50_ms": vae.get("p50_ms"),
+        "monitor_p99_ms": vae.get("p99_ms"),
+        "loop_ratio_paper": loop.get(f"paper/{fast}", {}).get("ratio"),
+        "loop_ratio_aware": loop.get(f"aware/{fast}", {}).get("ratio"),
+        "loop_ratio_mc_dropout_t8": loop.get("mc_dropout_t8", {}).get("ratio"),
         "enforcer_only_rss_mb": results["rss"]["enforcer_only"].get("peak_rss_mb"),
     }
     checks = {}
     for key, value in figures.items():
         target = TARGETS[key]
-        at_most = key.endswith(("_us", "_mb"))  # times and memory: lower is better
+        at_most = key.endswith(("_us", "_ms", "_mb"))  # times and memory: lower is better
         met = None if value is None else (value <= target if at_most else value >= target)
         checks[key] = {"value": value, "target": target, "met": met}
     return checks
@@ -310,7 +362,9 @@ def run_bench(
     with tempfile.TemporaryDirectory(prefix="deepguard-bench-") as tmp:
         echo("bench: guarded vs unguarded CarRacing loop ...")
         results["loop"] = _row(
-            lambda: bench_loop(150 if quick else 300, 2 if quick else 5, Path(tmp), loop_threads),
+            lambda: bench_loop(
+                150 if quick else 300, 3 if quick else 5, Path(tmp), loop_threads, echo
+            ),
             "the testbed extra (gymnasium[box2d])",
         )
         echo("bench: peak RSS ...")

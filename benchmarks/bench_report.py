@@ -11,6 +11,25 @@ def _fmt(row: dict[str, Any], *keys: str) -> str:
     return ", ".join(f"{k} {row[k]}" for k in keys if k in row)
 
 
+def _loop_lines(loop: dict[str, Any]) -> list[str]:
+    """The loop rows: the median ratio of interleaved guarded/unguarded pairs per row.
+
+    >>> _loop_lines({"steps": 9, "repeats": 5, "mc_dropout_t8": {"ratio": 0.8}})[1]
+    '  mc_dropout_t8    ratio 0.8'
+    """
+    if "skipped" in loop or "error" in loop:
+        return [f"loop: {_fmt(loop)}"]
+    lines = [
+        f"loop (guarded / unguarded steps per second, median of {loop.get('repeats')} "
+        f"interleaved pairs of {loop.get('steps')} steps; {loop.get('ads', '')}):"
+    ]
+    keys = ("ratio", "unguarded_steps_per_s", "guarded_steps_per_s", "added_ms_per_step")
+    for name, row in loop.items():
+        if isinstance(row, dict):
+            lines.append(f"  {name:<16} {_fmt(row, *keys)}")
+    return lines
+
+
 def render_bench(results: dict[str, Any]) -> str:
     """The results as a side-by-side text report.
 
@@ -33,6 +52,13 @@ def render_bench(results: dict[str, Any]) -> str:
         )
         out.append(f"  Enforcer.step, in-memory audit   {_fmt(enf['enforcer'], *stats)}")
         out.append(f"  Enforcer.step, durable JSONL     {_fmt(enf['enforcer_jsonl'], *stats)}")
+        for key, what in (
+            ("enforcer_c", "backend c, same trace    "),
+            ("enforcer_nominal", "python, nominal trace    "),
+            ("enforcer_c_nominal", "backend c, nominal trace "),
+        ):
+            if key in enf:
+                out.append(f"  Enforcer.step, {what}  {_fmt(enf[key], *stats)}")
         out.append(f"  rtamt {enf['rtamt'].get('formula', '')}  {_fmt(enf['rtamt'], *stats)}")
         if "speedup_vs_rtamt" in enf:
             out.append(f"  speed-up vs rtamt: {enf['speedup_vs_rtamt']}x")
@@ -43,11 +69,10 @@ def render_bench(results: dict[str, Any]) -> str:
     if "skipped" in mons or "error" in mons:
         out.append(f"  {_fmt(mons)}")
     else:
+        keys = ("p50_ms", "p99_ms", "batch_frames_per_s", "same_band_pct")
         for name, row in mons.items():
-            out.append(f"  {name:<10} {_fmt(row, 'p50_ms', 'p99_ms', 'batch_frames_per_s')}")
-    loop = results["loop"]
-    keys = ("unguarded_steps_per_s", "guarded_steps_per_s", "ratio", "ratio_median_of_pairs")
-    out.append("loop (best of runs): " + _fmt(loop, *keys))
+            out.append(f"  {name:<16} {_fmt(row, *keys)}")
+    out.extend(_loop_lines(results["loop"]))
     rss = results["rss"]
     if "enforcer_only" in rss:
         out.append(

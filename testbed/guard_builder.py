@@ -42,25 +42,35 @@ class GuardMonitors:
     ``calibrated``: the other signals' calibrated monitors by name; ``open_audit``: opens the
     enforcer's audit log once the monitors are ready (``None``: in memory); ``rebanded``:
     whether ``novelty`` is banded by the plan's cut points (``False``: the camera monitor with
-    its own bands, for a stand-in monitor without a detector)."""
+    its own bands, for a stand-in monitor without a detector); ``enforcer_backend``: the
+    enforcer's (``"python"``, or ``"c"``: the generated C enforcer, see
+    :class:`~deepguard.enforcer.Enforcer`)."""
 
     camera: Any = None
     calibrated: Mapping[str, Any] = field(default_factory=dict)
     open_audit: Callable[[], Any] | None = None
     rebanded: bool = True
+    enforcer_backend: str = "python"
 
 
 def banded_camera(monitor: Any, source: Any) -> Any:
     """``monitor`` banded by ``source`` (the spec's ``Signal``; FAR cuts resolved with
     the monitor's calibration): the monitor itself when its bands already are those, else the
-    same detector with a copy of its filter and calibration and the new bands."""
+    same detector with a copy of its filter and calibration and the new bands, scored by the
+    same backend."""
     from deepguard.monitors import Monitor
 
     calibration = monitor.calibration
     bands = source.resolve(calibration.threshold if calibration is not None else None)
     if bands == monitor.bands:
         return monitor
-    return Monitor(monitor.detector, bands, copy.deepcopy(monitor.filter), calibration=calibration)
+    return Monitor(
+        monitor.detector,
+        bands,
+        copy.deepcopy(monitor.filter),
+        calibration=calibration,
+        backend=getattr(monitor, "backend", "torch"),
+    )
 
 
 def _signal_monitor(plan: GuardPlan, name: str, monitors: GuardMonitors, source: Any) -> Any:
@@ -92,7 +102,8 @@ def build_guard(plan: GuardPlan, monitors: GuardMonitors) -> Guard:
         name: OnReading(monitor) if name in plan.vehicle_signals else monitor
         for name, monitor in chosen.items()
     }
-    return Guard(guarded, Enforcer(plan.automaton, bands=bands, audit=audit))
+    enforcer = Enforcer(plan.automaton, bands=bands, audit=audit, backend=monitors.enforcer_backend)
+    return Guard(guarded, enforcer)
 
 
 def camera_only(plan: GuardPlan, what: str) -> GuardPlan:
@@ -120,6 +131,7 @@ def guard_of_spec(
     open_audit: Callable[[], Any] | None = None,
     *,
     allow_unproved: bool = False,
+    enforcer_backend: str = "python",
 ) -> Guard:
     """The guard of spec ``ref`` (a shipped name or a YAML path) fed by one saved camera
     monitor: ``drive --guarded``, ``serve udacity``, the sweeps and the loop benchmark. The spec
@@ -127,4 +139,7 @@ def guard_of_spec(
     from .guards import load_guard
 
     plan = camera_only(load_guard(ref, allow_unproved=allow_unproved), f"--spec {ref}")
-    return build_guard(plan, GuardMonitors(camera=camera, open_audit=open_audit))
+    monitors = GuardMonitors(
+        camera=camera, open_audit=open_audit, enforcer_backend=enforcer_backend
+    )
+    return build_guard(plan, monitors)

@@ -65,7 +65,7 @@ def test_drive_serve_campaigns_sweeps_and_the_benchmarks_use_the_builder() -> No
         "testbed/runs.py": "build_guard",
         "testbed/evaluation.py": "build_guard",
         "testbed/sweep.py": "guard_of_spec",
-        "benchmarks/bench_guard.py": "guard_of_spec",
+        "benchmarks/bench_guard_loop.py": "guard_of_spec",
         "benchmarks/rss_monitor_guard.py": "guard_of_spec",
     }
     for path, builder in users.items():
