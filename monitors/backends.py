@@ -5,9 +5,9 @@
 ``onnx``                  the same network and preprocessing exported to ONNX and run by ONNX
                           Runtime, float32 (equal errors up to float rounding; no Python
                           between the raw frame and its error)
-``onnx-int8``             as ``onnx`` with the weights of the dense and convolutional layers
-                          quantized to 8 bits (ONNX Runtime dynamic quantization, unsigned
-                          weights): a quarter of the bytes read per frame
+``onnx-int8``             as ``onnx`` with the weights of the large dense and convolutional
+                          layers quantized to 8 bits (ONNX Runtime dynamic quantization,
+                          unsigned weights): a quarter of the bytes read per frame
 ========================  =====================================================================
 
 The backend changes who scores, never what is scored against: the saved artifact keeps the
@@ -189,17 +189,41 @@ def export_onnx(detector: Detector, *, preprocess: bool = True) -> bytes:
     return buffer.getvalue()
 
 
+#: Layers with fewer weights stay float32 in ``onnx-int8``: they cost next to nothing to read,
+#: and quantizing a narrow activation (the VAE's 16-wide latent) moved the errors most
+#: (measured on the quick demo's drives: largest relative error 7.2e-3 quantizing every layer,
+#: 2.6e-3 keeping the small ones float, at the same speed).
+MIN_QUANTIZED_WEIGHTS = 65_536
+
+
+def _small_layers(model: Any) -> list[str]:
+    """The MatMul/Gemm/Conv nodes of ``model`` whose weights are small (names as the
+    quantizer knows them: a Gemm becomes a MatMul named ``<gemm>_MatMul``)."""
+    sizes = {t.name: int(np.prod(t.dims)) for t in model.graph.initializer}
+    small = []
+    for node in model.graph.node:
+        if node.op_type not in ("Gemm", "MatMul", "Conv", "ConvTranspose"):
+            continue
+        weights = max((sizes.get(name, 0) for name in node.input[1:2]), default=0)
+        if weights < MIN_QUANTIZED_WEIGHTS:
+            small.append(f"{node.name}_MatMul" if node.op_type == "Gemm" else node.name)
+    return small
+
+
 def quantize_onnx(model: bytes) -> bytes:
-    """``model`` with its MatMul/Gemm/Conv weights quantized to uint8 (ONNX Runtime dynamic
-    quantization; activations are quantized per call). Unsigned weights: signed int8 weights
-    moved the VAE's errors by ≈ 5 % (measured), unsigned by ≈ 0.03 %."""
+    """``model`` with the weights of its large MatMul/Gemm/Conv layers quantized to uint8
+    (ONNX Runtime dynamic quantization; their input activations are quantized per call); the
+    layers under :data:`MIN_QUANTIZED_WEIGHTS` weights stay float32. Unsigned weights: signed
+    int8 weights moved the VAE's errors by ≈ 5 % (measured), unsigned by ≈ 0.03 %."""
+    import onnx
     from onnxruntime.quantization import QuantType, quantize_dynamic
 
+    small = _small_layers(onnx.load_from_string(model))
     with tempfile.TemporaryDirectory(prefix="deepguard-onnx-") as tmp:
         src, dst = Path(tmp) / "float.onnx", Path(tmp) / "int8.onnx"
         src.write_bytes(model)
         with _quiet():
-            quantize_dynamic(src, dst, weight_type=QuantType.QUInt8)
+            quantize_dynamic(src, dst, weight_type=QuantType.QUInt8, nodes_to_exclude=small)
         return dst.read_bytes()
 
 

@@ -297,6 +297,16 @@ class Monitor:
         faults = np.array([bool(r) for r in reasons], dtype=bool)
         return BatchScores(errors, scores, bands, faults, tuple(reasons))
 
+    def errors(self, frames: Sequence[object] | np.ndarray) -> np.ndarray:
+        """Raw eq.-5 errors (float64) of a time-ordered batch of frames, by the monitor's
+        backend (before the filter); ``DetectorError`` naming the first frame it cannot score
+        (a campaign's recorded frames are all scorable)."""
+        checked = check_frames(frames, self._shape)
+        bad = next((i for i, why in enumerate(checked.reasons) if why), None)
+        if bad is not None:
+            raise DetectorError(f"frame {bad} cannot be scored: {checked.reasons[bad]}")
+        return self._scorer.errors(checked.frames) if len(checked.index) else np.empty(0)
+
     def recalibrate(
         self, frames: np.ndarray, *, far: float | None = None, refit_filter: bool = True
     ) -> GammaCalibration:

@@ -86,7 +86,7 @@ def load_monitor(name: str, cfg: CampaignConfig, cache: Path) -> Monitor:
     """The cached monitor of detector ``name``; ``ArtifactError`` if missing or stale."""
     from deepguard.monitors import Monitor
 
-    return Monitor.load(monitor_folder(name, cfg, cache))
+    return Monitor.load(monitor_folder(name, cfg, cache), backend=cfg.monitor_backend)
 
 
 def ensure_ads(
@@ -122,7 +122,7 @@ def ensure_monitor(
 
     folder = monitor_folder(name, cfg, cache)
     try:
-        return Monitor.load(folder)
+        return Monitor.load(folder, backend=cfg.monitor_backend)
     except ArtifactError:  # missing or stale: train anew
         pass
     detector = make_detector(
@@ -137,7 +137,7 @@ def ensure_monitor(
     spec = load_spec(shipped_spec_path(cfg.spec))
     monitor = Monitor.from_detector(detector, spec, horizon=cfg.ar_horizon, mode=cfg.ar_mode)
     monitor.save(folder)
-    return monitor
+    return monitor.use_backend(cfg.monitor_backend)
 
 
 def nominal_drives_folder(ads: str, cfg: CampaignConfig, cache: Path) -> Path:

@@ -102,6 +102,9 @@ def _evaluate(cfg: Any, args: argparse.Namespace) -> int:
         cfg = type(cfg).model_validate({**cfg.model_dump(), "guards": guards})
     if getattr(args, "unproved", False):
         cfg = type(cfg).model_validate({**cfg.model_dump(), "allow_unproved": True})
+    if getattr(args, "monitor_backend", None):
+        backend = {"monitor_backend": args.monitor_backend}
+        cfg = type(cfg).model_validate({**cfg.model_dump(), **backend})
 
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     folder = writable_folder(args.out or Path("runs") / cfg.name, "--out")
@@ -208,6 +211,16 @@ def _register_data(sub: Any) -> None:
     p.set_defaults(func=_train)
 
 
+def _monitor_backend_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--monitor-backend",
+        choices=("torch", "onnx", "onnx-int8"),
+        default=None,
+        help="who scores the camera frames (default: the campaign's monitor_backend, torch); "
+        'the onnx ones need pip install -e ".[onnx]"',
+    )
+
+
 def _register_evaluation(sub: Any) -> None:
     p = sub.add_parser(
         "demo",
@@ -220,6 +233,7 @@ def _register_evaluation(sub: Any) -> None:
     _cache_option(p)
     p.add_argument("--quick", action="store_true", help="reduced version (what CI runs)")
     _executor_options(p)
+    _monitor_backend_option(p)
     p.set_defaults(func=_demo)
 
     p = sub.add_parser(
@@ -231,6 +245,7 @@ def _register_evaluation(sub: Any) -> None:
     p.add_argument("--out", default=None, help="output folder (default runs/<campaign name>)")
     _cache_option(p)
     _executor_options(p)
+    _monitor_backend_option(p)
     p.set_defaults(func=_evaluate_campaign)
 
 

@@ -128,6 +128,12 @@ class CampaignConfig(BaseModel):
     ar_horizon: int = Field(10, ge=1, description="AR forecast horizon (steps)")
     ar_mode: Literal["forecast", "max"] = "max"
     selforacle_window: int = Field(15, ge=1, description="SelfOracle window-max length")
+    monitor_backend: Literal["torch", "onnx", "onnx-int8"] = Field(
+        "torch",
+        description="who scores the camera monitors' frames (deepguard.monitors.backends): the "
+        "float32 torch reference, or ONNX Runtime in float32 or with int8 weights; the "
+        "calibration is the same for every backend",
+    )
     protocol: WindowProtocol = WindowProtocol()
     guarded: bool = True
     guarded_detectors: tuple[str, ...] | None = Field(

@@ -171,7 +171,7 @@ def run_campaign(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cache_path = cache_dir(cache)
-    store = CellStore(out / "cells")
+    store = CellStore(out / cells_folder(cfg))
     (out / "campaign.json").write_text(cfg.model_dump_json(indent=1))
     # a bad guard spec, or one that does not prove, fails before any training
     guards = load_guards(cfg.guard_refs, allow_unproved=cfg.allow_unproved)
@@ -236,6 +236,18 @@ def _score_all(campaign: _Campaign, stages: Stages, arts: CampaignArtifacts) -> 
     stages.done()
 
 
+def cells_folder(cfg: CampaignConfig) -> str:
+    """The store's folder under the output folder: ``cells``, or ``cells-<backend>`` for a
+    campaign whose camera monitors score on another backend than torch (its runs and errors
+    are its own, never mixed with the reference's).
+
+    >>> from deepguard.testbed.config import quick_demo_config
+    >>> cells_folder(quick_demo_config().model_copy(update={"monitor_backend": "onnx-int8"}))
+    'cells-onnx-int8'
+    """
+    return "cells" if cfg.monitor_backend == "torch" else f"cells-{cfg.monitor_backend}"
+
+
 def near_miss_cte(paper: Any) -> float:
     """A survivor is a *near miss* when its unguarded |cross-track error| reached this: 2/3 of
     SR1's bound (2 m of 3 m in the paper spec)."""
@@ -250,7 +262,7 @@ def _scorers(
     scorers: dict[str, tuple[Any, float, float]] = {}
     for name, mon in monitors.items():
         scorers[name] = (
-            mon.detector.decision_function,
+            mon.errors,
             mon.bands.cuts[0],
             float(mon.detector.threshold_),
         )

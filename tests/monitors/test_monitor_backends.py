@@ -159,3 +159,19 @@ def test_a_resize_by_a_fractional_factor_preprocesses_in_torch_before_the_graph(
         "sae", crop=(0, 4, 0, 0), resize=(12, 12), epochs=1, val_fraction=0.4, progress=False
     ).fit(FRAMES[:100])
     assert backends_module.make_scorer(whole, "onnx").fused
+
+
+@needs_onnx
+def test_int8_quantizes_the_large_layers_and_keeps_the_small_ones_float() -> None:
+    """The VAE's two wide layers (frame ↔ hidden) read int8 weights; its 16-wide latent layers,
+    which cost nothing to read but moved the errors most when quantized, stay float32."""
+    import onnx
+
+    torch.manual_seed(0)
+    det = make_detector(
+        "vae", crop=(0, 4, 0, 0), resize=(12, 12), epochs=1, val_fraction=0.4, progress=False
+    ).fit(FRAMES[:100])
+    graph = onnx.load_from_string(backends_module.quantize_onnx(backends_module.export_onnx(det)))
+    ops = [node.op_type for node in graph.graph.node]
+    assert ops.count("MatMulInteger") == 2
+    assert ops.count("Gemm") + ops.count("MatMul") == 2  # μ and the decoder's first layer
