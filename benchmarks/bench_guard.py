@@ -101,7 +101,9 @@ def bench_enforcer(steps: int, rtamt_steps: int) -> dict[str, Any]:
     try:
         import rtamt
     except ImportError:
-        out["rtamt"] = {"skipped": "rtamt is not installed (pip install 'deepguard-rt[bench]')"}
+        from deepguard.specs.tool import install_command
+
+        out["rtamt"] = {"skipped": f"rtamt is not installed ({install_command('bench')})"}
         return out
     k, theta = spec.timing.warning_after, spec.signals["novelty"].cuts["B1"]
     monitor = rtamt.StlDiscreteTimeSpecification()

@@ -70,13 +70,37 @@ def _monitor_folder(args: argparse.Namespace, cache: Path) -> Path:
     return folder
 
 
-def _guard(monitor_dir: Path, spec_name: str, allow_unproved: bool) -> Any:
-    """The guard of the spec fed by the saved monitor (:func:`~.guard_builder.guard_of_spec`)."""
+def _guard(monitor_dir: Path, args: argparse.Namespace) -> Any:
+    """The guard of ``--spec`` fed by the saved monitor (:func:`~.guard_builder.guard_of_spec`),
+    on the backends the options name."""
     from deepguard.monitors import Monitor
 
     from .guard_builder import guard_of_spec
 
-    return guard_of_spec(spec_name, Monitor.load(monitor_dir), allow_unproved=allow_unproved)
+    return guard_of_spec(
+        args.spec,
+        Monitor.load(monitor_dir, backend=args.monitor_backend),
+        allow_unproved=args.unproved,
+        enforcer_backend=args.enforcer_backend,
+    )
+
+
+def add_backend_options(p: argparse.ArgumentParser) -> None:
+    """``--monitor-backend`` and ``--enforcer-backend`` (``drive`` and ``serve udacity``)."""
+    p.add_argument(
+        "--monitor-backend",
+        choices=("torch", "onnx", "onnx-int8"),
+        default=None,
+        help="who scores the camera frames (default: the saved monitor's; the onnx ones need "
+        'pip install -e ".[onnx]")',
+    )
+    p.add_argument(
+        "--enforcer-backend",
+        choices=("python", "c"),
+        default="python",
+        help="the Python enforcer or the generated C one behind the same API (needs a C "
+        "compiler and Python's headers)",
+    )
 
 
 def warn_unproved(plan: Any) -> None:
@@ -99,7 +123,7 @@ def _drive(args: argparse.Namespace) -> int:
     kind = "guarded" if args.guarded else "raw"
     default_log = Path(args.out) / f"{args.model}-t{args.track}-{args.anomaly}-{kind}.csv"
     log = writable_file(args.log or default_log, "--log")
-    guard = _guard(monitor_dir, args.spec, args.unproved) if monitor_dir else None
+    guard = _guard(monitor_dir, args) if monitor_dir else None
     driver = ADSDriver.load(args.model, cache)
     res = drive(cfg, driver, guard, log=log, progress=True)
     first = res.misbehaviours[0].step if res.misbehaviours else None
@@ -147,6 +171,7 @@ def register_drive(sub: Any) -> None:
         action="store_true",
         help="run the guard even if `deepguard check` rejects its spec (printed, audited)",
     )
+    add_backend_options(p)
     p.add_argument("--human-delay", type=int, default=25)
     p.add_argument("--save-frames", action="store_true")
     p.add_argument("--out", default="runs/drive")

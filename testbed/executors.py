@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
+from deepguard.specs.tool import install_command
+
 from .cells import CellStore, artifact_fingerprints
 from .config import CampaignConfig
 from .errors import TestbedError
@@ -52,7 +54,7 @@ EXECUTORS = ("local", "ray")
 ExecutorName = Literal["local", "ray"]
 
 #: Why ``--executor ray`` is refused without Ray.
-RAY_MISSING = "--executor ray needs Ray, which is not installed: pip install 'deepguard-rt[ray]'"
+RAY_MISSING = f"--executor ray needs Ray, which is not installed: {install_command('ray')}"
 
 #: Called with each cell as it is done.
 Advance = Callable[[DriveCell], None]

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..cli_drive import add_backend_options
 from ..errors import TestbedError
 from ..names import MODEL_NAMES
 
@@ -81,10 +82,15 @@ def _bridge(args: argparse.Namespace, log: Path, audit_path: Path) -> Any:
     config = BridgeConfig(max_laps=args.max_laps, speed_unit=args.speed_unit, track=args.track)
     throttle = ThrottleLaw(max_speed=args.max_speed, min_speed=args.min_speed)
     torch.set_num_threads(args.threads)
-    monitor = Monitor.load(args.monitor)
+    monitor = Monitor.load(args.monitor, backend=args.monitor_backend)
     driver = UdacityDriver.load(args.ads, throttle, threads=args.threads)
     # the audit log is opened once the guard's monitors are ready (a refusal leaves no file)
-    guard = build_guard(plan, GuardMonitors(monitor, open_audit=lambda: AuditLog.open(audit_path)))
+    monitors = GuardMonitors(
+        monitor,
+        open_audit=lambda: AuditLog.open(audit_path),
+        enforcer_backend=args.enforcer_backend,
+    )
+    guard = build_guard(plan, monitors)
     camera = guard.monitors.get("novelty", guard.monitor)
     recorder = RunRecorder(
         log,
@@ -204,6 +210,7 @@ def _register_serve(subparsers: Any) -> None:
     s.add_argument("--max-speed", type=float, default=30.0, help="throttle law's limit (30)")
     s.add_argument("--min-speed", type=float, default=10.0, help="its downhill limit (10)")
     s.add_argument("--threads", type=int, default=1, help="torch threads (1)")
+    add_backend_options(s)
     s.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     s.set_defaults(func=cmd_serve)
 

@@ -263,7 +263,8 @@ def test_executor_options_are_checked_before_anything_runs(monkeypatch) -> None:
     monkeypatch.setattr(
         importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a)
     )
-    with pytest.raises(TestbedError, match=r"pip install 'deepguard-rt\[ray\]'"):
+    # the install command that works from a checkout (the distribution is not on the index)
+    with pytest.raises(TestbedError, match=r"pip install -e .*\[ray\]"):
         make_executor("ray", workers=2)
 
 
