@@ -29,6 +29,13 @@ FAIL_SAFE_COMMAND = Command(0.0, 0.0, 1.0)
 #: Longest fault note appended to a decision's reason (the audit log bounds reasons again).
 MAX_NOTE_CHARS = 240
 
+#: The fault note of a raw score for a signal without cut points (a ``scale: far`` signal
+#: stepped without ``bands=``).
+NO_CUTS_NOTE = (
+    "a score was given but the signal has no resolved cut points (scale: far: pass the "
+    "Enforcer bands=, e.g. deepguard.monitors.calibrate_guard(spec, nominal).bands)"
+)
+
 #: A signal's entry absent from the mapping a step was given.
 MISSING = object()
 
@@ -148,7 +155,7 @@ def read_verdict(
             return 0, f"band index {describe_value(index)} out of range"
         if isinstance(verdict, numbers.Real):  # numpy floats included
             if cuts is None:
-                return 0, "a score was given but the signal has no resolved cut points"
+                return 0, NO_CUTS_NOTE
             score = float(verdict)
             if score - score != 0.0:
                 return 0, f"non-finite score {score}"

@@ -54,11 +54,13 @@ never has more throttle or less brake than O and the identity passes O bit for b
 from __future__ import annotations
 
 import math
+import warnings
 from bisect import bisect_left, bisect_right
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal
 
 from deepguard.specs import ResolvedBands
+from deepguard.specs.errors import DeepGuardWarning
 
 from .audit import AuditLog
 from .automaton import Automaton
@@ -69,6 +71,7 @@ from .readers import (
     FAIL_SAFE_COMMAND,
     MAX_NOTE_CHARS,
     MISSING,
+    NO_CUTS_NOTE,
     describe_value,
     join_notes,
     read_command,
@@ -163,6 +166,7 @@ class Enforcer:
         self._native: Any = None
         self._audit = audit if audit is not None else AuditLog()
         self._audit_errors = 0
+        self._warned_no_cuts: set[str] = set()
         self._names = tuple(s.name for s in automaton.states)
         self._levels = tuple(s.level for s in automaton.states)
         self._modes = tuple(s.mode for s in automaton.states)
@@ -275,6 +279,8 @@ class Enforcer:
             faulted.append(bool(why))
             if why:
                 note = join_notes(note, f"{name}: {why}")
+                if why is NO_CUTS_NOTE and name not in self._warned_no_cuts:
+                    self._warn_no_cuts(name)
         unknown = [k for k in verdicts if not (type(k) is str and k in signals)]
         if unknown:
             return (
@@ -284,6 +290,19 @@ class Enforcer:
                 True,
             )
         return bands, faulted, note, False
+
+    def _warn_no_cuts(self, name: str) -> None:
+        """Once per signal: raw scores of a signal without cut points all fault (a ``scale:
+        far`` spec stepped without ``bands=``), so the car stops from the first step."""
+        self._warned_no_cuts.add(name)
+        warnings.warn(
+            f"Enforcer of {self.automaton.spec.name!r}: signal {name!r} is given raw scores "
+            "but has no cut points (its cuts are false-alarm rates), so every step faults "
+            "and the fail-safe applies: pass bands=, e.g. "
+            "deepguard.monitors.calibrate_guard(spec, nominal_scores).bands",
+            DeepGuardWarning,
+            stacklevel=7,  # the caller of step (through the readers, Python or C backend)
+        )
 
     def _values(self, verdicts: Any, whole_step_fault: bool) -> tuple[int, str, bool]:
         """(mixed-radix index of the signal values, note, whole-step fault)."""

@@ -65,6 +65,8 @@ _EXPORTS: dict[str, str] = {
     "calibrate_scores": "policy",
     "fit_score_filter": "policy",
     "Preprocessing": "preprocess",
+    "GuardCalibration": "guard_calibration",
+    "calibrate_guard": "guard_calibration",
     "SignalCalibration": "signal_calibration",
     "calibrate_signal": "signal_calibration",
     "SignalError": "errors",
@@ -105,6 +107,7 @@ __all__ = [
     "FilterMeta",
     "GammaCalibration",
     "GammaFitWarning",
+    "GuardCalibration",
     "Monitor",
     "FilterSettings",
     "frame_signal",
@@ -119,6 +122,7 @@ __all__ = [
     "UdacityLog",
     "WindowMax",
     "calibrate",
+    "calibrate_guard",
     "calibrate_monitor",
     "calibrate_scores",
     "check_frame",
@@ -196,6 +200,7 @@ if TYPE_CHECKING:  # pragma: no cover
         make_filter,
     )
     from .frames import check_frame
+    from .guard_calibration import GuardCalibration, calibrate_guard
     from .monitor import BatchScores, Monitor
     from .policy import MonitorCalibration, calibrate_monitor, calibrate_scores, fit_score_filter
     from .preprocess import Preprocessing
