@@ -30,6 +30,7 @@ LocalExecutor(workers=2, max_retries=3)
 from __future__ import annotations
 
 import os
+import warnings
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -153,7 +154,14 @@ def worker_runner(context: WorkerContext) -> CellRunner:
                 f"worker {os.getpid()}: the cache {cache} holds other {', '.join(changed)} than "
                 "the driver built: the workers must see the driver's --cache"
             )
-    signals = {ads: ads_signals(guards, ads, driver, cfg, cache) for ads, driver in drivers.items()}
+    from deepguard.monitors.errors import GammaFitWarning
+
+    with warnings.catch_warnings():
+        # the driver made the same fits and sums their Gamma warnings up once for the run
+        warnings.simplefilter("ignore", GammaFitWarning)
+        signals = {
+            ads: ads_signals(guards, ads, driver, cfg, cache) for ads, driver in drivers.items()
+        }
     runner = CellRunner(cfg, CellStore(context.cells), drivers, monitors, guards, signals)
     _RUNNER = (context, runner)
     return runner
