@@ -75,6 +75,10 @@ _EXPORTS: dict[str, str] = {
     "SignalMonitor": "signals",
     "SignalScores": "signals",
     "SignalStage": "signals",
+    "TailFit": "tail",
+    "fit_tail": "tail",
+    "TailReport": "tail_report",
+    "tail_report": "tail_report",
     "DeepEnsemble": "uncertainty",
     "MCDropout": "uncertainty",
     "CrossTrackError": "vehicle",
@@ -145,6 +149,10 @@ __all__ = [
     "SignalMonitor",
     "SignalScores",
     "SignalStage",
+    "TailFit",
+    "TailReport",
+    "fit_tail",
+    "tail_report",
     "DeepEnsemble",
     "MCDropout",
     "CrossTrackError",
@@ -211,6 +219,8 @@ if TYPE_CHECKING:  # pragma: no cover
         SignalScores,
         SignalStage,
     )
+    from .tail import TailFit, fit_tail
+    from .tail_report import TailReport, tail_report
     from .uncertainty import DeepEnsemble, MCDropout
     from .vehicle import (
         CrossTrackError,

@@ -1,7 +1,9 @@
 """The calibration rule of a named signal (:class:`~deepguard.monitors.signals.SignalMonitor`'s
 ``fit_bands``): the autoencoders' Gamma (:func:`~deepguard.monitors.calibration.calibrate`, with
 all its refusals) fitted on the positive nominal scores, zero-inflated for signals that are
-often exactly 0 on nominal runs (:func:`calibrate_signal`).
+often exactly 0 on nominal runs (:func:`calibrate_signal`). Opt-in, ``tail=`` fits another tail
+model instead of the Gamma (:func:`~deepguard.monitors.tail.fit_tail`: peaks over threshold,
+the empirical quantile, or ``"auto"``); the default is the Gamma, unchanged.
 
 >>> as_scores([[0.1, 0.2], [0.3]]).tolist()
 [0.1, 0.2, 0.3]
@@ -13,11 +15,12 @@ from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, SerializerFunctionWrapHandler, model_serializer
 
 from deepguard.specs import CalibrationError
 
 from .calibration import GammaCalibration, calibrate
+from .tail import TailFit, TailMethod, fit_tail
 
 __all__ = ["SignalCalibration", "as_scores", "calibrate_signal"]
 
@@ -27,7 +30,10 @@ class SignalCalibration(BaseModel):
 
     ``gamma`` is the :func:`calibrate` fit of the ``n_positive`` scores above 0 (``None`` for
     ``scale: error`` cuts); ``empirical_far`` is the fraction of the nominal scores at or above
-    each resolved cut point (the band a score equal to a cut belongs to).
+    each resolved cut point (the band a score equal to a cut belongs to). ``tail`` is the tail
+    model the cuts come from and ``tail_fit`` its fit when ``calibrate_signal`` was given a
+    ``tail`` other than ``"gamma"`` (``None`` otherwise: the Gamma; the two fields are then
+    left out of the serialized model, which reads as before).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -39,6 +45,16 @@ class SignalCalibration(BaseModel):
     score_max: float
     gamma: GammaCalibration | None = None
     empirical_far: tuple[float, ...] = ()
+    tail: TailMethod = "gamma"
+    tail_fit: TailFit | None = None
+
+    @model_serializer(mode="wrap")
+    def _drop_default_tail(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data = handler(self)
+        if self.tail_fit is None and self.tail == "gamma":
+            data.pop("tail", None)
+            data.pop("tail_fit", None)
+        return data
 
     @property
     def positive_fraction(self) -> float:
@@ -46,9 +62,11 @@ class SignalCalibration(BaseModel):
         return self.n_positive / self.n if self.n else 0.0
 
     def threshold(self, far: float) -> float:
-        """θ with P(score ≥ θ) = ``far`` on the nominal runs: the Gamma of the positive scores
-        at ``far / positive_fraction`` (refused where ``far`` is not below that fraction)."""
-        if self.gamma is None:
+        """θ with P(score ≥ θ) = ``far`` on the nominal runs: the tail (by default the Gamma) of
+        the positive scores at ``far / positive_fraction`` (refused where ``far`` is not below
+        that fraction)."""
+        fit: TailFit | GammaCalibration | None = self.tail_fit or self.gamma
+        if fit is None:
             raise CalibrationError("this signal was given absolute cuts: no false-alarm scale")
         q = self.positive_fraction
         if not 0.0 < far < q:
@@ -57,7 +75,7 @@ class SignalCalibration(BaseModel):
                 f"above 0 ({q:.4g}): a cut at that rate would be 0; give absolute cuts "
                 "(scale: error) or nominal runs where the signal varies"
             )
-        return self.gamma.threshold(far / q)
+        return fit.threshold(far / q)
 
 
 def as_scores(scores: Any) -> np.ndarray:
@@ -74,7 +92,11 @@ def as_scores(scores: Any) -> np.ndarray:
 
 
 def calibrate_signal(
-    scores: Any, far: Sequence[float] = (), *, scale: Literal["error", "far"] = "far"
+    scores: Any,
+    far: Sequence[float] = (),
+    *,
+    scale: Literal["error", "far"] = "far",
+    tail: Literal["gamma", "pot", "empirical", "auto"] = "gamma",
 ) -> SignalCalibration:
     """Calibrate a signal on its nominal ``scores`` (one array, or one array per run).
 
@@ -86,11 +108,17 @@ def calibrate_signal(
     ``calibrate(scores, far)``. Refused with ``CalibrationError``: no positive score at all
     (e.g. a constant 0 drift on a straight road), a FAR not below ``q``, fewer than
     ``MIN_SAMPLES`` positive scores, or any refusal of :func:`calibrate`. ``scale="error"``
-    fits nothing and only records the summary.
+    fits nothing and only records the summary. ``tail`` other than ``"gamma"`` fits
+    :func:`~deepguard.monitors.tail.fit_tail` of that method on the positive scores instead
+    (its refusals replace the Gamma's; ``"auto"`` records the method it chose in ``tail``).
 
     >>> cal = calibrate_signal([0.0] * 100 + [0.1 + 0.01 * (i % 9) for i in range(100)], [0.1])
     >>> cal.positive_fraction, cal.threshold(0.1) == cal.gamma.threshold(0.2)
     (0.5, True)
+    >>> x = [0.0] * 1000 + [float(v) for v in np.random.default_rng(0).lognormal(size=4000)]
+    >>> pot = calibrate_signal(x, [0.01], tail="pot")
+    >>> pot.tail, pot.threshold(0.01) == pot.tail_fit.threshold(0.0125)
+    ('pot', True)
     """
     arr = as_scores(scores)
     if arr.size == 0:
@@ -122,6 +150,14 @@ def calibrate_signal(
                 "steps, so no cut reaches that false-alarm rate; give absolute cuts (scale: "
                 "error) or nominal runs where the signal varies"
             )
+    if tail != "gamma":
+        try:
+            fit = fit_tail(positive, tail, far=[rate / q for rate in far] or 0.05)
+        except CalibrationError as exc:
+            raise CalibrationError(f"{positive.size} positive nominal scores: {exc}") from None
+        return SignalCalibration(
+            scale="far", gamma=fit.gamma, tail=fit.method, tail_fit=fit, **summary
+        )
     try:
         gamma = calibrate(positive, far=[rate / q for rate in far] or 0.05)
     except CalibrationError as exc:
