@@ -178,10 +178,11 @@ def test_c_compiles_strictly_and_embeds_both_hashes(path: Path, tmp_path: Path) 
     assert done.returncode == 0, done.stderr
 
 
-def test_c_equals_python_on_a_million_steps_of_the_paper_spec() -> None:
+@pytest.mark.parametrize("steps", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
+def test_c_equals_python_on_long_runs_of_the_paper_spec(steps: int) -> None:
     automaton = compile_spec(load_spec(shipped_spec_path()))
-    faulted = assert_same_decisions(automaton, 1_000_000, seed=14)
-    assert 0 < faulted < 1_000_000
+    faulted = assert_same_decisions(automaton, steps, seed=14)
+    assert 0 < faulted < steps
 
 
 @pytest.mark.parametrize("path", SPECS + EXAMPLES, ids=lambda p: p.stem)

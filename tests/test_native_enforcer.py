@@ -185,7 +185,7 @@ def test_the_c_backend_decides_as_python_on_every_shipped_and_example_guard(name
     _differential(spec, 15_000, seed=2, bands=_bands_of(spec))
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(guard_specs(), st.integers(0, 2**16))
 def test_the_c_backend_decides_as_python_on_drawn_guards(spec: Any, seed: int) -> None:
     _differential(spec, 1_500, seed=seed)

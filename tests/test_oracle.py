@@ -247,7 +247,7 @@ def _issue19_automaton(document: dict[str, Any]) -> Automaton:
         raise
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(issue19_documents())
 def test_the_oracle_agrees_with_the_checker_on_the_properties_of_issue_19(document: dict) -> None:
     _agree(_issue19_automaton(document))

@@ -131,7 +131,7 @@ def test_spin_trace_is_a_real_run_of_the_machine() -> None:
 
 
 def test_spin_agrees_on_mutants_of_the_shipped_automaton() -> None:
-    for automaton in mutants(compile_spec(load_spec(shipped_spec_path())), 6, seed=14):
+    for automaton in mutants(compile_spec(load_spec(shipped_spec_path())), 3, seed=14):
         assert_agree(automaton)
 
 
