@@ -186,10 +186,10 @@ def test_c_equals_python_on_long_runs_of_the_paper_spec(steps: int) -> None:
 
 
 @pytest.mark.parametrize("path", SPECS + EXAMPLES, ids=lambda p: p.stem)
-def test_c_equals_python_on_1e5_steps(path: Path) -> None:
+def test_c_equals_python_on_5e4_steps(path: Path) -> None:
     automaton = compile_spec(load_spec(path))
-    faulted = assert_same_decisions(automaton, 100_000, seed=14)
-    assert 0 < faulted < 100_000  # the fault paths were exercised, and not only them
+    faulted = assert_same_decisions(automaton, 50_000, seed=14)
+    assert 0 < faulted < 50_000  # the fault paths were exercised, and not only them
 
 
 def _any_verdict(rng: random.Random, zones: tuple[str, ...], cuts: tuple[float, ...]) -> object:

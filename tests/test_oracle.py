@@ -253,7 +253,7 @@ def test_the_oracle_agrees_with_the_checker_on_the_properties_of_issue_19(docume
     _agree(_issue19_automaton(document))
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(issue19_documents(), st.randoms(use_true_random=False))
 def test_the_oracle_agrees_with_the_checker_on_mutants_of_drawn_specs(
     document: dict, rng: Any

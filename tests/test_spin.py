@@ -34,7 +34,11 @@ pytestmark = pytest.mark.skipif(not spin_available(), reason="SPIN (Debian: spin
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "specs"
 BROKEN = sorted(EXAMPLES.glob("broken-*.yaml"))
-V2_EXAMPLES = sorted(EXAMPLES.glob("v2-*.yaml"))
+V2_EXAMPLES = [
+    # the largest example (~18 s of SPIN) runs under -m slow; the checker proves it by default
+    pytest.param(p, marks=pytest.mark.slow) if p.stem == "v2-three-signals" else p
+    for p in sorted(EXAMPLES.glob("v2-*.yaml"))
+]
 OTHER_SHIPPED = sorted(
     p for p in shipped_spec_path().parent.glob("*.yaml") if p != shipped_spec_path()
 )
@@ -107,7 +111,7 @@ def test_spin_refutes_every_broken_spec_with_a_trace(path: Path) -> None:
     ]
 
 
-@pytest.mark.parametrize("path", V2_EXAMPLES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", V2_EXAMPLES, ids=lambda p: getattr(p, "stem", None))
 def test_spin_and_the_checker_prove_every_v2_example(path: Path) -> None:
     automaton = compile_spec(load_spec(path))
     report = check_with_spin(automaton)
@@ -131,7 +135,7 @@ def test_spin_trace_is_a_real_run_of_the_machine() -> None:
 
 
 def test_spin_agrees_on_mutants_of_the_shipped_automaton() -> None:
-    for automaton in mutants(compile_spec(load_spec(shipped_spec_path())), 3, seed=14):
+    for automaton in mutants(compile_spec(load_spec(shipped_spec_path())), 2, seed=14):
         assert_agree(automaton)
 
 

@@ -110,6 +110,7 @@ def test_local_pool_survives_a_killed_worker(serial, tmp_path: Path) -> None:
     run_with_a_killed_worker(LocalExecutor(workers=2), serial, tmp_path / "out")
 
 
+@pytest.mark.slow  # ~16 s of Ray start-up; the local pool's killed-worker test runs by default
 def test_ray_survives_a_killed_worker(serial, tmp_path: Path) -> None:
     ray = pytest.importorskip("ray")
     try:
