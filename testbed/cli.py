@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .cli_drive import register_drive, warn_unproved
+from .cli_drive import add_monitor_backend_option, register_drive, warn_unproved
 from .cli_inputs import _cache, _cache_option, _valid, writable_file, writable_folder
 from .names import MODEL_NAMES
 
@@ -211,16 +211,6 @@ def _register_data(sub: Any) -> None:
     p.set_defaults(func=_train)
 
 
-def _monitor_backend_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--monitor-backend",
-        choices=("torch", "onnx", "onnx-int8"),
-        default=None,
-        help="who scores the camera frames (default: the campaign's monitor_backend, torch); "
-        'the onnx ones need pip install -e ".[onnx]"',
-    )
-
-
 def _register_evaluation(sub: Any) -> None:
     p = sub.add_parser(
         "demo",
@@ -233,7 +223,7 @@ def _register_evaluation(sub: Any) -> None:
     _cache_option(p)
     p.add_argument("--quick", action="store_true", help="reduced version (what CI runs)")
     _executor_options(p)
-    _monitor_backend_option(p)
+    add_monitor_backend_option(p, "the campaign's monitor_backend, torch")
     p.set_defaults(func=_demo)
 
     p = sub.add_parser(
@@ -245,7 +235,7 @@ def _register_evaluation(sub: Any) -> None:
     p.add_argument("--out", default=None, help="output folder (default runs/<campaign name>)")
     _cache_option(p)
     _executor_options(p)
-    _monitor_backend_option(p)
+    add_monitor_backend_option(p, "the campaign's monitor_backend, torch")
     p.set_defaults(func=_evaluate_campaign)
 
 

@@ -19,7 +19,7 @@ from typing import Any
 
 from .cli_inputs import _cache, _cache_option, _valid, writable_file
 from .errors import TestbedError
-from .names import MODEL_NAMES
+from .names import MODEL_NAMES, MONITOR_BACKENDS
 
 
 def _drive_config(args: argparse.Namespace) -> Any:
@@ -85,15 +85,21 @@ def _guard(monitor_dir: Path, args: argparse.Namespace) -> Any:
     )
 
 
-def add_backend_options(p: argparse.ArgumentParser) -> None:
-    """``--monitor-backend`` and ``--enforcer-backend`` (``drive`` and ``serve udacity``)."""
+def add_monitor_backend_option(p: argparse.ArgumentParser, default: str) -> None:
+    """``--monitor-backend`` (the choices of the campaign key ``monitor_backend``); ``default``
+    says what an absent option means."""
     p.add_argument(
         "--monitor-backend",
-        choices=("torch", "onnx", "onnx-int8"),
+        choices=MONITOR_BACKENDS,
         default=None,
-        help="who scores the camera frames (default: the saved monitor's; the onnx ones need "
-        'pip install -e ".[onnx]")',
+        help=f"who scores the camera frames (default: {default}); the onnx ones need "
+        'pip install -e ".[onnx]"',
     )
+
+
+def add_backend_options(p: argparse.ArgumentParser) -> None:
+    """``--monitor-backend`` and ``--enforcer-backend`` (``drive`` and ``serve udacity``)."""
+    add_monitor_backend_option(p, "the saved monitor's")
     p.add_argument(
         "--enforcer-backend",
         choices=("python", "c"),

@@ -16,7 +16,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .metrics import WindowProtocol
-from .names import ModelName
+from .names import ModelName, MonitorBackend
 
 
 def _known_detector(name: str) -> str:
@@ -128,7 +128,7 @@ class CampaignConfig(BaseModel):
     ar_horizon: int = Field(10, ge=1, description="AR forecast horizon (steps)")
     ar_mode: Literal["forecast", "max"] = "max"
     selforacle_window: int = Field(15, ge=1, description="SelfOracle window-max length")
-    monitor_backend: Literal["torch", "onnx", "onnx-int8"] = Field(
+    monitor_backend: MonitorBackend = Field(
         "torch",
         description="who scores the camera monitors' frames (deepguard.monitors.backends): the "
         "float32 torch reference, or ONNX Runtime in float32 or with int8 weights; the "

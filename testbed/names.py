@@ -1,5 +1,5 @@
-"""The ADS models the testbed knows, by name: declared here once, for the campaign config, the
-CLI choices and :func:`deepguard.testbed.models.build_model`.
+"""The ADS models and camera-monitor backends the testbed knows, by name: declared here once,
+for the campaign config, the CLI choices and :func:`deepguard.testbed.models.build_model`.
 
 A module of its own so that the CLI can offer the names without loading numpy or torch
 (:mod:`.models` re-exports both names).
@@ -16,3 +16,8 @@ from typing import Literal, get_args
 ModelName = Literal["dave2", "epoch", "chauffeur"]
 #: Every ADS model's name, in the order of :data:`ModelName`.
 MODEL_NAMES: tuple[str, ...] = get_args(ModelName)
+
+#: A camera monitor's scoring backend (:data:`deepguard.monitors.BACKENDS`, which imports torch).
+MonitorBackend = Literal["torch", "onnx", "onnx-int8"]
+#: Every scoring backend, the reference first.
+MONITOR_BACKENDS: tuple[str, ...] = get_args(MonitorBackend)

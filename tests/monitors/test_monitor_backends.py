@@ -175,3 +175,10 @@ def test_int8_quantizes_the_large_layers_and_keeps_the_small_ones_float() -> Non
     ops = [node.op_type for node in graph.graph.node]
     assert ops.count("MatMulInteger") == 2
     assert ops.count("Gemm") + ops.count("MatMul") == 2  # μ and the decoder's first layer
+
+
+def test_the_testbed_offers_exactly_the_monitors_backends() -> None:
+    """The testbed declares the names without importing torch; they are the monitors'."""
+    from deepguard.testbed.names import MONITOR_BACKENDS
+
+    assert MONITOR_BACKENDS == BACKENDS
