@@ -29,12 +29,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from deepguard.specs import CalibrationError, GuardSpec, ResolvedBands
 
-from .signal_calibration import SignalCalibration, as_scores, calibrate_signal
+from .signal_calibration import SignalCalibration, calibrate_bands
 
 __all__ = ["GuardCalibration", "calibrate_guard"]
 
@@ -77,14 +76,8 @@ def calibrate_guard(spec: GuardSpec, nominal: Mapping[str, Any]) -> GuardCalibra
                 )
             bands[name] = signal.resolve()
             continue
-        rates = tuple(signal.cuts.values()) if signal.scale == "far" else ()
         try:
-            cal = calibrate_signal(nominal[name], rates, scale=signal.scale)
-            resolved = signal.resolve(cal.threshold if signal.scale == "far" else None)
+            bands[name], learnt[name] = calibrate_bands(nominal[name], signal)
         except CalibrationError as exc:
             raise CalibrationError(f"signal {name!r}: {exc}") from None
-        scores = as_scores(nominal[name])
-        empirical = tuple(float(np.mean(scores >= cut)) for cut in resolved.cuts)
-        bands[name] = resolved
-        learnt[name] = cal.model_copy(update={"empirical_far": empirical})
     return GuardCalibration(spec=spec.name, bands=bands, signals=learnt)

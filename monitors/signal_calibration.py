@@ -17,12 +17,12 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, SerializerFunctionWrapHandler, model_serializer
 
-from deepguard.specs import CalibrationError
+from deepguard.specs import CalibrationError, ResolvedBands, Signal
 
 from .calibration import GammaCalibration, calibrate
 from .tail import TailFit, TailMethod, fit_tail
 
-__all__ = ["SignalCalibration", "as_scores", "calibrate_signal"]
+__all__ = ["SignalCalibration", "as_scores", "calibrate_bands", "calibrate_signal"]
 
 
 class SignalCalibration(BaseModel):
@@ -163,3 +163,22 @@ def calibrate_signal(
     except CalibrationError as exc:
         raise CalibrationError(f"{positive.size} positive nominal scores: {exc}") from None
     return SignalCalibration(scale="far", gamma=gamma, **summary)
+
+
+def calibrate_bands(scores: Any, signal: Signal) -> tuple[ResolvedBands, SignalCalibration]:
+    """``signal``'s cut points resolved on its nominal ``scores`` by :func:`calibrate_signal`
+    (``scale: error`` cuts as given), and the calibration with the empirical false-alarm rate
+    of each cut (the fraction of the scores at or above it).
+
+    >>> from deepguard.specs import Signal
+    >>> bands, cal = calibrate_bands([0.1 * (i % 10) for i in range(200)],
+    ...                              Signal(scale="error", cuts={"B1": 0.5}))
+    >>> bands.cuts, cal.empirical_far
+    ((0.5,), (0.5,))
+    """
+    rates = tuple(signal.cuts.values()) if signal.scale == "far" else ()
+    cal = calibrate_signal(scores, rates, scale=signal.scale)
+    bands = signal.resolve(cal.threshold if signal.scale == "far" else None)
+    arr = as_scores(scores)
+    empirical = tuple(float(np.mean(arr >= cut)) for cut in bands.cuts)
+    return bands, cal.model_copy(update={"empirical_far": empirical})

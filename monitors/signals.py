@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from deepguard.specs import CalibrationError, ResolvedBands, Signal, Verdict
 
 from .errors import ArtifactError, SignalError, SignalInputError, one_line
-from .signal_calibration import SignalCalibration, as_scores, calibrate_signal
+from .signal_calibration import SignalCalibration, calibrate_bands
 
 __all__ = [
     "SIGNAL_FILE",
@@ -205,14 +205,9 @@ class SignalMonitor:
         increasing), ``far`` (band → false-alarm rate, strictly decreasing) or a v2 spec's
         ``signal``. FAR cuts are resolved by :func:`calibrate_signal`; returns the bands."""
         spec = _band_spec(cuts, far, signal)
-        rates = tuple(spec.cuts.values()) if spec.scale == "far" else ()
-        cal = calibrate_signal(nominal_scores, rates, scale=spec.scale)
-        bands = spec.resolve(cal.threshold if spec.scale == "far" else None)
-        arr = as_scores(nominal_scores)
-        empirical = tuple(float(np.mean(arr >= c)) for c in bands.cuts)
-        self.calibration = cal.model_copy(update={"empirical_far": empirical})
-        self.bands, self.spec_signal = bands, spec
-        return bands
+        self.bands, self.calibration = calibrate_bands(nominal_scores, spec)
+        self.spec_signal = spec
+        return self.bands
 
     # ------------------------------------------------------------------ persistence
     def save(self, directory: str | os.PathLike[str]) -> Path:
