@@ -58,6 +58,7 @@ __all__ = [
     "WARN_PVALUE",
     "GammaCalibration",
     "calibrate",
+    "checked_theta",
     "resolve_bands",
 ]
 
@@ -77,17 +78,32 @@ WARN_KS_STATISTIC = 0.1
 WARN_PVALUE = 1e-2
 
 
-def _theta(far: float, shape: float, loc: float, scale: float, error_max: float) -> float:
-    """θ = ppf(1 − far), refused when not finite or far beyond the nominal errors."""
-    theta = float(stats.gamma.ppf(1.0 - far, shape, loc=loc, scale=scale))
+def checked_theta(far: float, theta: float, error_max: float, fit: str = "") -> float:
+    """``theta`` (a fitted tail's θ at ``far``), refused when not finite or more than
+    :data:`MAX_EXTRAPOLATION` times the largest nominal error ``error_max``; ``fit`` names the
+    tail in the message (``"POT"``; empty: the Gamma).
+
+    >>> checked_theta(0.01, 2.0, 1.0)
+    2.0
+    """
+    head = f"{fit} θ" if fit else "θ"
     if not math.isfinite(theta):
-        raise CalibrationError(f"θ at FAR {far:g} is {theta}: the false-alarm rate is too small")
+        raise CalibrationError(
+            f"{head} at FAR {far:g} is {theta}: the false-alarm rate is too small"
+        )
     if theta > MAX_EXTRAPOLATION * error_max:
         raise CalibrationError(
-            f"θ at FAR {far:g} is {theta:.6g}, over {MAX_EXTRAPOLATION:g}× the largest nominal "
-            f"error ({error_max:.6g}): the fit is extrapolated too far to trust"
+            f"{head} at FAR {far:g} is {theta:.6g}, over {MAX_EXTRAPOLATION:g}× the largest "
+            f"nominal error ({error_max:.6g}): the fit is extrapolated too far to trust"
         )
     return theta
+
+
+def _theta(far: float, shape: float, loc: float, scale: float, error_max: float) -> float:
+    """θ = ppf(1 − far), refused when not finite or far beyond the nominal errors."""
+    return checked_theta(
+        far, float(stats.gamma.ppf(1.0 - far, shape, loc=loc, scale=scale)), error_max
+    )
 
 
 class GammaCalibration(BaseModel):

@@ -47,12 +47,12 @@ from scipy import stats
 from deepguard.specs import CalibrationError
 
 from .calibration import (
-    MAX_EXTRAPOLATION,
     MIN_SAMPLES,
     WARN_KS_STATISTIC,
     WARN_PVALUE,
     GammaCalibration,
     calibrate,
+    checked_theta,
 )
 from .errors import GammaFitWarning
 
@@ -94,17 +94,6 @@ def _check_far(far: float) -> float:
     return float(far)
 
 
-def _refuse_extrapolation(far: float, theta: float, score_max: float, what: str) -> float:
-    if not math.isfinite(theta):
-        raise CalibrationError(f"{what} θ at FAR {far:g} is {theta}: the FAR is too small")
-    if theta > MAX_EXTRAPOLATION * score_max:
-        raise CalibrationError(
-            f"{what} θ at FAR {far:g} is {theta:.6g}, over {MAX_EXTRAPOLATION:g}× the largest "
-            f"nominal score ({score_max:.6g}): extrapolated too far to trust"
-        )
-    return theta
-
-
 class PotTail(BaseModel):
     """Peaks over threshold: u, the exceedances' GPD (shape ξ, scale σ) and ζ = P(score > u)."""
 
@@ -128,7 +117,7 @@ class PotTail(BaseModel):
                 "the empirical quantile, or a lower u_quantile)"
             )
         excess = float(stats.genpareto.ppf(1.0 - far / self.zeta, self.xi, 0.0, self.sigma))
-        return _refuse_extrapolation(far, self.u + excess, self.score_max, "POT")
+        return checked_theta(far, self.u + excess, self.score_max, "POT")
 
 
 class EmpiricalTail(BaseModel):
