@@ -38,16 +38,30 @@ STEPS = 60
 
 def v2_trace() -> GuardedTrace:
     """A guard reading novelty and cte, with levels watch / slow / stop."""
-    novelty = SignalTrace("novelty", tuple(np.linspace(0.005, 0.1, STEPS)), (0.01, 0.02),
-                          ("B1", "B2"), far=(0.05, 0.01), role="advisory")  # fmt: skip
-    cte = SignalTrace("cte", tuple(np.linspace(0.0, 3.0, STEPS)), (0.5, 1.0, 2.0),
-                      ("B1", "B2", "B3"))  # fmt: skip
+    novelty = SignalTrace(
+        "novelty",
+        tuple(np.linspace(0.005, 0.1, STEPS)),
+        (0.01, 0.02),
+        ("B1", "B2"),
+        far=(0.05, 0.01),
+        role="advisory",
+    )
+    cte = SignalTrace(
+        "cte", tuple(np.linspace(0.0, 3.0, STEPS)), (0.5, 1.0, 2.0), ("B1", "B2", "B3")
+    )
     level = [0] * 20 + [1] * 15 + [2] * 15 + [3] * 10
     return GuardedTrace(
-        scores=list(novelty.scores), level=level, mode=["auto"] * 50 + ["manual"] * 10,
-        cuts=novelty.cuts, signals=(novelty, cte), level_names=("watch", "slow", "stop"),
-        spec="my-guard", detector="vae", run="fog@1, track 1000", misbehaviours=(55,),
-    )  # fmt: skip
+        scores=list(novelty.scores),
+        level=level,
+        mode=["auto"] * 50 + ["manual"] * 10,
+        cuts=novelty.cuts,
+        signals=(novelty, cte),
+        level_names=("watch", "slow", "stop"),
+        spec="my-guard",
+        detector="vae",
+        run="fog@1, track 1000",
+        misbehaviours=(55,),
+    )
 
 
 def dashed_levels(ax) -> list[float]:
@@ -90,8 +104,9 @@ def test_the_legend_names_the_guards_own_levels_and_the_title_the_run() -> None:
 def test_close_cut_labels_are_spread_apart() -> None:
     # the calibrated guard's four cuts lie within 40 % of each other: their labels must not
     cuts = (0.0107, 0.0115, 0.0124, 0.0145)
-    signal = SignalTrace("novelty", tuple(np.linspace(0.005, 0.11, STEPS)), cuts,
-                         ("B1", "B1+", "B2", "B3"))  # fmt: skip
+    signal = SignalTrace(
+        "novelty", tuple(np.linspace(0.005, 0.11, STEPS)), cuts, ("B1", "B1+", "B2", "B3")
+    )
     trace = GuardedTrace(list(signal.scores), [0] * STEPS, ["auto"] * STEPS, cuts, (signal,))
     (ax,) = score_level_figure(trace).axes
     heights = [a.xyann[1] for a in annotations(ax)]
@@ -114,8 +129,11 @@ def test_a_trace_of_one_score_keeps_the_papers_band_names() -> None:
     (ax,) = score_level_figure(trace).axes
     assert [a.get_text().split()[0] for a in annotations(ax)] == ["B1", "B1+", "B2", "B3"]
     assert [t.get_text() for t in score_level_figure(trace).legends[0].get_texts()][:4] == [
-        "NOMINAL", "L1", "L2", "L3"
-    ]  # fmt: skip
+        "NOMINAL",
+        "L1",
+        "L2",
+        "L3",
+    ]
 
 
 def test_a_guarded_log_becomes_a_trace_of_every_signal_with_the_guards_bands() -> None:
@@ -125,10 +143,13 @@ def test_a_guarded_log_becomes_a_trace_of_every_signal_with_the_guards_bands() -
         "cte": ResolvedBands(cuts=(5.4, 7.2, 8.9), zones=("N", "B1", "B2", "B3")),
     }
     log = {
-        "score": np.array([0.01, 0.05, np.nan]), "level": np.array([0, 2, 2]),
-        "mode": np.array(["auto"] * 3), "misbehaviour": np.array([0, 0, 1]),
-        "score_novelty": np.array([0.01, 0.05, np.nan]), "score_cte": np.array([0.1, 2.9, 3.1]),
-    }  # fmt: skip
+        "score": np.array([0.01, 0.05, np.nan]),
+        "level": np.array([0, 2, 2]),
+        "mode": np.array(["auto"] * 3),
+        "misbehaviour": np.array([0, 0, 1]),
+        "score_novelty": np.array([0.01, 0.05, np.nan]),
+        "score_cte": np.array([0.1, 2.9, 3.1]),
+    }
     trace = guarded_trace(log, spec, bands, detector="vae", run="fog@1, track 1000")
     assert [s.name for s in trace.signals] == ["novelty", "cte"]
     cte = trace.signals[1]
@@ -141,18 +162,45 @@ def test_a_guarded_log_becomes_a_trace_of_every_signal_with_the_guards_bands() -
 
 
 def row4(approach: str, tpr: float = 1.0, fpr: float = 0.0) -> PredictionRow:
-    return PredictionRow(approach=approach, ads="dave2", detector="vae", threshold=0.01,
-                         auc_prc=1.0, tp=4, fp=0, tn=2, fn=0, tpr=tpr, fpr=fpr, f1=1.0,
-                         precision=1.0, auc_prc_frames=0.9)  # fmt: skip
+    return PredictionRow(
+        approach=approach,
+        ads="dave2",
+        detector="vae",
+        threshold=0.01,
+        auc_prc=1.0,
+        tp=4,
+        fp=0,
+        tn=2,
+        fn=0,
+        tpr=tpr,
+        fpr=fpr,
+        f1=1.0,
+        precision=1.0,
+        auc_prc_frames=0.9,
+    )
 
 
 def survival(approach: str, auc: float, first: float, tp: int, fp: int = 0, **kw) -> SurvivalRow:
-    return SurvivalRow(approach=approach, ads="dave2", detector=kw.get("detector", "vae"),
-                       anomaly="all", threshold=kw.get("threshold", 0.01), auc_prc=auc,
-                       precision=None if tp + fp == 0 else tp / (tp + fp), tpr=tp / 4,
-                       fpr=fp / 2, tp=tp, fp=fp, tn=2 - fp, fn=4 - tp, failing_runs=1,
-                       survivor_runs=0, nominal_runs=1, first_onset_auc_prc=first,
-                       first_onset_tpr=tp / 4)  # fmt: skip
+    return SurvivalRow(
+        approach=approach,
+        ads="dave2",
+        detector=kw.get("detector", "vae"),
+        anomaly="all",
+        threshold=kw.get("threshold", 0.01),
+        auc_prc=auc,
+        precision=None if tp + fp == 0 else tp / (tp + fp),
+        tpr=tp / 4,
+        fpr=fp / 2,
+        tp=tp,
+        fp=fp,
+        tn=2 - fp,
+        fn=4 - tp,
+        failing_runs=1,
+        survivor_runs=0,
+        nominal_runs=1,
+        first_onset_auc_prc=first,
+        first_onset_tpr=tp / 4,
+    )
 
 
 def test_tpr_fpr_says_when_its_rows_are_identical_and_shows_the_survival_rows() -> None:
@@ -162,8 +210,10 @@ def test_tpr_fpr_says_when_its_rows_are_identical_and_shows_the_survival_rows() 
     table4, aware = fig.axes
     assert "all 3 rows identical: TPR 1.000, FPR 0.000" in table4.get_title()
     assert "identical" not in aware.get_title()
-    assert [t.get_text() for t in aware.get_yticklabels()] == ["DeepGuard dave2/vae",
-                                                               "guard:g dave2/vae"]  # fmt: skip
+    assert [t.get_text() for t in aware.get_yticklabels()] == [
+        "DeepGuard dave2/vae",
+        "guard:g dave2/vae",
+    ]
     assert "demo-quick" in fig._suptitle.get_text()
     mixed = tpr_fpr_figure([row4("DeepGuard"), row4("SelfOracle", fpr=0.5)], [])
     assert len(mixed.axes) == 1 and "identical" not in mixed.axes[0].get_title()
@@ -188,12 +238,23 @@ def test_ttm_lines_that_coincide_are_named_and_kept_apart() -> None:
 
 def results_v2() -> CampaignResults:
     prevention = PreventionRow(
-        ads="dave2", detector="vae", misbehaviours=4, predicted_pct=100.0, prevented_pct=0.0,
-        prevented_on_road_pct=0.0, prevented_by_handover_pct=0.0, not_prevented_pct=100.0,
-        nominal_interventions_per_km=10.1, nominal_km=1.0, needless_edit_pct=None,
-        edits_without_cause=0, spec="deepguard-aware", prevented_of_all_pct=0.0, survivors=0,
+        ads="dave2",
+        detector="vae",
+        misbehaviours=4,
+        predicted_pct=100.0,
+        prevented_pct=0.0,
+        prevented_on_road_pct=0.0,
+        prevented_by_handover_pct=0.0,
+        not_prevented_pct=100.0,
+        nominal_interventions_per_km=10.1,
+        nominal_km=1.0,
+        needless_edit_pct=None,
+        edits_without_cause=0,
+        spec="deepguard-aware",
+        prevented_of_all_pct=0.0,
+        survivors=0,
         nominal_warnings_per_km=10.1,
-    )  # fmt: skip
+    )
     return CampaignResults(
         table4=tuple(row4(a) for a in ("DeepGuard", "SelfOracle")),
         table5=(prevention,),

@@ -209,8 +209,15 @@ def test_calibrate_signal_default_is_unchanged() -> None:
     assert cal.threshold(0.003) == before.threshold(0.003 / q)
     dumped = json.loads(cal.model_dump_json())
     assert "tail" not in dumped and "tail_fit" not in dumped  # serialized as before
-    assert set(dumped) == {"scale", "n", "n_positive", "score_mean", "score_max", "gamma",
-                           "empirical_far"}  # fmt: skip
+    assert set(dumped) == {
+        "scale",
+        "n",
+        "n_positive",
+        "score_mean",
+        "score_max",
+        "gamma",
+        "empirical_far",
+    }
     assert SignalCalibration.model_validate_json(cal.model_dump_json()) == cal
 
 
