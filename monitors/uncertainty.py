@@ -41,15 +41,14 @@ deepguard.monitors.errors.SignalError: Linear has no dropout layer: ...
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 import torch
 
+from .ads_weights import PathLike, callable_name, check_saved, restore, weights_record
 from .errors import SignalError, SignalInputError
 
 __all__ = ["DROPOUT_TYPES", "DeepEnsemble", "MCDropout"]
@@ -64,13 +63,6 @@ DROPOUT_TYPES: tuple[type[torch.nn.Module], ...] = (
     torch.nn.FeatureAlphaDropout,
 )
 Statistic = Literal["std", "var"]
-PathLike = str | os.PathLike[str]
-
-
-def _callable_name(fn: Any) -> str:
-    fn = getattr(fn, "func", fn)  # functools.partial
-    module = getattr(fn, "__module__", None) or type(fn).__module__
-    return f"{module}.{getattr(fn, '__qualname__', type(fn).__qualname__)}"
 
 
 def _check_options(statistic: str, output_index: int) -> None:
@@ -149,65 +141,6 @@ def _spread(outputs: torch.Tensor, n: int, index: int, statistic: Statistic) -> 
     d = y - y[0]
     var = float(((d - d.mean()) ** 2).mean())
     return math.sqrt(var) if statistic == "std" else var
-
-
-def _load_state(path: Path) -> dict[str, Any]:
-    try:
-        obj = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001
-        raise SignalError(f"cannot load the ADS weights {path}: {type(exc).__name__}") from None
-    if isinstance(obj, dict) and isinstance(obj.get("state_dict"), dict):
-        obj = obj["state_dict"]
-    if not isinstance(obj, dict):
-        raise SignalError(f"{path} holds no state_dict")
-    return obj
-
-
-def _weights_record(model: torch.nn.Module, path: PathLike | None) -> dict[str, str]:
-    """Path and sha256 of the file that holds ``model``'s current weights (checked)."""
-    from .artifact import file_sha256
-
-    if path is None:
-        raise SignalError(
-            f"to save, give weights= (the file with the {type(model).__name__} weights)"
-        )
-    file = Path(path).resolve()
-    if not file.is_file():
-        raise SignalError(f"ADS weights file {file} is missing")
-    saved, current = _load_state(file), model.state_dict()
-    same = saved.keys() == current.keys() and all(
-        torch.equal(saved[k].cpu(), current[k].cpu()) for k in current
-    )
-    if not same:
-        name = type(model).__name__
-        raise SignalError(f"{file} does not hold the current weights of this {name}")
-    return {"path": str(file), "sha256": file_sha256(file)}
-
-
-def _restore(model: torch.nn.Module, record: dict[str, str], path: PathLike | None) -> None:
-    """Load the recorded weights file into ``model`` after checking its sha256."""
-    from .artifact import file_sha256
-
-    file = Path(path if path is not None else record["path"])
-    if not file.is_file():
-        raise SignalError(f"ADS weights file {file} is missing (pass weights= if it moved)")
-    if file_sha256(file) != record["sha256"]:
-        raise SignalError(f"{file}: sha256 differs from the saved record: other weights")
-    try:
-        model.load_state_dict(_load_state(file))
-    except RuntimeError as exc:
-        first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else ""
-        raise SignalError(f"{file} does not fit the {type(model).__name__}: {first}") from None
-
-
-def _check_saved(config: dict[str, Any], preprocess: Any, models: Sequence[Any]) -> None:
-    if config.get("preprocess") != _callable_name(preprocess):
-        raise SignalError(
-            f"saved with preprocess {config.get('preprocess')}, given {_callable_name(preprocess)}"
-        )
-    names = [type(m).__name__ for m in models]
-    if config.get("model_classes") != names:
-        raise SignalError(f"saved for models {config.get('model_classes')}, given {names}")
 
 
 def _split_at_dropout(
@@ -327,9 +260,9 @@ class MCDropout:
             "seed": self.seed,
             "statistic": self.statistic,
             "output_index": self.output_index,
-            "preprocess": _callable_name(self.preprocess),
+            "preprocess": callable_name(self.preprocess),
             "model_classes": [type(self.model).__name__],
-            "weights": [_weights_record(self.model, self.weights)],
+            "weights": [weights_record(self.model, self.weights)],
         }
 
     @classmethod
@@ -342,8 +275,8 @@ class MCDropout:
         weights: PathLike | None = None,
     ) -> MCDropout:
         """Rebuild a saved stage on ``model`` (its weights reloaded from the recorded file)."""
-        _check_saved(config, preprocess, [model])
-        _restore(_check_module(model), config["weights"][0], weights)
+        check_saved(config, preprocess, [model])
+        restore(_check_module(model), config["weights"][0], weights)
         path = weights if weights is not None else config["weights"][0]["path"]
         keys = ("passes", "seed", "statistic", "output_index")
         return cls(model, preprocess, weights=path, **{k: config[k] for k in keys})
@@ -397,9 +330,9 @@ class DeepEnsemble:
         return {
             "statistic": self.statistic,
             "output_index": self.output_index,
-            "preprocess": _callable_name(self.preprocess),
+            "preprocess": callable_name(self.preprocess),
             "model_classes": [type(m).__name__ for m in self.models],
-            "weights": [_weights_record(m, p) for m, p in zip(self.models, paths)],
+            "weights": [weights_record(m, p) for m, p in zip(self.models, paths)],
         }
 
     @classmethod
@@ -413,11 +346,11 @@ class DeepEnsemble:
     ) -> DeepEnsemble:
         """Rebuild a saved ensemble on ``models`` (weights reloaded from the recorded files)."""
         records = config["weights"]
-        _check_saved(config, preprocess, models)
+        check_saved(config, preprocess, models)
         paths = list(weights) if weights is not None else [r["path"] for r in records]
         if len(paths) != len(records):
             raise SignalError(f"saved with {len(records)} weights files, given {len(paths)}")
         for model, record, path in zip(models, records, paths):
-            _restore(_check_module(model), record, path)
+            restore(_check_module(model), record, path)
         keys = ("statistic", "output_index")
         return cls(models, preprocess, weights=paths, **{k: config[k] for k in keys})
