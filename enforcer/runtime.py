@@ -185,13 +185,16 @@ class Enforcer:
         self._initial = automaton.state_index(automaton.initial)
         self._state = self._initial
         self._step = 0
-        #: ``"python"`` or ``"c"``.
-        self.backend = backend
         if backend == "c":
             from .native import native_stepper
 
             self._native = native_stepper(self, bands)
             self.step = self._native.step  # type: ignore[method-assign]  # no Python frame
+
+    @property
+    def backend(self) -> str:
+        """``"python"`` or ``"c"`` (the generated C enforcer steps)."""
+        return "python" if self._native is None else "c"
 
     @property
     def audit(self) -> AuditLog:
