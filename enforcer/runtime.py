@@ -78,6 +78,7 @@ from .readers import (
     read_speed_zone,
     read_verdict,
 )
+from .tables import signal_bands, step_cells
 
 __all__ = [
     "FAIL_SAFE_COMMAND",
@@ -92,44 +93,6 @@ _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
 _FAST_SEQUENCES = frozenset({tuple, list, Command})  # read in the step itself
 _INF = math.inf
 _new = tuple.__new__  # builds NamedTuples from a tuple without argument parsing
-
-
-def signal_bands(
-    automaton: Automaton, bands: Mapping[str, ResolvedBands] | ResolvedBands | None
-) -> tuple[tuple[float, ...] | None, ...]:
-    """Every signal's cut points in score units (``None``: band names and indices only).
-
-    ``bands`` maps signal names to resolved cut points (a single :class:`ResolvedBands` for a
-    one-signal guard); a signal on the ``error`` scale resolves itself. Raises
-    :class:`EnforcerError` for bands of an unknown signal or with other zones than the spec's.
-
-    >>> from deepguard.enforcer import compile_spec
-    >>> from deepguard.specs import load_spec, shipped_spec_path
-    >>> signal_bands(compile_spec(load_spec(shipped_spec_path())), None)
-    ((0.05, 0.055, 0.059, 0.069),)
-    """
-    spec = automaton.spec
-    names = spec.signal_names
-    if isinstance(bands, ResolvedBands):
-        if len(names) != 1:
-            raise EnforcerError(f"one set of bands given for {len(names)} signals {names}")
-        bands = {names[0]: bands}
-    given = dict(bands or {})
-    unknown = [n for n in given if n not in names]
-    if unknown:
-        raise EnforcerError(f"bands for unknown signal(s) {unknown}; the spec reads {names}")
-    cuts: list[tuple[float, ...] | None] = []
-    for name, signal in spec.signals.items():
-        if name in given:
-            if tuple(given[name].zones) != signal.zones:
-                raise EnforcerError(
-                    f"bands {tuple(given[name].zones)} do not match the zones {signal.zones} "
-                    f"of signal {name!r}"
-                )
-            cuts.append(tuple(given[name].cuts))
-        else:
-            cuts.append(tuple(signal.resolve().cuts) if signal.scale == "error" else None)
-    return tuple(cuts)
 
 
 class Enforcer:
@@ -181,7 +144,7 @@ class Enforcer:
         self._single = len(self._signals) == 1
         self._single_cuts = self._signal_cuts[0] if self._single else None
         self._labels = band_labels(self._signals, self._signal_zones)
-        self._cells = _cells(automaton, table)
+        self._cells = step_cells(automaton, table)
         self._initial = automaton.state_index(automaton.initial)
         self._state = self._initial
         self._step = 0
@@ -428,27 +391,3 @@ class Enforcer:
             except Exception:  # noqa: BLE001 - a custom audit object; AuditLog never raises
                 self._audit_errors += 1
         return decision
-
-
-def _cells(automaton: Automaton, table: Any) -> tuple[tuple[tuple[Any, ...], ...], ...]:
-    """One cell per (state, symbol): next state, edit, intervened?, reason, the next state's
-    name/level/mode, and the throttle cap / brake floor to apply (neutral bounds become
-    infinite so that O passes exactly, even out of range)."""
-    states = automaton.states
-    return tuple(
-        tuple(
-            (
-                nxt,
-                table.edits[out],
-                not table.edits[out].is_identity,
-                why,
-                states[nxt].name,
-                states[nxt].level,
-                states[nxt].mode,
-                table.edits[out].max_throttle if table.edits[out].max_throttle < 1 else math.inf,
-                table.edits[out].min_brake if table.edits[out].min_brake > 0 else -math.inf,
-            )
-            for nxt, out, why in zip(nxt_row, out_row, why_row)
-        )
-        for nxt_row, out_row, why_row in zip(table.next_state, table.output, table.reasons)
-    )
