@@ -96,6 +96,44 @@ class AnomalySetting(BaseModel):
         return f"{self.kind}@{self.intensity:g}"
 
 
+def _operating_points(points: tuple[float, ...]) -> tuple[float, ...]:
+    """Frontier points: distinct FAR multipliers, none of them 1 (the guard itself).
+
+    >>> _operating_points((0.5, 2.0))
+    (0.5, 2.0)
+    """
+    if len(set(points)) != len(points):
+        raise ValueError(f"operating points must be distinct, got {list(points)}")
+    if 1.0 in points:
+        raise ValueError("point 1 is the guard itself (always on the frontier): do not list it")
+    return tuple(sorted(points))
+
+
+class FrontierConfig(BaseModel):
+    """The trade-off of each guard as a frontier (:mod:`.frontier`): every guard of ``guards``
+    (default: all) driven again in the closed loop with every false-alarm-rate cut of its
+    spec multiplied by each of ``points`` (an a-priori choice: no anomaly picks them), on the
+    runs of ``tracks`` (default: every test track). Point 1 is the guard as written.
+
+    >>> FrontierConfig().points
+    (0.25, 0.5, 2.0, 4.0)
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    points: Annotated[
+        tuple[Annotated[float, Field(gt=0, le=20)], ...],
+        AfterValidator(_not_empty),
+        AfterValidator(_operating_points),
+    ] = (0.25, 0.5, 2.0, 4.0)
+    guards: tuple[str, ...] | None = Field(
+        None, description="the guards (spec names) given a frontier; None: every guard"
+    )
+    tracks: tuple[int, ...] | None = Field(
+        None, description="the test tracks whose runs the other points drive; None: all"
+    )
+
+
 class CampaignConfig(BaseModel):
     """A campaign: the matrix of ADS × detectors × anomalies × tracks, and its budgets.
 
@@ -159,6 +197,11 @@ class CampaignConfig(BaseModel):
         ("cte", "drift_rate", "tlc", "heading", "oscillation", "uncertainty"),
         description="testbed signals scored alone in the survival-aware table",
     )
+    frontier: FrontierConfig | None = Field(
+        None,
+        description="drive each guard at several operating points (FAR cuts scaled) and "
+        "report prevented %, needless stops % and autonomous distance as a frontier",
+    )
 
     @model_validator(mode="after")
     def _disjoint(self) -> CampaignConfig:
@@ -180,6 +223,10 @@ class CampaignConfig(BaseModel):
                 f"survival_signals {unknown}: not a testbed signal scored alone "
                 f"(known: {', '.join(alone)})"
             )
+        if self.frontier is not None and self.frontier.tracks is not None:
+            outside = sorted(set(self.frontier.tracks) - set(self.test_tracks))
+            if outside:
+                raise ValueError(f"frontier tracks {outside} are not test tracks")
         return self
 
     @property
@@ -225,7 +272,8 @@ def demo_config() -> CampaignConfig:
     half and full intensity with 500 steps (10 s) at the final intensity, so that a real share
     of anomalous runs survive unguarded. The vehicle-state signals are scored alone beside them
     (the ADS's MC-dropout uncertainty, 8 forward passes a frame, only in the full campaign,
-    ``examples/campaigns/aware.yaml``).
+    ``examples/campaigns/aware.yaml``). Each guard's frontier has three points: its FAR cuts
+    × 0.25, as written and × 4, the other two driven on the first test track's runs.
 
     >>> cfg = demo_config()
     >>> cfg.guarded_by, cfg.guard_refs, len(cfg.runs), cfg.steps - cfg.full_intensity_step
@@ -237,6 +285,7 @@ def demo_config() -> CampaignConfig:
         anomalies=DEMO_ANOMALIES,
         steps=900,
         survival_signals=("cte", "drift_rate", "tlc", "heading", "oscillation"),
+        frontier=FrontierConfig(points=(0.25, 4.0), tracks=(1000,)),
     )
 
 
@@ -259,6 +308,7 @@ def quick_demo_config() -> CampaignConfig:
         collect_steps=300,
         ads_epochs=1,
         detector_epochs=2,
+        frontier=FrontierConfig(points=(0.25, 4.0)),
     )
 
 

@@ -35,6 +35,7 @@ from .campaign_progress import Stages, gamma_fit_summary
 from .cells import CellStore, check_artifacts
 from .config import AnomalySetting, CampaignConfig, demo_config, load_campaign, quick_demo_config
 from .executors import Executor, SerialExecutor, WorkerContext, drive_cells
+from .frontier import OperatingPoint, frontier_points, frontier_row, frontier_runs
 from .guard_builder import GuardMonitors, build_guard
 from .guards import GuardPlan, load_guards
 from .report import GuardedTrace, write_report
@@ -42,6 +43,7 @@ from .report_traces import guarded_trace
 from .results import (
     Approach,
     CampaignResults,
+    FrontierRow,
     OutcomeRow,
     PredictionRow,
     PreventionRow,
@@ -65,6 +67,7 @@ from .tables import (
     PreventionRuns,
     ScoredRuns,
     prediction_rows,
+    prevention_row,
     prevention_rows_per_anomaly,
     score_by_outcome,
     survival_rows,
@@ -97,12 +100,15 @@ class _Campaign:
     guards: dict[str, GuardPlan]
     paper: Any
     progress: bool
+    #: the frontier's operating points by plan name, point 1 (the guard itself) included
+    points: dict[str, OperatingPoint] = field(default_factory=dict)
     table4: list[PredictionRow] = field(default_factory=list)
     table5: list[PreventionRow] = field(default_factory=list)
     survival: list[SurvivalRow] = field(default_factory=list)
     survivors: list[SurvivorRow] = field(default_factory=list)
     ttm: list[TTMRow] = field(default_factory=list)
     outcomes: list[OutcomeRow] = field(default_factory=list)
+    frontier: list[FrontierRow] = field(default_factory=list)
     traces: dict[tuple[str, str], GuardedTrace] = field(default_factory=dict)
 
     def results(self, seconds: float) -> CampaignResults:
@@ -114,6 +120,7 @@ class _Campaign:
             score_by_outcome=tuple(self.outcomes),
             survival=tuple(self.survival),
             survivors=tuple(self.survivors),
+            frontier=tuple(self.frontier),
             meta=campaign_meta(
                 self.cfg,
                 seconds,
@@ -176,8 +183,10 @@ def run_campaign(
     # a bad guard spec, or one that does not prove, fails before any training
     guards = load_guards(cfg.guard_refs, allow_unproved=cfg.allow_unproved)
     _warn_unproved(guards)
+    points = frontier_points(cfg, guards)
+    driven = {**guards, **{name: op.plan for name, op in points.items()}}
     paper = load_spec(shipped_spec_path(cfg.spec))  # its requirements judge every run
-    campaign = _Campaign(cfg, store, guards, paper, progress)
+    campaign = _Campaign(cfg, store, guards, paper, progress, _with_guards(points, guards))
     stages = Stages(4, progress)
     with gamma_fit_summary():  # the poor Gamma fits of the run: one line at its end
         stages.start(
@@ -185,15 +194,15 @@ def run_campaign(
             f"dataset, {len(cfg.ads)} ADS, {len(cfg.detectors)} detector(s), calibration "
             f"drives (cached in {cache_path}: minutes the first time, seconds after)",
         )
-        arts = campaign_artifacts(cfg, cache_path, progress, guards)
+        arts = campaign_artifacts(cfg, cache_path, progress, driven)
         stages.done()
         torch.set_num_threads(1)  # the cells and their scoring are single-threaded, as ADSDriver
-        prints = arts.fingerprints(guards)
+        prints = arts.fingerprints(driven)
         check_artifacts(out, prints)
         guarding = {name: arts.monitors[name] for name in cfg.guarded_by}
-        runner = CellRunner(cfg, store, arts.drivers, guarding, guards, arts.signals)
-        context = WorkerContext(cfg, store.root, cache_path, prints, guards)
-        cells = campaign_cells(cfg, tuple(guards))
+        runner = CellRunner(cfg, store, arts.drivers, guarding, driven, arts.signals)
+        context = WorkerContext(cfg, store.root, cache_path, prints, driven)
+        cells = campaign_cells(cfg, tuple(guards), tuple(points))
         stages.start("driving", f"{len(cells)} runs (cells; the bar estimates the time left)")
         drive_cells(executor or SerialExecutor(), cells, runner, context, progress)
         stages.done()
@@ -210,7 +219,8 @@ def _score_all(campaign: _Campaign, stages: Stages, arts: CampaignArtifacts) -> 
     """Stage 3: score the recorded frames of every ADS's unguarded runs with every approach,
     replay and tabulate every guard (a bar over these units, with the time left)."""
     cfg, guards = campaign.cfg, campaign.guards
-    units = len(cfg.ads) * (2 + 2 * len(cfg.guarded_by) * len(guards))
+    points = [op for op in campaign.points.values() if op.plan.name not in guards]
+    units = len(cfg.ads) * (2 + len(cfg.guarded_by) * (2 * len(guards) + len(points)))
     stages.start("scoring", f"detectors, signals and guards on the recorded frames ({units} steps)")
     with stages.bar(units, "scoring") as bar:
         for ads in cfg.ads:
@@ -227,12 +237,21 @@ def _score_all(campaign: _Campaign, stages: Stages, arts: CampaignArtifacts) -> 
             stage = _signals_alone(campaign, unguarded, arts)
             bar.update()
             for name in cfg.guarded_by:
+                scores = {**stage, "novelty": dg_scores[name]}
+                replayed: dict[str, dict[str, np.ndarray]] = {}
                 for plan in guards.values():
                     bar.set_postfix_str(f"{ads}: {plan.name} with {name}")
-                    scores = {**stage, "novelty": dg_scores[name]}
                     levels, bands = _replay(campaign, unguarded, plan, name, arts, scores)
                     _guarded(campaign, unguarded, plan, name, bands, levels)
+                    replayed[plan.name] = levels
                     bar.update(2)
+                for op in campaign.points.values():
+                    bar.set_postfix_str(f"{ads}: {op.plan.name} with {name}")
+                    levels = replayed.get(op.plan.name)
+                    if levels is None:
+                        levels = _replay_levels(unguarded, op.plan, name, arts, scores)[0]
+                        bar.update()
+                    campaign.frontier.append(_point_row(campaign, unguarded, op, name, levels))
     stages.done()
 
 
@@ -350,18 +369,30 @@ def _replay(
     """The guard replayed open loop along each unguarded run (its per-step level) and its
     survival rows (alarm: the stop level). Returns the levels by cell key and every signal's
     resolved bands (the guarded cells' guards are built alike, :func:`build_guard`)."""
-    ads, runs = unguarded.ads, unguarded.runs
-    calibrated = arts.signals[ads].get(plan.name, {})
-    guard = build_guard(plan, GuardMonitors(arts.monitors[detector], calibrated))
-    levels = replay_runs(plan, guard.enforcer, runs, unguarded.logs, scores)
+    levels, bands = _replay_levels(unguarded, plan, detector, arts, scores)
     campaign.survival += survival_rows(
         f"guard:{plan.name}",
-        ads,
+        unguarded.ads,
         detector,
-        ScoredRuns(runs, levels, unguarded.flags),
+        ScoredRuns(unguarded.runs, levels, unguarded.flags),
         float(plan.stop_level),
         campaign.cfg.protocol,
     )
+    return levels, bands
+
+
+def _replay_levels(
+    unguarded: _Unguarded,
+    plan: GuardPlan,
+    detector: str,
+    arts: CampaignArtifacts,
+    scores: dict[str, dict[str, np.ndarray]],
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """``plan`` replayed open loop along each unguarded run: its per-step level by cell key,
+    and every signal's resolved bands."""
+    calibrated = arts.signals[unguarded.ads].get(plan.name, {})
+    guard = build_guard(plan, GuardMonitors(arts.monitors[detector], calibrated))
+    levels = replay_runs(plan, guard.enforcer, unguarded.runs, unguarded.logs, scores)
     return levels, guard.enforcer.bands
 
 
@@ -390,13 +421,7 @@ def _guarded(
         predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
         nominal_guarded=nominal_guarded,
     )
-    criteria = PreventionCriteria(
-        spec=plan.name,
-        recover_after=plan.recover_after,
-        near_miss_cte=near_miss_cte(campaign.paper),
-        stop_speed=plan.spec.vehicle.stop_speed,
-        latched_states=plan.latched_states,
-    )
+    criteria = _criteria(campaign, plan)
     campaign.table5 += prevention_rows_per_anomaly(
         cfg,
         ads,
@@ -413,3 +438,50 @@ def _guarded(
         campaign.traces[(ads, name if primary else f"{name}-{plan.name}")] = guarded_trace(
             first, plan.spec, bands, detector=name, run=label
         )
+
+
+def _criteria(campaign: _Campaign, plan: GuardPlan) -> PreventionCriteria:
+    """How Table 5 judges the runs of ``plan``."""
+    return PreventionCriteria(
+        spec=plan.name,
+        recover_after=plan.recover_after,
+        near_miss_cte=near_miss_cte(campaign.paper),
+        stop_speed=plan.spec.vehicle.stop_speed,
+        latched_states=plan.latched_states,
+    )
+
+
+def _with_guards(
+    points: dict[str, OperatingPoint], guards: dict[str, GuardPlan]
+) -> dict[str, OperatingPoint]:
+    """The frontier's points with point 1 of each frontier guard (the guard itself) first."""
+    mine = dict.fromkeys(op.guard for op in points.values())
+    ones = {g: OperatingPoint(g, 1.0, guards[g]) for g in mine}
+    return {**ones, **points}
+
+
+def _point_row(
+    campaign: _Campaign,
+    unguarded: _Unguarded,
+    op: OperatingPoint,
+    detector: str,
+    levels: dict[str, np.ndarray],
+) -> FrontierRow:
+    """The frontier row of one operating point: Table 5's figures over every anomaly on the
+    frontier's runs (``levels``: the point replayed along the unguarded runs)."""
+    cfg, ads = campaign.cfg, unguarded.ads
+    chosen = set(frontier_runs(cfg))
+    runs = [r for r in unguarded.runs if (r.setting, r.track) in chosen]
+    prefix = guarded_prefix(ads, op.plan.name, detector)
+    g_runs = [g for g in run_set(cfg, prefix) if (g.setting, g.track) in chosen]
+    g_logs = read_logs(campaign.store, g_runs)
+    paired = {(g.setting, g.track): g_logs[g.key] for g in g_runs}
+    anomalous = [r for r in runs if r.setting]
+    paired_runs = PreventionRuns(
+        unguarded=[unguarded.logs[r.key] for r in anomalous],
+        guarded=[paired[(r.setting, r.track)] for r in anomalous],
+        predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
+        nominal_guarded=[paired[(r.setting, r.track)] for r in runs if not r.setting],
+    )
+    row = prevention_row(cfg, ads, detector, paired_runs, _criteria(campaign, op.plan))
+    return frontier_row(op.guard, op.point, row)

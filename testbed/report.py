@@ -2,7 +2,8 @@
 
 A summary first (:mod:`.report_summary`: what each table and figure says, from the run's own
 numbers), then the tables (:mod:`.report_tables`): Table 4, the survival-aware prediction,
-Table 5 per guard spec and per anomaly, how survivors are decided, DeepGuard's score by outcome;
+Table 5 per guard spec and per anomaly, how survivors are decided, the frontier of each guard's
+operating points (:mod:`.report_frontier`), DeepGuard's score by outcome;
 then the plots (:mod:`.report_plots`): every signal a guard reads along a guarded run, with its
 own cut points, coloured by the guard's named levels (paper Figs. 2/4), TPR/FPR per approach
 (Fig. 8), AUC-PRC and TPR over time to misbehaviour (Fig. 9).
@@ -14,6 +15,7 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from .report_frontier import frontier_lines
 from .report_plots import write_plots
 from .report_summary import summary_lines
 from .report_tables import (
@@ -168,6 +170,7 @@ def write_report(
         "",
         *prevention_lines(results),
         *survivor_lines(results),
+        *frontier_lines(results),
         *_outcome_lines(results.score_by_outcome),
     ]
     for name in plots:

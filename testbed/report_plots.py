@@ -228,7 +228,7 @@ def write_plots(
     results: CampaignResults, traces: Mapping[tuple[str, str], GuardedTrace], out: Path
 ) -> list[str]:
     """Write the plots to ``out``; their file names (``score-levels-<ads>-<key>.png`` per
-    guarded trace, ``tpr-fpr.png``, ``auc-prc-ttm.png``)."""
+    guarded trace, ``tpr-fpr.png``, ``auc-prc-ttm.png``, ``frontier.png`` with frontier rows)."""
     campaign = results.meta.campaign
     written = [
         _save(score_level_figure(t, ads, campaign), out, trace_plot_name(ads, key))
@@ -239,4 +239,8 @@ def write_plots(
         written.append(_save(fig, out, "tpr-fpr.png"))
     if results.ttm:
         written.append(_save(ttm_figure(results.ttm, campaign), out, "auc-prc-ttm.png"))
+    if results.frontier:
+        from .report_frontier import FRONTIER_PLOT, frontier_figure
+
+        written.append(_save(frontier_figure(results.frontier, campaign), out, FRONTIER_PLOT))
     return written

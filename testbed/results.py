@@ -175,6 +175,26 @@ class PreventionRow(_Row):
         return data
 
 
+class FrontierRow(_Row):
+    """One operating point of one guard on one ADS × detector (``results.json``'s
+    ``frontier``): the Table 5 figures of its closed-loop runs over every anomaly, on the
+    frontier's runs (:mod:`.frontier`). ``spec``: the guard; ``point``: the FAR multiplier
+    (1: the guard as written)."""
+
+    spec: str
+    ads: ModelName
+    detector: str
+    point: float
+    misbehaviours: int
+    survivors: int | None
+    prevented_pct: Rate
+    prevented_of_all_pct: Rate
+    needless_stop_pct: Rate
+    autonomous_distance_share: Rate
+    nominal_edits_per_km: Rate
+    edits_without_cause: int
+
+
 class OutcomeRow(_Row):
     """DeepGuard's highest score in the unguarded runs of one anomaly, by outcome (medians)."""
 
@@ -219,6 +239,7 @@ class CampaignResults(_Row):
     meta: Meta
     survival: tuple[SurvivalRow, ...] = ()
     survivors: tuple[SurvivorRow, ...] = ()
+    frontier: tuple[FrontierRow, ...] = ()
 
     def write(self, path: str | os.PathLike[str]) -> Path:
         """Write the results as JSON to ``path``; returns it."""

@@ -96,20 +96,30 @@ def guarded_prefix(ads: str, guard: str, detector: str) -> str:
     return f"guarded/{ads}/{guard}/{detector}"
 
 
-def campaign_cells(cfg: CampaignConfig, guards: tuple[str, ...] | None = None) -> list[DriveCell]:
+def campaign_cells(
+    cfg: CampaignConfig,
+    guards: tuple[str, ...] | None = None,
+    points: tuple[str, ...] | None = None,
+) -> list[DriveCell]:
     """Every driving cell of a campaign: per ADS its unguarded runs, then its runs guarded by
     each guard (spec names; default: those of ``cfg.guard_refs``) with each detector of
-    :attr:`~.config.CampaignConfig.guarded_by`. The cells are independent: a guarded run needs
-    the monitors, not the unguarded run.
+    :attr:`~.config.CampaignConfig.guarded_by`, then the frontier's runs
+    (:func:`~.frontier.frontier_runs`) guarded at each operating point (``points``: their
+    plan names; default: those of ``cfg.frontier``). The cells are independent: a guarded run
+    needs the monitors, not the unguarded run.
 
     >>> from deepguard.testbed.config import quick_demo_config
     >>> [c.key for c in campaign_cells(quick_demo_config())][1:3]
     ['unguarded/dave2/fog@1/track1000', 'guarded/dave2/deepguard-calibrated/vae/nominal/track1000']
     """
-    if guards is None:
+    from .frontier import frontier_points, frontier_runs
+
+    if guards is None or points is None:
         from .guards import load_guards
 
-        guards = tuple(load_guards(cfg.guard_refs, allow_unproved=cfg.allow_unproved))
+        plans = load_guards(cfg.guard_refs, allow_unproved=cfg.allow_unproved)
+        guards = tuple(plans) if guards is None else guards
+        points = tuple(frontier_points(cfg, plans)) if points is None else points
     unguarded = [DriveCell(ads, "", s, t) for ads in cfg.ads for s, t in cfg.runs]
     cells: list[DriveCell] = []
     for ads in cfg.ads:
@@ -119,6 +129,12 @@ def campaign_cells(cfg: CampaignConfig, guards: tuple[str, ...] | None = None) -
             for guard in guards
             for detector in cfg.guarded_by
             for setting, track in cfg.runs
+        ]
+        cells += [
+            DriveCell(ads, detector, setting, track, point)
+            for point in points
+            for detector in cfg.guarded_by
+            for setting, track in frontier_runs(cfg)
         ]
     return cells
 
