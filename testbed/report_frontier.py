@@ -99,7 +99,9 @@ def frontier_figure(rows: Sequence[FrontierRow], campaign: str = "") -> Any:
                         fontsize=7,
                         color=line.get_color(),
                     )
-        top.set_title(f"{ads}")
+        mine = [r for (who, _, _), curve in curves.items() if who == ads for r in curve]
+        none = all(r.needless_stop_pct is None for r in mine)
+        top.set_title(f"{ads}" + ("\n(no survivors: needless stops undefined)" if none else ""))
         top.set_ylabel("prevented misbehaviours (%)")
         bottom.set_ylabel("autonomous distance of survivors (share)")
         for ax in (top, bottom):
@@ -109,6 +111,6 @@ def frontier_figure(rows: Sequence[FrontierRow], campaign: str = "") -> Any:
         top.set_ylim(-5, 105)
         bottom.set_ylim(-0.05, 1.05)
         top.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"{campaign}: each guard at several operating points (FAR cuts × point)")
+    fig.suptitle(f"{campaign}: frontier (FAR cuts × point)", fontsize=10)
     fig.tight_layout()
     return fig
