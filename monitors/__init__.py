@@ -88,6 +88,14 @@ _EXPORTS: dict[str, str] = {
     "TimeToLineCrossing": "vehicle",
     "VehicleReading": "vehicle",
     "reading_from_state": "vehicle",
+    "MapReading": "reference",
+    "PurePursuit": "reference",
+    "ReferenceDisagreement": "reference",
+    "RiskFeatures": "risk",
+    "RiskSignal": "risk",
+    "RiskModel": "risk_model",
+    "RiskTrainingConfig": "risk_model",
+    "train_risk_model": "risk_model",
 }
 
 __all__ = [
@@ -162,6 +170,14 @@ __all__ = [
     "TimeToLineCrossing",
     "VehicleReading",
     "reading_from_state",
+    "MapReading",
+    "PurePursuit",
+    "ReferenceDisagreement",
+    "RiskFeatures",
+    "RiskSignal",
+    "RiskModel",
+    "RiskTrainingConfig",
+    "train_risk_model",
 ]
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -212,6 +228,9 @@ if TYPE_CHECKING:  # pragma: no cover
     from .monitor import BatchScores, Monitor
     from .policy import MonitorCalibration, calibrate_monitor, calibrate_scores, fit_score_filter
     from .preprocess import Preprocessing
+    from .reference import MapReading, PurePursuit, ReferenceDisagreement
+    from .risk import RiskFeatures, RiskSignal
+    from .risk_model import RiskModel, RiskTrainingConfig, train_risk_model
     from .signal_calibration import SignalCalibration, calibrate_signal
     from .signals import (
         SignalMeta,

@@ -59,6 +59,8 @@ STAGE_KINDS: dict[str, str] = {
     "steering_oscillation": "vehicle:SteeringOscillation",
     "mc_dropout": "uncertainty:MCDropout",
     "ensemble": "uncertainty:DeepEnsemble",
+    "reference_disagreement": "reference:ReferenceDisagreement",
+    "risk": "risk:RiskSignal",
 }
 
 

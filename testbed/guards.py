@@ -10,7 +10,13 @@ A v2 spec names its signals; in the testbed each name is one of :data:`TESTBED_S
 * ``cte``, ``drift_rate``, ``tlc``, ``heading``, ``oscillation`` — the vehicle-state stages of
   :mod:`deepguard.monitors.vehicle` (cross-track error, its rate, time to line crossing, heading
   error, steering oscillation), read each step from the simulator's localization and odometry
-  exactly as a user's vehicle would feed them (``docs/signals.md``).
+  exactly as a user's vehicle would feed them (``docs/signals.md``);
+* ``reference`` — the ADS's steering against a pure-pursuit reference on the lane-level map and
+  the localization pose (:class:`~deepguard.monitors.reference.ReferenceDisagreement`), and
+  ``risk`` — the learned risk signal over recent windows of the vehicle signals and
+  ``reference`` (:class:`~deepguard.monitors.risk.RiskSignal`; its model is trained by
+  :func:`~.risk_training.train_risk_models`). Both read a map reading
+  (:mod:`.reference_readings`).
 
 Every signal other than ``novelty`` is calibrated on the ADS's *own* nominal driving: unguarded
 nominal runs on the campaign's ``calibration_tracks`` (unseen by the ADS, disjoint from the test
@@ -34,6 +40,12 @@ from typing import Any
 import numpy as np
 
 from .errors import TestbedError
+from .reference_readings import (  # noqa: F401 - re-exported: the readings of recorded runs
+    guard_view,
+    readings_of,
+    restarted_before,
+    signal_inputs,
+)
 
 #: Testbed signal name -> what it is (the names a v2 spec evaluated here may use).
 TESTBED_SIGNALS: dict[str, str] = {
@@ -44,15 +56,20 @@ TESTBED_SIGNALS: dict[str, str] = {
     "tlc": "time-to-line-crossing urgency (1/s)",
     "heading": "|heading error| (rad)",
     "oscillation": "steering oscillation (sign changes of the steering command)",
+    "reference": "|ADS steering - pure-pursuit reference on the map| (command units)",
+    "risk": "learned probability of a misbehaviour within h steps (0..1)",
 }
 
-#: The vehicle-state signals and their stage classes (in :mod:`deepguard.monitors.vehicle`).
+#: The signals read from the step's vehicle reading and their stage classes (in
+#: :mod:`deepguard.monitors.vehicle`, else ``module:Class`` of :mod:`deepguard.monitors`).
 VEHICLE_STAGES: dict[str, str] = {
     "cte": "CrossTrackError",
     "drift_rate": "DriftRate",
     "tlc": "TimeToLineCrossing",
     "heading": "HeadingError",
     "oscillation": "SteeringOscillation",
+    "reference": "reference:ReferenceDisagreement",
+    "risk": "risk:RiskSignal",
 }
 
 #: The signals computed from the camera frame.
@@ -218,15 +235,27 @@ def load_guards(refs: Sequence[str], *, allow_unproved: bool = False) -> dict[st
 
 
 # --------------------------------------------------------------------------- signal monitors
-def vehicle_stage(name: str) -> Any:
-    """A fresh stage of vehicle signal ``name``.
+def vehicle_stage(name: str, risk_model: Any = None) -> Any:
+    """A fresh stage of vehicle signal ``name`` (``risk``: of ``risk_model``, a trained
+    :class:`~deepguard.monitors.risk.RiskModel`).
 
-    >>> vehicle_stage("cte").kind
-    'cross_track_error'
+    >>> vehicle_stage("cte").kind, vehicle_stage("reference").kind
+    ('cross_track_error', 'reference_disagreement')
     """
-    from deepguard.monitors import vehicle
+    import importlib
 
-    return getattr(vehicle, VEHICLE_STAGES[name])()
+    if name == "risk":
+        from deepguard.monitors.risk import RiskSignal
+
+        if risk_model is None:
+            raise TestbedError(
+                "signal risk needs a trained risk model (deepguard.testbed.risk_training"
+                ".train_risk_models)"
+            )
+        return RiskSignal(risk_model)
+    module, _, cls = VEHICLE_STAGES[name].rpartition(":")
+    found = importlib.import_module(f"deepguard.monitors.{module or 'vehicle'}")
+    return getattr(found, cls)()
 
 
 def uncertainty_stage(driver: Any) -> Any:
@@ -241,59 +270,6 @@ def uncertainty_stage(driver: Any) -> Any:
     return MCDropout(model, preprocess, passes=UNCERTAINTY_PASSES, seed=0)
 
 
-def restarted_before(log: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Per step: whether the car was restarted right before it (the previous step's
-    misbehaviour restarted the run, :func:`~.loop.drive`).
-
-    >>> restarted_before({"restart": np.array([0, 1, 0])}).tolist()
-    [False, False, True]
-    """
-    restart = np.asarray(log.get("restart", ()), dtype=bool)
-    return np.concatenate([[False], restart[:-1]]) if len(restart) else restart
-
-
-def guard_view(log: Mapping[str, np.ndarray], column: str) -> np.ndarray:
-    """A state column as the guard read it at each step of a recorded run: the state after the
-    previous step (step 0: its own) — and after a restart the restarted car, at rest on the
-    centreline (0 for ``cte``, ``heading_error`` and ``speed``; the log keeps the state before
-    the restart, which no guard saw).
-
-    >>> log = {"cte": np.array([0.1, 3.1, 0.2]), "restart": np.array([0, 1, 0])}
-    >>> guard_view(log, "cte").tolist()
-    [0.1, 0.1, 0.0]
-    """
-    values = np.asarray(log[column], dtype=np.float64)
-    if not len(values):
-        return values
-    seen = np.concatenate([values[:1], values[:-1]])
-    restarted = restarted_before(log)
-    if len(restarted) == len(seen):
-        seen[restarted] = 0.0
-    return seen
-
-
-def readings_of(log: Mapping[str, np.ndarray]) -> list[Any]:
-    """The vehicle readings a guard saw along a recorded run: at step i the state the frame was
-    taken in (:func:`guard_view`) with the command issued at step i.
-
-    >>> log = {"cte": np.array([0.1, 0.2]), "heading_error": np.array([0.0, 0.01]),
-    ...        "speed": np.array([5.0, 6.0]), "steering": np.array([0.0, 0.1])}
-    >>> [round(r.cte, 2) for r in readings_of(log)]
-    [0.1, 0.1]
-    """
-    from deepguard.monitors.vehicle import VehicleReading
-
-    from .sim import FPS, ROAD_HALF_WIDTH
-
-    cte, heading = guard_view(log, "cte"), guard_view(log, "heading_error")
-    speed = guard_view(log, "speed")
-    steering = np.asarray(log["steering"], dtype=np.float64)
-    return [
-        VehicleReading(float(c), float(h), float(v), float(s), 1.0 / FPS, ROAD_HALF_WIDTH)
-        for c, h, v, s in zip(cte, heading, speed, steering)
-    ]
-
-
 def signal_scores(monitor: Any, inputs: Sequence[Any]) -> np.ndarray:
     """Per-step scores of a signal monitor on a recorded run (fresh state; NaN where a step
     faulted)."""
@@ -305,11 +281,14 @@ def stage_and_inputs(
     nominal_logs: Sequence[Mapping[str, np.ndarray]],
     nominal_frames: Sequence[np.ndarray],
     driver: Any,
+    risk_model: Any = None,
 ) -> tuple[Any, list[list[Any]]]:
     """A fresh stage of signal ``name`` (not ``novelty``) and its nominal inputs, one sequence
-    per drive: the vehicle readings of the logs, or the frames for ``uncertainty``."""
+    per drive: the vehicle (or map, :func:`signal_inputs`) readings of the logs, or the frames
+    for ``uncertainty``; ``risk_model`` for ``risk``."""
     if name in VEHICLE_STAGES:
-        return vehicle_stage(name), [readings_of(log) for log in nominal_logs]
+        stage = vehicle_stage(name, risk_model)
+        return stage, [signal_inputs(name, log) for log in nominal_logs]
     return uncertainty_stage(driver), [list(frames) for frames in nominal_frames]
 
 
@@ -337,11 +316,13 @@ def calibrated_signals(
     nominal_logs: Sequence[Mapping[str, np.ndarray]],
     nominal_frames: Sequence[np.ndarray],
     driver: Any,
+    risk_model: Any = None,
 ) -> dict[str, dict[str, Any]]:
     """Every non-novelty signal each guard reads, calibrated for one ADS on its nominal drives
-    (``nominal_logs``: their run logs; ``nominal_frames``: their frames, for ``uncertainty``):
-    by guard name, then signal. Guards that declare a signal with the same cut points share
-    one calibrated monitor; other cut points get their own."""
+    (``nominal_logs``: their run logs; ``nominal_frames``: their frames, for ``uncertainty``;
+    ``risk_model``: the trained model of ``risk``): by guard name, then signal. Guards that
+    declare a signal with the same cut points share one calibrated monitor; other cut points
+    get their own."""
     out: dict[str, dict[str, Any]] = {}
     done: dict[tuple[str, str], Any] = {}
     for plan in plans.values():
@@ -352,7 +333,9 @@ def calibrated_signals(
             signal = plan.spec.signals[name]
             key = (name, signal.model_dump_json())
             if key not in done:
-                stage, inputs = stage_and_inputs(name, nominal_logs, nominal_frames, driver)
+                stage, inputs = stage_and_inputs(
+                    name, nominal_logs, nominal_frames, driver, risk_model
+                )
                 done[key] = calibrate_signal_monitor(name, stage, inputs, signal)
             mine[name] = done[key]
     return out

@@ -31,6 +31,7 @@ from .errors import TestbedError
 from .expert import Expert, ExpertConfig
 from .handover import HandoverProtocol, HumanEvent
 from .recording import RunRecorder, signal_cells
+from .reference_readings import map_reading, needs_map
 from .requirements import RequirementChecks, checks_from_spec
 from .sim import FPS, ROAD_HALF_WIDTH, ZOOM_FRAMES, CarRacingSim, VehicleState
 
@@ -198,7 +199,7 @@ class _Run:
             command, who = self.driver.act(obs, speed), self.driver.name
         guarded = None
         if self.guard is not None and pending is not None:
-            reading = self._reading(self.guard, state, command)
+            reading = self._reading(self.guard, state, command, self.sim.track)
             guarded = self._guarded(self.guard, pending.result(), command, speed, step, reading)
         applied = command if guarded is None else np.asarray(guarded.command, dtype=np.float64)
         frame = self.sim.step(applied)
@@ -217,13 +218,15 @@ class _Run:
         return frame
 
     @staticmethod
-    def _reading(guard: Guard, state: VehicleState, command: Any) -> Any:
+    def _reading(guard: Guard, state: VehicleState, command: Any, track: Any = None) -> Any:
         """The vehicle reading the guard's vehicle signals read: the state the frame was
         taken in (localization and odometry, as a real car has them) with the command just
         issued; ``None`` for a guard without vehicle signals. An unusable reading is a fault of
         the signals that read it, never an exception."""
         if not guard.reading_signals:
             return None
+        if track is not None and needs_map(guard.reading_signals):  # pose + map: reference, risk
+            return map_reading(track, state, float(command[0]))
         return reading_from_state(state, float(command[0]), 1.0 / FPS, ROAD_HALF_WIDTH)
 
     def _guarded(
