@@ -21,6 +21,13 @@ from deepguard.specs import Verdict
 from .adapters import INFO_KEY, Guard, require_frame_rate, require_proof
 
 
+class _ControlRate:
+    """What :func:`require_frame_rate` reads of an environment, for a given control rate."""
+
+    def __init__(self, fps: float) -> None:
+        self.metadata = {"render_fps": float(fps)}
+
+
 class GuardedEnv(gym.Wrapper):
     """Gymnasium wrapper that guards the actions (steer, throttle, brake) of any agent.
 
@@ -41,6 +48,13 @@ class GuardedEnv(gym.Wrapper):
     wrapper refuses it, naming the first violated property, unless ``allow_unproved=True`` —
     then it warns (:class:`~deepguard.specs.DeepGuardWarning`) and records an ``unproved`` note
     in the enforcer's audit log.
+
+    **The control rate** checked against the spec's ``timing.fps`` is the environment's
+    ``metadata["render_fps"]`` unless ``control_fps`` (control steps per second) is given. Pass
+    it where the render rate is not the control rate: highway-env sets ``render_fps`` to twice
+    its ``policy_frequency`` (its videos play at double speed), so a guard proved for the
+    5 Hz policy would be refused there, and one written for ``render_fps`` would hold its
+    dwell and recovery times for half the proved seconds.
 
     For a guard of several signals, ``monitor`` may be a mapping ``{signal name: monitor}``: a
     plain monitor scores the observation, one wrapped in :class:`~deepguard.enforcer.OnReading`
@@ -77,10 +91,12 @@ class GuardedEnv(gym.Wrapper):
         reading_fn: Callable[[gym.Env], Any] | None = None,
         *,
         allow_unproved: bool = False,
+        control_fps: float | None = None,
     ) -> None:
         super().__init__(env)
         require_proof(enforcer, allow_unproved, "GuardedEnv")
-        require_frame_rate(enforcer, env, "GuardedEnv")
+        rate = env if control_fps is None else _ControlRate(control_fps)
+        require_frame_rate(enforcer, rate, "GuardedEnv")
         self.guard = Guard(monitor, enforcer)
         self.speed_fn = speed_fn
         self.reading_fn = reading_fn
