@@ -20,6 +20,12 @@ the *demanded level*: the highest level whose trigger holds, a faulted signal re
 * ``DISENGAGED`` (when the top level lists ``safe_disengagement``) — stopped, brake held,
   hand-over requested; left only by a human event;
 * ``MANUAL`` — the human drives; the enforcer passes the command through until re-engaged.
+* with a ``resume:`` rule (issue 22): ``MANUAL.c1 …`` count the consecutive steps of resume
+  evidence in MANUAL (no fault, no takeover, no demand for the top level, the rule's calm
+  signals in N); a re-engage on the step that completes ``resume.after`` of them resumes the
+  ADS in ``<level>.resumed.r0 …`` (the highest level below the top, its edit joined with the
+  rule's speed cap), held until that level's ``recover_after`` all-nominal steps; a re-engage
+  no longer leaves DISENGAGED (the human or fallback takes over first).
 
 The output on a transition is the edit of its target state *in the symbol's speed zone* (a
 ``speed_limit`` brakes above its target and caps throttle at or below it), so a band is reacted
@@ -36,6 +42,13 @@ from __future__ import annotations
 from typing import Any
 
 from deepguard.specs import GuardSpec, SpecError, action_restriction, holds
+from deepguard.specs.resume import (
+    cap_restriction,
+    manual_count,
+    manual_state,
+    resume_signals,
+    resumed_state,
+)
 
 from .automaton import Automaton, StateInfo, Symbol, make_alphabet
 from .edits import IDENTITY, Edit
@@ -123,8 +136,59 @@ class _Builder:
         if self.disengages:
             states.append(StateInfo("DISENGAGED", self.top, "disengaged"))
         states.append(StateInfo("MANUAL", 0, "manual"))
+        self.resumed: dict[str, int | None] = {}
+        if spec.resume is not None:
+            self._resume_states(states)
         self.states = states
         self.heal_states = dict(zip(heal_state_names(spec), _heal_counts(spec)))
+
+    def _resume_states(self, states: list[StateInfo]) -> None:
+        """The states of the ``resume`` rule: ``MANUAL.c<j>`` (j consecutive steps of
+        evidence, j < ``after``) and the resumed states of the highest level below the top."""
+        rule, into = self.spec.resume, self.top - 1
+        assert rule is not None
+        states += [StateInfo(manual_state(j), 0, "manual") for j in range(1, rule.after)]
+        bound = self.recover[into]
+        counts = [None] if bound is None else list(range(bound))
+        self.resumed = {resumed_state(self.names[into - 1], k): k for k in counts}
+        states += [StateInfo(name, into, "auto") for name in self.resumed]
+        self.calm_signals = [self.spec.signal_names.index(n) for n in resume_signals(self.spec)]
+
+    def resume_evidence(self, sym: Symbol, demand: int) -> bool:
+        """A step of the resume evidence: the rule's calm signals in N, no fault, no takeover,
+        and no demand for the top level."""
+        return (
+            not sym.fault
+            and sym.human != "takeover"
+            and demand < self.top
+            and all(sym.bands[i] == 0 for i in self.calm_signals)
+        )
+
+    def resume_target(self, state: StateInfo, demand: int, sym: Symbol) -> str | None:
+        """The target under the ``resume`` rule, or ``None`` where the rule changes nothing."""
+        rule, name = self.spec.resume, state.name
+        assert rule is not None
+        if state.mode == "disengaged":  # after a stop the human or fallback takes over first
+            return name
+        if state.mode == "manual":
+            if not self.resume_evidence(sym, demand):
+                return "MANUAL"
+            count = manual_count(name) + 1
+            if sym.human == "reengage" and count >= rule.after:
+                return next(iter(self.resumed))  # the first resumed state
+            return manual_state(min(count, rule.after - 1))
+        if name not in self.resumed:
+            return None
+        k = self.resumed[name]
+        if demand >= self.top:
+            return self.entry(self.top)
+        if k is None:
+            return name
+        into = self.names[self.top - 2]
+        if demand or sym.fault or any(sym.bands):  # the cap holds until all is nominal
+            return resumed_state(into, 0)
+        bound = self.recover[self.top - 1] or 0
+        return "NOMINAL" if k + 1 >= bound else resumed_state(into, k + 1)
 
     def entry(self, n: int) -> str:
         """The state a level is entered in."""
@@ -140,6 +204,10 @@ class _Builder:
         name = state.name
         if sym.human == "takeover":
             return "MANUAL"
+        if self.resumed:
+            routed = self.resume_target(state, demand, sym)
+            if routed is not None:
+                return routed
         if state.mode != "auto":
             return "NOMINAL" if sym.human == "reengage" and demand == 0 else name
         if state.level == self.top:
@@ -170,6 +238,9 @@ class _Builder:
         if state.level == 0 or state.name in self.heal_states:
             return IDENTITY
         edit = level_edit(self.spec, state.level, speed)
+        if state.name in self.resumed and self.spec.resume is not None:
+            cap = cap_restriction(self.spec.speed_cuts, self.spec.resume.speed_cap, speed)
+            edit = edit.join(Edit(*cap))
         return edit._replace(handover=edit.handover or state.mode == "disengaged")
 
     def cause(self, sym: Symbol, demand: int) -> str:
@@ -200,6 +271,8 @@ class _Builder:
             why = f"{self.cause(alphabet[index], demand[index])}: {src} -> {dst}: {edit.describe()}"
             if (src, index) in overridden:
                 why += f" (override {overridden[src, index]})"
+            elif dst in self.resumed and info[src].mode == "manual":
+                why += " (resume)"
             edges.append((src, index, dst, edit, why))
         return Automaton(
             spec=spec,

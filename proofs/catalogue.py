@@ -13,7 +13,7 @@ the top level, fault-free reachability).
 >>> [p.id for p in CATALOGUE if p.catalogue == "7"]
 ['outcome_safety', 'measured_cuts']
 >>> len(PROPERTY_IDS)
-27
+30
 
 The statements are written in the terms of the paper's one-score guard (levels L1/L2/L3, bands
 N < B1 < B2 < B3); :func:`describe` words a property in a v2 spec's own level and band names,
@@ -209,6 +209,30 @@ CATALOGUE: tuple[Property, ...] = (
         "7",
         "a signal that declares the requirement it measures (measures: SR1) has every cut point "
         "below that requirement's limit, so the guard acts before the requirement breaks",
+    ),
+    Property(
+        "resume_evidence",
+        "8",
+        "with a resume rule, the ADS gets control back (a step from MANUAL or DISENGAGED into "
+        "an automatic state) only on a re-engage at a step of evidence — every decisive signal "
+        "and every calm signal of the rule in band N, no fault, no demand for the top level — "
+        "after at least resume.after consecutive such steps in MANUAL (the re-engage "
+        "included), and resume.after is at least 0.5 s of steps",
+    ),
+    Property(
+        "resume_capped",
+        "8",
+        "the step that resumes the ADS, and every later step while some advisory signal is "
+        "above N or faulted (no takeover), outputs at least the resume cap in its speed zone: "
+        "above the cap's target throttle 0 and the cap's brake (a resume never releases the "
+        "brake while the car moves above the cap), at or below it the hold throttle",
+    ),
+    Property(
+        "resume_restops",
+        "8",
+        "after a resume, until NOMINAL is entered again (no takeover), a decisive signal at "
+        "its top band, whatever the other signals, is answered that very step by a brake step "
+        "into the top level",
     ),
 )
 PROPERTY_IDS: tuple[str, ...] = tuple(p.id for p in CATALOGUE)

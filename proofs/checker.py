@@ -11,7 +11,7 @@ transition. The catalogue is :data:`~deepguard.proofs.catalogue.CATALOGUE` (refe
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> report = check(compile_spec(load_spec(shipped_spec_path())))
 >>> report.holds, len(report.results), report.warnings
-(True, 27, ())
+(True, 30, ())
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from .catalogue import CATALOGUE, PROPERTY_IDS, Property, describe
 from .errors import ProofError
 from .lints import CheckWarning, lint
 from .machine import Machine, PropertyResult, TraceStep, render_trace
+from .properties_resume import DECISIONS as RESUME_DECISIONS
 from .properties_spec import DECISIONS as SPEC_DECISIONS
 
 if TYPE_CHECKING:
@@ -110,6 +111,7 @@ _CHECKS: dict[str, Callable[[Machine, Property], PropertyResult]] = {
     "no_deadlock": modes.no_deadlock,
     "outcome_safety": modes.outcome_safety,
     "measured_cuts": SPEC_DECISIONS["measured_cuts"],
+    **RESUME_DECISIONS,
 }
 assert tuple(_CHECKS) == PROPERTY_IDS, "every catalogue entry has exactly one decision"
 

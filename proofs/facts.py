@@ -13,7 +13,8 @@ semantics (triggers, fault bands, actions), never from the machine's edges:
   the brake edit (throttle 0, the top level's brake floor but at least the absolute
   :data:`~deepguard.specs.MIN_EMERGENCY_BRAKE`), the self-healing bound, states and forget
   window, the recovery bound of every recovering level, the top state, whether the top level
-  disengages, what every level protects and every signal decides.
+  disengages, what every level protects and every signal decides;
+* the facts of the ``resume`` rule, if any (:mod:`~deepguard.proofs.facts_resume`).
 
 >>> from deepguard.enforcer import compile_spec
 >>> from deepguard.specs import load_spec, shipped_spec_path
@@ -30,6 +31,8 @@ from typing import Any, NamedTuple
 
 from deepguard.enforcer import Automaton, Edit
 from deepguard.specs import BUILTIN_ACTIONS, MIN_EMERGENCY_BRAKE, action_restriction, holds
+
+from .facts_resume import ResumeFacts, resume_facts
 
 
 class SymbolFacts(NamedTuple):
@@ -68,6 +71,8 @@ class GuardFacts:
     fault_rule: str
     protects: tuple[frozenset[str], ...]
     decides: dict[str, tuple[str, ...]]
+    #: the facts of the spec's ``resume`` rule (``None``: it has none)
+    resume: ResumeFacts | None = None
 
     @property
     def top(self) -> int:
@@ -130,6 +135,7 @@ def guard_facts(automaton: Automaton) -> GuardFacts:
         fault_rule=_fault_rule(spec),
         protects=(frozenset(), *(frozenset(lv.protects) for lv in spec.levels)),
         decides={name: spec.decided(name) for name in spec.signal_names},
+        resume=resume_facts(a, demand),
     )
 
 

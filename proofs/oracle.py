@@ -21,7 +21,7 @@ catch every such mutant (and flag no other). It judges every property of the cat
 set()
 >>> report = Oracle(automaton).judge(table.next_state, edits)
 >>> len(report.judged), report.not_judged
-(27, {})
+(30, {})
 """
 
 from __future__ import annotations

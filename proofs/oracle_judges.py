@@ -22,6 +22,7 @@ from collections.abc import Callable
 from deepguard.enforcer import Edit
 
 from .oracle_healing import HealingJudges
+from .oracle_resume import ResumeJudges
 from .oracle_safety import SafetyJudges
 from .oracle_spec import FULL_THROTTLE, PROBES
 from .oracle_table import (
@@ -46,7 +47,7 @@ __all__ = [
 ]
 
 
-class TableJudgement(HealingJudges, SafetyJudges):
+class TableJudgement(HealingJudges, SafetyJudges, ResumeJudges):
     """One table under judgement: each ``*_violated`` method answers for one property (those of
     self-healing and of the issue-19 step properties live in their own modules)."""
 
@@ -69,9 +70,15 @@ class TableJudgement(HealingJudges, SafetyJudges):
         # a higher band on one signal, or a higher speed zone, all else equal
         level_of = self.oracle.level_of
         raises = self.reading.band_raises + self.reading.speed_raises
+        mode_of = self.oracle.mode_of
         for state in self.reachable:
             row = self.next_state[state]
-            if any(level_of[row[high]] < level_of[row[low]] for low, high in raises):
+            manual = mode_of[state] == MANUAL  # the human keeping the car lowers no level
+            if any(
+                level_of[row[high]] < level_of[row[low]]
+                and not (manual and mode_of[row[high]] == MANUAL)
+                for low, high in raises
+            ):
                 return True
         return False
 
@@ -307,4 +314,7 @@ JUDGES: dict[str, str] = {
     "no_deadlock": "no_deadlock_violated",
     "outcome_safety": "outcome_safety_violated",
     "measured_cuts": "measured_cuts_violated",
+    "resume_evidence": "resume_evidence_violated",
+    "resume_capped": "resume_capped_violated",
+    "resume_restops": "resume_restops_violated",
 }

@@ -48,6 +48,16 @@ from typing import NamedTuple
 from deepguard.enforcer import IDENTITY, Automaton, Edit
 
 from .facts import GuardFacts, guard_facts
+from .promela_resume import (
+    BEFORE,
+    ESCALATION,
+    ESCALATION_EXEMPT,
+    RESUME_GLOBALS,
+    RESUME_PROPERTIES,
+    RESUME_STEP,
+    manual_raises_level,
+    resume_tables,
+)
 from .promela_text import (
     GLOBALS,
     GROUP_FORWARD,
@@ -244,17 +254,27 @@ def promela_model(automaton: Automaton) -> PromelaModel:
         | _state_and_edit_tables(automaton, facts, cells, contexts)
         | _walk_tables(automaton, facts, index)
     )
+    ltl, step, globals = LTL_PROPERTIES, STEP, GLOBALS
+    defines = constants(automaton, facts, names, len(cells.edits), len(contexts))
+    if manual_raises_level(automaton):  # a resume: MANUAL keeping the car lowers no level
+        step = step.replace(ESCALATION, ESCALATION_EXEMPT, 1)
+    if facts.resume is not None:
+        ltl = (*ltl, *RESUME_PROPERTIES)
+        tables |= resume_tables(facts, cells.edits, contexts)
+        defines.append(f"#define RESUME_AFTER {facts.resume.after}")
+        step = step.replace(BEFORE, RESUME_STEP + BEFORE, 1)
+        globals += RESUME_GLOBALS
     decls, fill = tables_text(tables)
     lines = [
         f"/* DeepGuard guard automaton, spec {automaton.spec.name!r} */",
         f"/* spec sha256 {automaton.spec.sha256()} */",
         f"/* automaton sha256 {automaton.sha256()} */",
-        *constants(automaton, facts, names, len(cells.edits), len(contexts)),
+        *defines,
         *decls,
         f"c_decl {{ static unsigned char dg_seen[{len(WALKS) * len(names)}]; }}",
-        *(f"bit ok_{p} = 1;" for p in LTL_PROPERTIES if p != "bounded_recovery"),
-        GLOBALS,
-        STEP,
+        *(f"bit ok_{p} = 1;" for p in ltl if p != "bounded_recovery"),
+        globals,
+        step,
         *_environment(len(automaton.alphabet), max(cells.count, default=1), fill),
     ]
     lines += [*_walks(len(names)), "done: skip", "}"]
@@ -264,12 +284,12 @@ def promela_model(automaton: Automaton) -> PromelaModel:
         f"start: if :: G == 0 -> goto start :: G >= {GROUP_FORWARD} -> goto loop fi;\n"
         "loop: do :: skip od\n}"
     )
-    lines += [claim(p) for p in LTL_PROPERTIES]
-    lines.append(claim_every(LTL_PROPERTIES))
+    lines += [claim(p) for p in ltl]
+    lines.append(claim_every(ltl))
     text = "\n".join(lines) + "\n"
     return PromelaModel(
         text=text,
-        claims=("reach", *LTL_PROPERTIES, "every"),
+        claims=("reach", *ltl, "every"),
         states=tuple(names),
         edits=tuple(cells.edits),
     )

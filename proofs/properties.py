@@ -101,13 +101,19 @@ def transparency(m: Machine, prop: Property) -> PropertyResult:
 
 
 def escalation_order(m: Machine, prop: Property) -> PropertyResult:
-    """In every state, a higher band (all else equal) never leads to a lower level."""
+    """In every state, a higher band (all else equal) never leads to a lower level. From a
+    MANUAL state a higher band that keeps the human driving is no case (the guard does not
+    drive there: which band may hand the car back is judged by ``reengage_safe`` and the
+    resume properties)."""
     cases = 0
     for state in m.order:
         row = m.succ[state]
+        manual = m.mode[state] == "manual"
         for low, high in m.band_pairs:
             for dst_low, _ in row[low]:
                 for dst_high, edit_high in row[high]:
+                    if manual and m.mode[dst_high] == "manual":
+                        continue  # the human keeps driving: no guard level is lowered
                     cases += 1
                     if m.level[dst_high] < m.level[dst_low]:
                         return PropertyResult(

@@ -22,7 +22,7 @@ can be found. The result is a :class:`~deepguard.proofs.checker.CheckReport`, as
 >>> from deepguard.specs import load_spec, shipped_spec_path
 >>> if spin_available():
 ...     report = check_with_spin(compile_spec(load_spec(shipped_spec_path())))
-...     assert report.holds and len(report.results) == 27
+...     assert report.holds and len(report.results) == 30
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ from .checker import CheckReport
 from .errors import ProofError
 from .facts import guard_facts
 from .machine import Machine, PropertyResult, TraceStep
-from .promela import LTL_PROPERTIES, PromelaModel, promela_model
+from .promela import PromelaModel, promela_model
+from .promela_resume import RESUME_PROPERTIES
 from .promela_text import WALKS
 from .properties_spec import DECISIONS as SPEC_DECISIONS
 
@@ -263,6 +264,25 @@ def _every_requirement_decided(automaton: Automaton, result: PropertyResult) -> 
     return PropertyResult(result.property, False, len(requirements), why)
 
 
+def _resume_on_the_spec(
+    automaton: Automaton, props: dict[str, Property], results: dict[str, PropertyResult]
+) -> dict[str, PropertyResult]:
+    """The resume properties where SPIN has no claim for them: without a ``resume:`` rule they
+    hold vacuously; ``resume_evidence``'s part on the spec (``after`` at least 0.5 s of steps)
+    is decided on the spec, not by SPIN."""
+    rule = guard_facts(automaton).resume
+    if rule is None:
+        why = "no resume rule: holds vacuously (decided on the spec, not by SPIN)"
+        return {pid: PropertyResult(props[pid], True, 0, why) for pid in RESUME_PROPERTIES}
+    if rule.after >= rule.least_after or "resume_evidence" not in results:
+        return {}
+    why = (
+        f"resume.after is {rule.after} step(s), less than the 0.5 s of evidence a resume needs "
+        f"({rule.least_after} steps; decided on the spec, not by SPIN)"
+    )
+    return {"resume_evidence": PropertyResult(props["resume_evidence"], False, 1, why)}
+
+
 def check_with_spin(
     automaton: Automaton,
     properties: Iterable[str] | None = None,
@@ -290,13 +310,14 @@ def check_with_spin(
             out = _pan(folder, "reach")
         reach, reachable = _reach_results(model, automaton, out, props)
         results.update({r.id: r for r in reach})
-        for pid in LTL_PROPERTIES:
+        for pid in model.claims[1:-1]:  # the never claims, "reach" and "every" aside
             if pid in wanted:
                 results[pid] = (
                     PropertyResult(props[pid], True, stored)
                     if holds
                     else _ltl_result(model, automaton, folder, props[pid])
                 )
+    results.update(_resume_on_the_spec(automaton, props, results))
     if "decisive_signals" in results:
         results["decisive_signals"] = _every_requirement_decided(
             automaton, results["decisive_signals"]

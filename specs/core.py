@@ -36,7 +36,16 @@ from pydantic import Field, StrictBool, field_validator, model_validator
 from .conditions import Condition, compile_condition
 from .errors import CalibrationError
 from .floors import MIN_BRAKE_DWELL_S
-from .model import HumanEvent, LocatedValueError, Requirement, _finite, _Frozen, unique_actions
+from .model import (
+    HumanEvent,
+    LocatedValueError,
+    Requirement,
+    SpeedLimit,
+    _finite,
+    _Frozen,
+    unique_actions,
+)
+from .resume import Resume
 from .verdict import ResolvedBands
 
 #: Bounds of the schema: together with :data:`MAX_CELLS` they keep every admissible spec
@@ -160,15 +169,6 @@ class Vehicle(_Frozen):
     )
 
 
-class SpeedLimit(_Frozen):
-    """Slow to and hold ``target`` m/s: above it throttle 0 and brake >= ``brake``; at or below
-    it throttle <= ``hold_throttle``. Resolved per speed zone by the compiler: a restriction."""
-
-    target: Annotated[float, _finite(gt=0)]
-    brake: Annotated[float, _finite(gt=0, le=1)] = 0.2
-    hold_throttle: Annotated[float, _finite(ge=0, le=1)] = 0.3
-
-
 class ActionDef(_Frozen):
     """A named action: restriction primitives of O (each optional, all only restrict)."""
 
@@ -250,6 +250,12 @@ class GuardSpec(_Frozen):
     )
     timing: TimingV2 = TimingV2()
     overrides: tuple[Override, ...] = ()
+    resume: Resume | None = Field(
+        default=None,
+        description="when the ADS may get control back after a stop or a fallback "
+        "(docs/spec-language.md, 'Resuming the ADS'); none: only a re-engage at a step that "
+        "demands no level",
+    )
 
     @field_validator("spec_version", mode="before")
     @classmethod
@@ -267,6 +273,8 @@ class GuardSpec(_Frozen):
     def speed_cuts(self) -> tuple[float, ...]:
         """Speed zone boundaries: stop speed, declared cuts and speed-limit targets, sorted."""
         targets = {a.speed_limit.target for a in self.actions.values() if a.speed_limit}
+        if self.resume is not None:
+            targets.add(self.resume.speed_cap.target)
         return tuple(sorted({self.vehicle.stop_speed, *self.vehicle.speed_cuts, *targets}))
 
     @property
@@ -350,6 +358,8 @@ class GuardSpec(_Frozen):
         states = 2 + ("safe_disengagement" in self.levels[-1].actions) + heal_states
         for number in range(1, len(self.levels)):
             states += self.recover_bound(number) or 1
+        if self.resume is not None:  # MANUAL.c1 ... and the resumed states
+            states += self.resume.after - 1 + (self.recover_bound(len(self.levels) - 1) or 1)
         return states + 1, symbols
 
     @model_validator(mode="after")
@@ -360,8 +370,12 @@ class GuardSpec(_Frozen):
         return self
 
     def canonical_json(self) -> str:
-        """Canonical JSON (sorted keys, aliases): the input of :meth:`sha256`."""
-        return json.dumps(self.model_dump(mode="json", by_alias=True), sort_keys=True)
+        """Canonical JSON (sorted keys, aliases): the input of :meth:`sha256` (a spec without
+        ``resume`` hashes as it did before the field existed)."""
+        body = self.model_dump(mode="json", by_alias=True)
+        if body.get("resume", 0) is None:
+            del body["resume"]
+        return json.dumps(body, sort_keys=True)
 
     def sha256(self) -> str:
         """Content hash of the spec, recorded in certificates."""

@@ -42,6 +42,7 @@ def check_spec(spec: GuardSpec) -> None:
         attempt(spec.trigger, i)
     attempt(spec.heal_unless)
     attempt(_check_overrides, spec)
+    attempt(_check_resume, spec)
     if spec.spec_version == 2:
         attempt(_check_speeds, spec)
     LocatedValueError.raise_all(problems)
@@ -146,6 +147,44 @@ def _check_speeds(spec: GuardSpec) -> None:
                 f"speed_limit target {action.speed_limit.target:g} is {why}",
                 ("actions", name, "speed_limit", "target"),
             )
+
+
+def _check_resume(spec: GuardSpec) -> None:
+    """``resume.calm`` names declared signals, once each; there is a level below the top to
+    resume into; the cap's target does not redefine *stopped*."""
+    rule = spec.resume
+    if rule is None:
+        return
+    problems = []
+    if len(spec.levels) < 2:
+        problems.append(
+            LocatedValueError(
+                "the ADS resumes into the highest level below the top: declare at least two levels",
+                ("resume",),
+            )
+        )
+    for k, name in enumerate(rule.calm or ()):
+        if name not in spec.signals:
+            problems.append(
+                LocatedValueError(
+                    f"unknown signal {name!r}; declared: {', '.join(spec.signals)}",
+                    ("resume", "calm", k),
+                )
+            )
+        elif rule.calm is not None and rule.calm.index(name) != k:
+            problems.append(
+                LocatedValueError(f"signal {name!r} is listed twice", ("resume", "calm", k))
+            )
+    target = rule.speed_cap.target
+    if target < spec.vehicle.stop_speed:
+        problems.append(
+            LocatedValueError(
+                f"speed_cap target {target:g} is below vehicle.stop_speed "
+                f"({spec.vehicle.stop_speed:g} m/s): it would redefine 'stopped' (zone 0)",
+                ("resume", "speed_cap", "target"),
+            )
+        )
+    LocatedValueError.raise_all(problems)
 
 
 def _check_level(spec: GuardSpec, i: int, level: LevelV2) -> None:

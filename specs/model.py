@@ -79,6 +79,15 @@ class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
 
 
+class SpeedLimit(_Frozen):
+    """Slow to and hold ``target`` m/s: above it throttle 0 and brake >= ``brake``; at or below
+    it throttle <= ``hold_throttle``. Resolved per speed zone by the compiler: a restriction."""
+
+    target: Annotated[float, _finite(gt=0)]
+    brake: Annotated[float, _finite(gt=0, le=1)] = 0.2
+    hold_throttle: Annotated[float, _finite(ge=0, le=1)] = 0.3
+
+
 class LaneKeeping(_Frozen):
     """SR1-style requirement: |cross-track error| to the lane centre stays within a bound."""
 

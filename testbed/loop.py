@@ -29,7 +29,7 @@ from deepguard.specs import load_spec, shipped_spec_path
 from .anomalies import AnomalyConfig, AnomalyInjector
 from .errors import TestbedError
 from .expert import Expert, ExpertConfig
-from .handover import HandoverProtocol, HumanEvent
+from .handover import HandoverProtocol, HumanEvent, resume_ready
 from .recording import RunRecorder, signal_cells
 from .reference_readings import map_reading, needs_map
 from .requirements import RequirementChecks, checks_from_spec
@@ -247,7 +247,8 @@ class _Run:
         if d.level:
             res.first_level_step.setdefault(d.level, step)
         nominal = not d.fault and nominal_band(d.band, guard.enforcer.automaton)
-        self.event = self.protocol.update(d.mode, d.handover, nominal)
+        ready = resume_ready(d.state, guard.enforcer.automaton)  # None: no resume rule
+        self.event = self.protocol.update(d.mode, d.handover, nominal, ready)
         if self.event == "reengage":
             self.driver.reset()
         return g
@@ -376,7 +377,8 @@ def drive(
     (:meth:`~deepguard.enforcer.Guard.score_async`) — and edits O → O′; the human (the expert by
     default) answers hand-over requests as :class:`~deepguard.testbed.handover.HandoverProtocol`
     says: takes over ``human_delay`` steps after a request, drives ``reengage_after`` steps,
-    then re-engages the ADS at a nominal verdict.
+    then re-engages the ADS at a nominal verdict — or, for a guard with a ``resume:`` rule,
+    as soon as the rule's evidence allows it (:func:`~deepguard.testbed.handover.resume_ready`).
 
     A multi-signal (spec v2) guard's monitors of vehicle signals
     (:class:`~deepguard.enforcer.OnReading`) read, each step, the vehicle state the frame was

@@ -19,7 +19,7 @@ needs_spin = pytest.mark.skipif(not spin_available(), reason="SPIN is not instal
 @needs_spin
 def test_check_with_spin_proves_the_paper_spec(capsys) -> None:
     assert main(["check", PAPER, "--engine", "spin"]) == EXIT_OK
-    assert "all 27 properties proved" in capsys.readouterr().out
+    assert "all 30 properties proved" in capsys.readouterr().out
 
 
 @needs_spin

@@ -87,14 +87,14 @@ def mutants(automaton: Automaton, count: int, seed: int) -> list[Automaton]:
 
 def test_spin_proves_the_shipped_spec() -> None:
     report = check_with_spin(compile_spec(load_spec(shipped_spec_path())))
-    assert report.holds and len(report.results) == 27
+    assert report.holds and len(report.results) == 30
 
 
 @pytest.mark.parametrize("path", OTHER_SHIPPED, ids=lambda p: p.stem)
 def test_spin_and_the_checker_prove_the_other_shipped_specs(path: Path) -> None:
     automaton = compile_spec(load_spec(path))
     report = check_with_spin(automaton)
-    assert report.holds and len(report.results) == 27, report.violated
+    assert report.holds and len(report.results) == 30, report.violated
     assert check(automaton).holds
 
 
@@ -115,7 +115,7 @@ def test_spin_refutes_every_broken_spec_with_a_trace(path: Path) -> None:
 def test_spin_and_the_checker_prove_every_v2_example(path: Path) -> None:
     automaton = compile_spec(load_spec(path))
     report = check_with_spin(automaton)
-    assert report.holds and len(report.results) == 27, report.violated
+    assert report.holds and len(report.results) == 30, report.violated
     assert check(automaton).holds
 
 
