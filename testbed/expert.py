@@ -71,6 +71,49 @@ class Expert:
         return np.array([steer, gas, brake], dtype=np.float64)
 
 
+class TakeoverHuman:
+    """The human who takes over after a hand-over: the expert, but while the car is off the
+    lane centre or not aligned with it (|cte| above ``aligned_cte`` m or |heading error| above
+    ``aligned_heading`` rad) it holds at most ``recovery_speed`` m/s, as a driver does who
+    takes over a car stopped askew in the lane: back to the centre at walking pace first, then
+    up to speed. (The plain expert accelerates at once along a wide arc, and a car stopped at
+    1.8 m with 0.5 rad of heading error then leaves the lane under the human's hands.)
+
+    >>> from deepguard.testbed.sim import CarRacingSim
+    >>> sim = CarRacingSim(seed=5); _ = sim.reset()
+    >>> human = TakeoverHuman()
+    >>> for _ in range(200):
+    ...     _ = sim.step(human.act(sim))
+    >>> abs(sim.state().cte) < 2.0
+    True
+    >>> sim.close()
+    """
+
+    def __init__(
+        self,
+        expert: Expert | None = None,
+        recovery_speed: float = 5.0,
+        aligned_cte: float = 0.75,
+        aligned_heading: float = 0.2,
+    ) -> None:
+        self.expert = expert or Expert()
+        self.recovery_speed = float(recovery_speed)
+        self.aligned_cte = float(aligned_cte)
+        self.aligned_heading = float(aligned_heading)
+
+    def reset(self) -> None:
+        """Nothing to forget (the expert is memoryless)."""
+
+    def act(self, sim: CarRacingSim) -> np.ndarray:
+        """The human's command for the current state of ``sim``."""
+        command = self.expert.act(sim)
+        st = sim.state()
+        if abs(st.cte) > self.aligned_cte or abs(st.heading_error) > self.aligned_heading:
+            target = min(self.recovery_speed, self.expert.target_speed(sim))
+            command[1], command[2] = speed_command(st.speed, target)
+        return command
+
+
 class DelayedHuman:
     """The expert as the human after a hand-over: it reacts ``delay`` steps late.
 
