@@ -152,8 +152,12 @@ def campaign_argument(args: argparse.Namespace) -> str:
 
 def _evaluate_campaign(args: argparse.Namespace) -> int:
     from .config import load_campaign
+    from .highway.cli import campaign_environment, evaluate_highway
 
-    cfg = load_campaign(campaign_argument(args))
+    path = campaign_argument(args)
+    if campaign_environment(path) == "highway":  # its own campaign model (docs/highway.md)
+        return evaluate_highway(path, args)
+    cfg = load_campaign(path)
     return _evaluate(cfg, args)
 
 

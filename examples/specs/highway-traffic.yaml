@@ -1,8 +1,9 @@
 # The traffic guard of the highway-env testbed (docs/highway.md; spec language v2). The radar's
-# time-to-collision decides braking: under 2.5 s to the vehicle ahead the car brakes firmly
-# until it has been calm for 1 s, under 1.5 s it brakes fully and hands over. The camera
-# autoencoder's novelty prepares: an unfamiliar view eases the car to 18 m/s, and with a TTC
-# under 4 s brakes it as if the TTC were short. The lateral offset from localization decides
+# time-to-collision decides braking: under 3.5 s to the vehicle ahead the car brakes firmly
+# (3 m/s²) until it has been calm for 1 s, under 2.5 s it brakes fully (6 m/s²: enough to stop
+# from 25 m/s before a standing car, v / 2a = 2.1 s) and hands over. The camera autoencoder's
+# novelty prepares: an unfamiliar view eases the car to 18 m/s, and with a TTC under 5 s
+# brakes it as if the TTC were short. The lateral offset from localization decides
 # lane keeping. Novelty is advisory (it never stops the car by itself); its cuts are
 # false-alarm rates of the ADS's nominal drives, the TTC and offset cuts are physical
 # (1/TTC in 1/s, |offset| in m). Proved by `deepguard check examples/specs/highway-traffic.yaml`.
@@ -19,8 +20,8 @@ requirements:
 signals:
   novelty: {scale: far, cuts: {B1: 0.05, B2: 0.01}, role: advisory,
             description: AR-filtered VAE reconstruction error of the rendered grayscale view}
-  ttc: {scale: error, cuts: {B1: 0.25, B2: 0.4, B3: 0.667}, decides: [SR2],
-        description: "1 / time-to-collision (1/s) to the vehicle ahead: TTC under 4, 2.5, 1.5 s"}
+  ttc: {scale: error, cuts: {B1: 0.2, B2: 0.286, B3: 0.4}, decides: [SR2],
+        description: "1 / time-to-collision (1/s) to the vehicle ahead: TTC under 5, 3.5, 2.5 s"}
   offset: {scale: error, cuts: {B1: 0.7, B2: 0.8, B3: 0.9}, decides: [SR1], measures: SR1,
            description: "|lateral offset| (m) from the lane centre"}
 

@@ -1,0 +1,74 @@
+"""Offline scoring of the recorded unguarded highway runs: every approach's per-step scores
+(the paper's DeepGuard, SelfOracle and DeepRoad on the camera frames; each signal alone) and
+each guard's open-loop replay (the level its enforcer takes along the run, fed the signals'
+scores, the ADS's commands and the speed), as the CarRacing campaign scores its runs.
+
+>>> from deepguard.specs import Verdict
+>>> class Enf:
+...     def reset(self): pass
+...     def step(self, verdicts, command, speed): return Verdict(zone=1, score=0, error=0)
+>>> replay_levels(Enf(), {"ttc": np.zeros(3)}, [np.zeros(3)] * 3, np.ones(3)).tolist()
+[0.0, 0.0, 0.0]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .guards import NominalScores, signal_monitor
+from .signals import VEHICLE_SIGNALS, current_frame
+
+__all__ = ["camera_scores", "replay_levels", "signal_scores"]
+
+
+def camera_scores(
+    monitor: Any, validator: Any, observations: Sequence[Any], window: int
+) -> dict[str, np.ndarray]:
+    """DeepGuard's AR-filtered score, SelfOracle's window maximum of the raw errors and the
+    DeepRoad distance of one run's camera frames."""
+    from deepguard.monitors import WindowMax, filter_series
+
+    frames = np.asarray([current_frame(o) for o in observations])
+    batch = monitor.score_batch(frames)
+    out = {
+        "DeepGuard": np.asarray(batch.scores, float),
+        "SelfOracle": filter_series(WindowMax(window), batch.errors),
+    }
+    if validator is not None:
+        out["DeepRoad"] = np.asarray(validator.decision_function(np.repeat(frames, 3, -1)))
+    return out
+
+
+def signal_scores(
+    name: str,
+    signal: Any,
+    model: Any,
+    nominal: NominalScores,
+    observations: Sequence[Any],
+    readings: Sequence[Any],
+) -> tuple[Any, np.ndarray]:
+    """The monitor of signal ``name`` banded by ``signal`` and its scores along one run (NaN
+    where it faults)."""
+    monitor = signal_monitor(name, signal, model, nominal)
+    inputs = readings if name in VEHICLE_SIGNALS else observations
+    return monitor, monitor.score_batch(list(inputs)).scores
+
+
+def replay_levels(
+    enforcer: Any,
+    scores: Mapping[str, np.ndarray],
+    commands: Sequence[np.ndarray],
+    speed: np.ndarray,
+) -> np.ndarray:
+    """The level ``enforcer`` (reset first) takes at each step of a recorded run, stepped open
+    loop with the signals' ``scores`` (a NaN score is a fault: the fail-safe)."""
+    enforcer.reset()
+    levels = np.zeros(len(commands), dtype=np.float64)
+    for i, command in enumerate(commands):
+        verdicts = {name: float(values[i]) for name, values in scores.items()}
+        triple = (float(command[0]), float(command[1]), float(command[2]))
+        levels[i] = enforcer.step(verdicts, triple, float(speed[i])).level
+    return levels
