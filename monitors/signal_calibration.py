@@ -167,8 +167,8 @@ def calibrate_signal(
 
 def calibrate_bands(scores: Any, signal: Signal) -> tuple[ResolvedBands, SignalCalibration]:
     """``signal``'s cut points resolved on its nominal ``scores`` by :func:`calibrate_signal`
-    (``scale: error`` cuts as given), and the calibration with the empirical false-alarm rate
-    of each cut (the fraction of the scores at or above it).
+    with the signal's ``tail`` (``scale: error`` cuts as given), and the calibration with the
+    empirical false-alarm rate of each cut (the fraction of the scores at or above it).
 
     >>> from deepguard.specs import Signal
     >>> bands, cal = calibrate_bands([0.1 * (i % 10) for i in range(200)],
@@ -177,7 +177,8 @@ def calibrate_bands(scores: Any, signal: Signal) -> tuple[ResolvedBands, SignalC
     ((0.5,), (0.5,))
     """
     rates = tuple(signal.cuts.values()) if signal.scale == "far" else ()
-    cal = calibrate_signal(scores, rates, scale=signal.scale)
+    tail = signal.tail if signal.scale == "far" else "gamma"
+    cal = calibrate_signal(scores, rates, scale=signal.scale, tail=tail)
     bands = signal.resolve(cal.threshold if signal.scale == "far" else None)
     arr = as_scores(scores)
     empirical = tuple(float(np.mean(arr >= cut)) for cut in bands.cuts)

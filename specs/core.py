@@ -31,7 +31,14 @@ import math
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, StrictBool, field_validator, model_validator
+from pydantic import (
+    Field,
+    SerializerFunctionWrapHandler,
+    StrictBool,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from .conditions import Condition, compile_condition
 from .errors import CalibrationError
@@ -103,7 +110,22 @@ class Signal(_Frozen):
         description="the requirement whose quantity this signal measures (e.g. |cte| in metres "
         "for a lane_keeping bound): its cut points must lie below that requirement's limit",
     )
+    tail: Literal["gamma", "pot", "empirical", "auto"] = Field(
+        default="gamma",
+        description="how a ``far`` cut is placed on the nominal scores (deepguard.monitors."
+        "tail): the Gamma fit (default), peaks over threshold with a generalized Pareto "
+        "tail, the empirical quantile, or ``auto`` (the Gamma where it fits the tail, else "
+        "POT, else the empirical quantile)",
+    )
     description: str = ""
+
+    @model_serializer(mode="wrap")
+    def _drop_default_tail(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # a spec without ``tail`` dumps (and hashes) as it did before the field existed
+        data = handler(self)
+        if isinstance(data, dict) and data.get("tail") == "gamma":
+            data.pop("tail")
+        return data
 
     @field_validator("cuts")
     @classmethod
@@ -124,6 +146,16 @@ class Signal(_Frozen):
             order = "increasing" if scale == "error" else "decreasing"
             raise ValueError(f"cut points must be strictly {order} (scale: {scale}): {cuts}")
         return cuts
+
+    @model_validator(mode="after")
+    def _tail_places_far_cuts(self) -> Signal:
+        if self.tail != "gamma" and self.scale != "far":
+            raise LocatedValueError(
+                f"tail {self.tail!r} places false-alarm-rate cuts: this signal's cuts are "
+                "absolute scores (scale: error)",
+                ("tail",),
+            )
+        return self
 
     @model_validator(mode="after")
     def _known_fault_band(self) -> Signal:

@@ -28,7 +28,7 @@ from deepguard.specs import load_spec, shipped_spec_path
 
 from .anomalies import AnomalyConfig, AnomalyInjector
 from .errors import TestbedError
-from .expert import Expert, ExpertConfig
+from .expert import Expert, ExpertConfig, TakeoverHuman
 from .handover import HandoverProtocol, HumanEvent, resume_ready
 from .recording import RunRecorder, signal_cells
 from .reference_readings import map_reading, needs_map
@@ -335,7 +335,7 @@ def _start(
     checks = requirement_checks(config.spec)
     if config.guarded and guard is None:
         raise TestbedError("a guarded run needs a guard (monitors and an enforcer)")
-    human = human or Expert(ExpertConfig())
+    human = human or TakeoverHuman(Expert(ExpertConfig()))
     inject = AnomalyInjector(config.anomaly)
     sim = CarRacingSim(seed=config.track)
     frame = sim.reset()
@@ -374,11 +374,13 @@ def drive(
     Guarded: the :class:`~deepguard.enforcer.Guard` (built by
     :func:`~deepguard.testbed.guard_builder.build_guard`, or any) scores the (anomalous)
     frame — on a thread of its own while the driver computes O
-    (:meth:`~deepguard.enforcer.Guard.score_async`) — and edits O → O′; the human (the expert by
-    default) answers hand-over requests as :class:`~deepguard.testbed.handover.HandoverProtocol`
-    says: takes over ``human_delay`` steps after a request, drives ``reengage_after`` steps,
-    then re-engages the ADS at a nominal verdict — or, for a guard with a ``resume:`` rule,
-    as soon as the rule's evidence allows it (:func:`~deepguard.testbed.handover.resume_ready`).
+    (:meth:`~deepguard.enforcer.Guard.score_async`) — and edits O → O′; the human (by default
+    :class:`~deepguard.testbed.expert.TakeoverHuman`: the expert, at walking pace until the car
+    is back on the centre and aligned) answers hand-over requests as
+    :class:`~deepguard.testbed.handover.HandoverProtocol` says: takes over ``human_delay`` steps
+    after a request, drives ``reengage_after`` steps, then re-engages the ADS at a nominal
+    verdict — or, for a guard with a ``resume:`` rule, as soon as the rule's evidence allows it
+    (:func:`~deepguard.testbed.handover.resume_ready`).
 
     A multi-signal (spec v2) guard's monitors of vehicle signals
     (:class:`~deepguard.enforcer.OnReading`) read, each step, the vehicle state the frame was
