@@ -46,6 +46,7 @@ from deepguard.specs.resume import (
     cap_restriction,
     manual_count,
     manual_state,
+    resume_recover,
     resume_signals,
     resumed_state,
 )
@@ -136,7 +137,7 @@ class _Builder:
         if self.disengages:
             states.append(StateInfo("DISENGAGED", self.top, "disengaged"))
         states.append(StateInfo("MANUAL", 0, "manual"))
-        self.resumed: dict[str, int | None] = {}
+        self.resumed: dict[str, int] = {}
         if spec.resume is not None:
             self._resume_states(states)
         self.states = states
@@ -148,9 +149,8 @@ class _Builder:
         rule, into = self.spec.resume, self.top - 1
         assert rule is not None
         states += [StateInfo(manual_state(j), 0, "manual") for j in range(1, rule.after)]
-        bound = self.recover[into]
-        counts = [None] if bound is None else list(range(bound))
-        self.resumed = {resumed_state(self.names[into - 1], k): k for k in counts}
+        self.resume_bound = resume_recover(self.spec)
+        self.resumed = {resumed_state(self.names[into - 1], k): k for k in range(self.resume_bound)}
         states += [StateInfo(name, into, "auto") for name in self.resumed]
         self.calm_signals = [self.spec.signal_names.index(n) for n in resume_signals(self.spec)]
 
@@ -182,12 +182,10 @@ class _Builder:
         k = self.resumed[name]
         if demand >= self.top:
             return self.entry(self.top)
-        if k is None:
-            return name
         into = self.names[self.top - 2]
         if demand or sym.fault or any(sym.bands):  # the cap holds until all is nominal
             return resumed_state(into, 0)
-        bound = self.recover[self.top - 1] or 0
+        bound = self.resume_bound
         return "NOMINAL" if k + 1 >= bound else resumed_state(into, k + 1)
 
     def entry(self, n: int) -> str:

@@ -391,7 +391,8 @@ class GuardSpec(_Frozen):
         for number in range(1, len(self.levels)):
             states += self.recover_bound(number) or 1
         if self.resume is not None:  # MANUAL.c1 ... and the resumed states
-            states += self.resume.after - 1 + (self.recover_bound(len(self.levels) - 1) or 1)
+            resumed = self.recover_bound(len(self.levels) - 1) or self.timing.recover_after
+            states += self.resume.after - 1 + resumed
         return states + 1, symbols
 
     @model_validator(mode="after")

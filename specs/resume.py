@@ -8,10 +8,10 @@ every decisive signal) have been in band ``N``, with no fault and no step that d
 level, for ``after`` consecutive steps, the re-engage step included. The ADS then drives in
 the *resumed* states: the highest level below the top, and on top of it ``speed_cap`` (a
 ``speed_limit``: throttle 0 and brake above its target, a throttle cap at or below it), held
-until the level's ``recover_after`` consecutive all-nominal steps (every signal ``N``, so
-every advisory signal too). A step that demands the top level stops the car again at once.
-After a stop (``DISENGAGED``) a re-engage is not enough: the human or fallback takes over
-first, and gives back through this rule.
+until the level's ``recover_after`` consecutive all-nominal steps (every signal ``N``, so every
+advisory signal too; ``timing.recover_after`` when the level is latched). A step that demands
+the top level stops the car again at once. After a stop (``DISENGAGED``) a re-engage is not
+enough: the human or fallback takes over first, and gives back through this rule.
 
 >>> rule = Resume(after=50, calm=("cte",), speed_cap=SpeedLimit(target=10.0))
 >>> rule.after, rule.speed_cap.brake, manual_state(3), manual_count("MANUAL.c3")
@@ -76,14 +76,27 @@ def manual_count(name: str) -> int:
     return 0 if name == MANUAL_STATE else int(name.rsplit(".c", 1)[1])
 
 
-def resumed_state(level: str, count: int | None) -> str:
-    """A resumed state of level ``level``: ``<level>.resumed.r<count>``, or ``<level>.resumed``
-    for a latched level (``count`` ``None``).
+def resumed_state(level: str, count: int) -> str:
+    """The resumed state of level ``level`` after ``count`` consecutive all-nominal steps.
 
-    >>> resumed_state("slow", 0), resumed_state("slow", None)
-    ('slow.resumed.r0', 'slow.resumed')
+    >>> resumed_state("slow", 3)
+    'slow.resumed.r3'
     """
-    return f"{level}.resumed" + ("" if count is None else f".r{count}")
+    return f"{level}.resumed.r{count}"
+
+
+def resume_recover(spec: GuardSpec) -> int:
+    """All-nominal steps after which the resumed ADS leaves the cap (back to ``NOMINAL``): the
+    ``recover_after`` of the level it resumes in (the highest below the top), or
+    ``timing.recover_after`` when that level is latched (a latched resumed state would keep the
+    cap for ever, and NOMINAL could never be reached again).
+
+    >>> from pathlib import Path
+    >>> from deepguard.specs import load_spec
+    >>> resume_recover(load_spec(Path("examples/specs/v2-resume.yaml")))
+    25
+    """
+    return spec.recover_bound(len(spec.levels) - 1) or spec.timing.recover_after
 
 
 def cap_restriction(cuts: tuple[float, ...], cap: SpeedLimit, speed: int) -> tuple[float, float]:
