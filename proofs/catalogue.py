@@ -272,6 +272,7 @@ class _Terms:
             for name, signal in spec.signals.items()
             if signal.role == "decisive"
         ]
+        self.resume = spec.resume
 
     @property
     def recovering(self) -> str:
@@ -383,5 +384,42 @@ _V2_WORDING: dict[str, Callable[[_Terms], str]] = {
         f"bands trigger {t.top}, or with a faulted verdict, while the vehicle moves outputs "
         "throttle 0 and brake at least the emergency floor, whatever state the machine is in"
     ),
+    "resume_evidence": lambda t: _resume_evidence(t),
+    "resume_capped": lambda t: _resume_capped(t),
+    "resume_restops": lambda t: (
+        "the spec has no resume rule: this property holds vacuously"
+        if t.resume is None
+        else f"after a resume, until NOMINAL is entered again (no takeover), "
+        f"{_either(t.decisive, 'or') if t.decisive else 'a decisive signal at its top band'}, "
+        f"whatever the other signals, is answered that very step by a brake step into {t.top}"
+    ),
 }
 assert set(_V2_WORDING) <= set(PROPERTY_IDS), "wording only for catalogue entries"
+
+
+def _resume_evidence(t: _Terms) -> str:
+    rule = t.resume
+    if rule is None:
+        return (
+            "the spec has no resume rule: the ADS gets control back only by a re-engage "
+            "(reengage_safe), and this property holds vacuously"
+        )
+    calm = ", ".join(rule.calm) if rule.calm else "every decisive signal"
+    return (
+        f"the ADS gets control back (a step from MANUAL or DISENGAGED into an automatic state) "
+        f"only on a re-engage after {rule.after} consecutive steps of evidence in MANUAL (the "
+        f"re-engage included; {calm} and every decisive signal at N, no fault, no step that "
+        f"triggers {t.top}), and {rule.after} steps are at least 0.5 s"
+    )
+
+
+def _resume_capped(t: _Terms) -> str:
+    rule = t.resume
+    if rule is None:
+        return "the spec has no resume rule: this property holds vacuously"
+    cap = rule.speed_cap
+    return (
+        "the step that resumes the ADS, and every later step while some advisory signal is "
+        f"above N or faulted (no takeover), is capped: above {cap.target:g} m/s throttle 0 and "
+        f"brake at least {cap.brake:g}, at or below it throttle at most {cap.hold_throttle:g}"
+    )

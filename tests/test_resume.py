@@ -277,3 +277,46 @@ def test_under_a_rule_the_human_offers_the_reengage_whenever_the_guard_is_ready(
         driven = driven + 1 if mode == "manual" else 0
         event = protocol.update(mode, False, nominal=False, ready=ready and mode == "manual")
         assert (event == "reengage") == (mode == "manual" and driven >= after and ready)
+
+
+def _drive(spec_path: Path, steps: int) -> list[str]:
+    """A run of the testbed's closed loop (simulator, an untrained DAVE-2, the loop's human)
+    under a guard of ``spec_path`` whose camera novelty is held at B2 (a persisting anomaly)
+    and whose drift is |cte| from the vehicle reading; the driving mode of every step."""
+    import csv
+    import tempfile
+
+    from deepguard.enforcer import Guard, OnReading
+    from deepguard.specs import ResolvedBands
+    from deepguard.testbed.loop import DriveConfig, drive
+    from deepguard.testbed.models import ADSDriver, build_model
+
+    class Fog:
+        def reset(self) -> None: ...
+
+        def step(self, frame: Any) -> str:
+            return "B2"
+
+    class Drift:
+        def reset(self) -> None: ...
+
+        def step(self, reading: Any) -> float:
+            return abs(float(reading.cte))
+
+    automaton = compile_spec(load_spec(spec_path))
+    bands = {"cte": ResolvedBands(cuts=(1.0, 1.6, 2.0), zones=("N", "B1", "B2", "B3"))}
+    guard = Guard({"novelty": Fog(), "cte": OnReading(Drift())}, Enforcer(automaton, bands))
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "run.csv"
+        config = DriveConfig(steps=steps, track=1001, guarded=True)
+        drive(config, driver=ADSDriver(build_model("dave2"), "dave2"), guard=guard, log=log)
+        rows = list(csv.DictReader(log.open()))
+    return [r["mode"] + ("/resumed" if ".resumed" in r["state"] else "") for r in rows]
+
+
+@pytest.mark.slow
+def test_in_the_closed_loop_a_resume_guard_gives_control_back_under_persisting_fog() -> None:
+    resumed = _drive(EXAMPLE, 600)
+    stuck = _drive(shipped_spec_path("deepguard-aware"), 600)
+    assert "manual" in resumed and "auto/resumed" in resumed[resumed.index("manual") :]
+    assert "manual" in stuck and set(stuck[stuck.index("manual") :]) == {"manual"}

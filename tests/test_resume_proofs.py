@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from deepguard.enforcer import Automaton, Enforcer, compile_spec, native
 from deepguard.enforcer.compiler import level_edit
 from deepguard.proofs import check
+from deepguard.proofs.checker import render_result
 from deepguard.proofs.oracle import violations
 from deepguard.specs import load_spec
 
@@ -58,6 +59,9 @@ def test_the_example_proves_every_property_with_both_engines(automaton: Automato
     assert report.holds, report.violated
     assert all(report.result(p).cases > 0 for p in RESUME_PROPERTIES)
     assert violations(automaton, *_tables(automaton)) == set()
+    words = [render_result(report.result(p), automaton.spec) for p in RESUME_PROPERTIES]
+    assert "after 50 consecutive steps" in words[0] and "above 10 m/s" in words[1]
+    assert "cte at B3" in words[2] and "into stop" in words[2]
 
 
 def _mutants(a: Automaton) -> dict[str, Automaton]:
