@@ -9,7 +9,9 @@ calibration_seeds: [500, 501, 502, 503]
 test_seeds: [1000, 1001, 1002, 1003, 1004]
 steps: 150
 anomalies:
+  - {kind: fog, intensity: 0.5}
   - {kind: fog}
+  - {kind: noise, intensity: 0.5}
   - {kind: noise}
   - {kind: brakecheck}
   - {kind: cutin}

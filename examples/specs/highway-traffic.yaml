@@ -2,8 +2,8 @@
 # time-to-collision decides braking: under 3.5 s to the vehicle ahead the car brakes firmly
 # (3 m/s²) until it has been calm for 1 s, under 2.5 s it brakes fully (6 m/s²: enough to stop
 # from 25 m/s before a standing car, v / 2a = 2.1 s) and hands over. The camera autoencoder's
-# novelty prepares: an unfamiliar view eases the car to 18 m/s, and with a TTC under 5 s
-# brakes it as if the TTC were short. The lateral offset from localization decides
+# novelty prepares: an unfamiliar view eases the car to 18 m/s, and with a TTC under 5 s or an
+# offset over 0.7 m brakes it as if the TTC were short or the offset large. The lateral offset from localization decides
 # lane keeping. Novelty is advisory (it never stops the car by itself); its cuts are
 # false-alarm rates of the ADS's nominal drives, the TTC and offset cuts are physical
 # (1/TTC in 1/s, |offset| in m). Proved by `deepguard check examples/specs/highway-traffic.yaml`.
@@ -43,7 +43,8 @@ levels:
     protects: [SR1, SR2]
     actions: [lane_departure_warning, ease_off]
   - name: brake
-    trigger: {any: ["ttc >= B2", "offset >= B2", {all: ["novelty >= B2", "ttc >= B1"]}]}
+    trigger: {any: ["ttc >= B2", "offset >= B2", {all: ["novelty >= B2", "ttc >= B1"]},
+                    {all: ["novelty >= B2", "offset >= B1"]}]}
     protects: [SR1, SR2]
     actions: [lane_departure_warning, ease_off, firm_brake]
   - name: stop

@@ -176,8 +176,13 @@ def _tables(
     from deepguard.specs import CalibrationError
 
     try:
+        # repeated frames (an empty road looks the same on every seed) are one training point
+        _, first = np.unique(
+            art.train_frames.reshape(len(art.train_frames), -1), axis=0, return_index=True
+        )
+        keep = np.sort(first)
         validator: Any = DeepRoadValidator(far=cfg.threshold_far).fit(
-            np.repeat(art.train_frames, 3, -1), groups=art.train_groups
+            np.repeat(art.train_frames[keep], 3, -1), groups=art.train_groups[keep]
         )
     except CalibrationError as exc:  # e.g. repeated frames: distances of 0
         validator = None
@@ -237,10 +242,10 @@ def _tables(
         predicted = {k: bool(np.any(v >= 1)) for k, v in levels.items()}
         u_logs = {k: t.log for k, t in unguarded.items()}
         g_logs = {k: t.log for k, t in guarded[name].items()}
-        table5 += prevention_tables(cfg, ads, plan, runs, u_logs, g_logs, predicted, near)
-        table5_collisions += prevention_tables(
-            cfg, ads, plan, runs, u_logs, g_logs, predicted, near, column="collision"
-        )
+        det = cfg.detector if "novelty" in plan.signals else ""
+        args = (cfg, ads, plan, runs, u_logs, g_logs, predicted, near)
+        table5 += prevention_tables(*args, detector=det)
+        table5_collisions += prevention_tables(*args, column="collision", detector=det)
         stops = {k: guard_stops(g, float(plan.spec.vehicle.stop_speed)) for k, g in g_logs.items()}
         collisions += collision_rows(name, ads, runs, u_logs, g_logs, stops)
     with warnings.catch_warnings():

@@ -254,6 +254,7 @@ class HighwayDrive(gym.Wrapper):
         self._rng = np.random.default_rng(0)
         self._lane: Any = None
         self._previous: np.ndarray | None = None
+        self._state: HighwayState | None = None
 
     @property
     def road_env(self) -> Any:
@@ -283,7 +284,7 @@ class HighwayDrive(gym.Wrapper):
         _, info = self.env.reset(seed=seed, options=options)
         road_env = self.road_env
         self._lane = road_env.road.network.get_lane(road_env.vehicle.lane_index)
-        self.steps, self._previous, self.gust = 0, None, 0.0
+        self.steps, self._previous, self.gust, self._state = 0, None, 0.0, None
         self._rng = np.random.default_rng([0 if seed is None else seed, 7])
         return self._observation(self._frame()), info
 
@@ -295,12 +296,18 @@ class HighwayDrive(gym.Wrapper):
         action = command_to_action(action, self.config)
         action[1] = min(max(action[1] + self.gust, -1.0), 1.0)
         _, reward, terminated, truncated, info = self.env.step(action)
-        self.steps += 1
+        self.steps, self._state = self.steps + 1, None
         return self._observation(self._frame()), reward, terminated, truncated, info
 
+    def refresh(self) -> None:
+        """Forget the state of this step (call it after editing the scene by hand)."""
+        self._state = None
+
     def state(self) -> HighwayState:
-        """The vehicle state now (:class:`HighwayState`)."""
-        return vehicle_state(self.road_env, self._lane)
+        """The vehicle state now (:class:`HighwayState`; computed once per step)."""
+        if self._state is None:
+            self._state = vehicle_state(self.road_env, self._lane)
+        return self._state
 
     @property
     def lane_half_width(self) -> float:

@@ -4,10 +4,11 @@
 A run drives ``steps`` control steps (5 Hz) on one seed under one anomaly (or none), and ends
 early at a collision (highway-env ends the episode). SR1 is broken in a step whose
 |lateral offset| exceeds the spec's ``max_cross_track_error``, SR2 when highway-env's
-``crashed`` is set; ``misbehaviour`` is either. After a hand-over request the human (the
-expert, :class:`~deepguard.testbed.highway.expert.LaneKeepingACC`) takes over after 1 s
-(:class:`deepguard.testbed.handover.HandoverProtocol`) and gives control back after 5 s of
-nominal verdicts.
+``crashed`` is set; ``misbehaviour`` marks the first step of each stretch of steps that
+break either (an onset, as the CarRacing logs mark each misbehaviour once). After a hand-over
+request the human (the expert, :class:`~deepguard.testbed.highway.expert.LaneKeepingACC`)
+takes over after 1 s (:class:`deepguard.testbed.handover.HandoverProtocol`) and gives control
+back after 5 s of nominal verdicts.
 
 The log has one row per step with the columns Table 5 reads (:mod:`deepguard.testbed.prevention`:
 ``misbehaviour``, ``cte`` — here the lateral offset —, ``speed``, ``state``, ``band``, ``level``,
@@ -122,13 +123,14 @@ def drive_run(
     rows: list[dict[str, Any]] = []
     trace = RunTrace(log={})
     t0 = time.perf_counter()
-    mode = "auto"
+    mode, was_failing = "auto", False
     for step in range(setup.steps):
         state = env.state()
         command = ads.act(obs) if mode == "auto" else expert.act(state)
         if keep_inputs:
             trace.observations.append(obs)
-            trace.readings.append(reading_of(state, command[0], env.config.dt, 2.0))
+            half = env.lane_half_width
+            trace.readings.append(reading_of(state, command[0], env.config.dt, half))
             trace.commands.append(command)
         if guard is not None:
             runner.steering[0] = float(command[0])
@@ -146,7 +148,9 @@ def drive_run(
             "throttle": float(command[1]),
             "brake": float(command[2]),
         }
-        row["misbehaviour"] = int(row["collision"] or row["sr1"])
+        failing = bool(row["collision"] or row["sr1"])
+        row["misbehaviour"] = int(failing and not was_failing)  # onsets, as CarRacing logs them
+        was_failing = failing
         if guard is None:
             row.update(state="NOMINAL", band="N", level=0, mode="auto", warning=0)
             row.update(handover=0, intervened=0, edited_brake=0.0)

@@ -3,12 +3,14 @@
 each guard's open-loop replay (the level its enforcer takes along the run, fed the signals'
 scores, the ADS's commands and the speed), as the CarRacing campaign scores its runs.
 
->>> from deepguard.specs import Verdict
->>> class Enf:
-...     def reset(self): pass
-...     def step(self, verdicts, command, speed): return Verdict(zone=1, score=0, error=0)
->>> replay_levels(Enf(), {"ttc": np.zeros(3)}, [np.zeros(3)] * 3, np.ones(3)).tolist()
-[0.0, 0.0, 0.0]
+>>> from deepguard.enforcer import Enforcer, compile_spec
+>>> from deepguard.specs import load_spec
+>>> spec = load_spec("examples/specs/highway-paper.yaml")
+>>> bands = spec.signals["novelty"].resolve({0.05: 0.1, 0.01: 0.2, 0.001: 0.3}.get)
+>>> enforcer = Enforcer(compile_spec(spec), bands={"novelty": bands})
+>>> novelty = np.array([0.0, 0.15, 0.25, 0.35])
+>>> replay_levels(enforcer, {"novelty": novelty}, [np.zeros(3)] * 4, np.full(4, 20.0)).tolist()
+[0.0, 1.0, 2.0, 3.0]
 """
 
 from __future__ import annotations

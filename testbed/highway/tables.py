@@ -116,6 +116,7 @@ def prevention_tables(
     near_miss: float,
     *,
     column: str = "misbehaviour",
+    detector: str = "",
 ) -> list[Any]:
     """Table 5 of one guard (:func:`deepguard.testbed.tables.prevention_rows_per_anomaly`),
     ``all`` then per anomaly, with ``column`` as the misbehaviour (``collision``: SR2 only)."""
@@ -145,6 +146,6 @@ def prevention_tables(
     )
     labels = [r.setting.label for r in anomalous]
     rows = prevention_rows_per_anomaly(
-        cfg, PLACEHOLDER_ADS, "", prevention, criteria, labels=labels
+        cfg, PLACEHOLDER_ADS, detector, prevention, criteria, labels=labels
     )
     return [as_highway(r, ads) for r in rows]

@@ -29,6 +29,7 @@ def place_stopped_car(env: Any, ahead: float = 70.0) -> Any:
     s, _ = lane.local_coordinates(ego.position)
     stopped = Vehicle(road_env.road, lane.position(s + ahead, 0.0), lane.heading_at(s), 0.0)
     road_env.road.vehicles.append(stopped)
+    env.refresh()
     return stopped
 
 
