@@ -232,7 +232,7 @@ CATALOGUE: tuple[Property, ...] = (
         "8",
         "after a resume, until NOMINAL is entered again (no takeover), a decisive signal at "
         "its top band, whatever the other signals, is answered that very step by a brake step "
-        "into the top level",
+        "into a level that protects every requirement the signal decides",
     ),
 )
 PROPERTY_IDS: tuple[str, ...] = tuple(p.id for p in CATALOGUE)
@@ -391,7 +391,8 @@ _V2_WORDING: dict[str, Callable[[_Terms], str]] = {
         if t.resume is None
         else f"after a resume, until NOMINAL is entered again (no takeover), "
         f"{_either(t.decisive, 'or') if t.decisive else 'a decisive signal at its top band'}, "
-        f"whatever the other signals, is answered that very step by a brake step into {t.top}"
+        "whatever the other signals, is answered that very step by a brake step into a level "
+        "that protects every requirement it decides"
     ),
 }
 assert set(_V2_WORDING) <= set(PROPERTY_IDS), "wording only for catalogue entries"

@@ -4,7 +4,8 @@ semantics, never from the machine's edges:
 * per symbol — *evidence*: a step that may count towards giving the ADS control back (no fault,
   no takeover, no demand for the top level, every decisive signal and every signal the rule
   lists as ``calm`` in band N); *advisory_off*: some advisory signal is above N or faulted;
-  *decisive_top*: some decisive signal is at its top band, whatever the others;
+  *decisive_top*: the requirements decided by the decisive signals at their top band,
+  whatever the others (empty: none is);
 * per spec — the steps of evidence the rule asks for (``after``), the least it may ask
   (0.5 s of steps at ``timing.fps``) and the cap's restriction in every speed zone.
 
@@ -36,7 +37,7 @@ class ResumeFacts:
     least_after: int
     evidence: tuple[bool, ...]
     advisory_off: tuple[bool, ...]
-    decisive_top: tuple[bool, ...]
+    decisive_top: tuple[frozenset[str], ...]
     cap: tuple[Edit, ...]
 
 
@@ -53,7 +54,9 @@ def resume_facts(automaton: Automaton, demand: Sequence[int]) -> ResumeFacts | N
     advisory = [k for k in range(len(names)) if k not in decisive]
     tops = [len(signal.cuts) for signal in spec.signals.values()]
     top = len(spec.levels)
-    evidence, off, at_top = [], [], []
+    evidence: list[bool] = []
+    off: list[bool] = []
+    at_top: list[frozenset[str]] = []
     for sym, d in zip(automaton.alphabet, demand):
         evidence.append(
             not sym.fault
@@ -62,7 +65,14 @@ def resume_facts(automaton: Automaton, demand: Sequence[int]) -> ResumeFacts | N
             and all(sym.bands[k] == 0 for k in must_be_n)
         )
         off.append(any(sym.faults[k] or sym.bands[k] for k in advisory))
-        at_top.append(any(not sym.faults[k] and sym.bands[k] == tops[k] for k in decisive))
+        at_top.append(
+            frozenset(
+                req
+                for k in decisive
+                if not sym.faults[k] and sym.bands[k] == tops[k]
+                for req in spec.decided(names[k])
+            )
+        )
     zones = range(len(spec.speed_cuts) + 1)
     return ResumeFacts(
         after=rule.after,

@@ -34,14 +34,15 @@ from .oracle_table import AUTO, MANUAL, REENGAGE, TAKEOVER, TableBase, fits
 @dataclass(frozen=True)
 class ResumeReading:
     """The oracle's reading of a ``resume:`` rule: per symbol evidence, an advisory signal
-    off N (or faulted) and a decisive signal at its top band; per speed zone what the cap asks
-    of every probe; the steps of evidence asked and the least allowed."""
+    off N (or faulted) and the requirements decided by the decisive signals at their top band;
+    per speed zone what the cap asks of every probe; the steps of evidence asked and the least
+    allowed."""
 
     after: int
     least_after: int
     evidence: tuple[bool, ...]
     advisory_off: tuple[bool, ...]
-    decisive_top: tuple[bool, ...]
+    decisive_top: tuple[frozenset[str], ...]
     cap_asks: tuple[tuple[Asked, ...], ...]
 
 
@@ -53,9 +54,12 @@ def read_resume(spec: object, alphabet: object, demanded: tuple[int, ...]) -> Re
     signals = list(spec.signals.items())  # type: ignore[attr-defined]
     top = len(spec.levels)  # type: ignore[attr-defined]
     decisive = [k for k, (_, s) in enumerate(signals) if s.role != ADVISORY]
+    requirements = tuple(spec.requirements)  # type: ignore[attr-defined]
     calm = set(rule.calm or ())
     watched = [k for k, (name, s) in enumerate(signals) if s.role != ADVISORY or name in calm]
-    evidence, off, at_top = [], [], []
+    evidence: list[bool] = []
+    off: list[bool] = []
+    at_top: list[frozenset[str]] = []
     for symbol, level in zip(alphabet, demanded):  # type: ignore[call-overload]
         bands, faults = symbol.bands, symbol.faults
         evidence.append(
@@ -65,7 +69,14 @@ def read_resume(spec: object, alphabet: object, demanded: tuple[int, ...]) -> Re
             and all(bands[k] == 0 for k in watched)
         )
         off.append(any(faults[k] or bands[k] > 0 for k in range(len(signals)) if k not in decisive))
-        at_top.append(any(not faults[k] and bands[k] == len(signals[k][1].cuts) for k in decisive))
+        at_top.append(
+            frozenset(
+                req
+                for k in decisive
+                if not faults[k] and bands[k] == len(signals[k][1].cuts)
+                for req in (signals[k][1].decides or requirements)
+            )
+        )
     cap, cuts = rule.speed_cap, spec.speed_cuts  # type: ignore[attr-defined]
     asks = []
     for zone in range(len(cuts) + 1):
@@ -164,7 +175,7 @@ class ResumeJudges(TableBase):
         if rule is None:
             return False
         oracle = self.oracle
-        top = self.reading.top_level
+        protects = self.reading.protects
         stack = [target for _, _, target in self._resume_steps()]
         seen = set(stack)
         at_top = [a for a in oracle.no_takeover_symbols if rule.decisive_top[a]]
@@ -175,7 +186,8 @@ class ResumeJudges(TableBase):
             row, edits = self.next_state[state], self.edits[state]
             if oracle.mode_of[state] == AUTO:
                 for symbol in at_top:
-                    if not self.brakes(edits[symbol]) or oracle.level_of[row[symbol]] != top:
+                    covered = rule.decisive_top[symbol] <= protects[oracle.level_of[row[symbol]]]
+                    if not self.brakes(edits[symbol]) or not covered:
                         return True
             for symbol in oracle.no_takeover_symbols:
                 target = row[symbol]

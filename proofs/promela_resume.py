@@ -9,6 +9,7 @@ table      one entry per … : value
 T_rev      symbol: a step of resume evidence (the facts' ``evidence``)
 T_rad      symbol: some advisory signal above N or faulted
 T_rdt      symbol: some decisive signal at its top band
+T_rdp      symbol x level: the level protects what the decisive signals at their top band decide
 T_rcp      edit x context: covers the resume cap there
 =========  ======================================================================
 
@@ -44,7 +45,7 @@ RESUME_STEP = """    /* resume (issue 22): a step from a hand-over state into an
     :: G == GMAIN && !(T_mdl[ps] != AUTO && T_mdl[s] == AUTO) ->
        ok_resume_capped = !(rz && T_hum[a] != HTAKE && T_rad[a] && !T_rcp[e * NCTX + T_ctx[a]]);
        ok_resume_restops = !(rr && ps != S_NOM && T_mdl[ps] == AUTO && T_hum[a] != HTAKE &&
-           T_rdt[a] && !(T_bok[e] && T_lvl[s] == TOPLVL));
+           T_rdt[a] && !(T_bok[e] && T_rdp[a * NLVL1 + T_lvl[s]]));
        rz = rz && T_hum[a] != HTAKE && T_rad[a] && T_mdl[s] != MANUAL;
        rr = rr && T_hum[a] != HTAKE && ps != S_NOM && T_mdl[s] != MANUAL
     :: else
@@ -78,6 +79,14 @@ def resume_tables(
     return {
         "T_rev": ("byte", [int(x) for x in rf.evidence]),
         "T_rad": ("byte", [int(x) for x in rf.advisory_off]),
-        "T_rdt": ("byte", [int(x) for x in rf.decisive_top]),
+        "T_rdt": ("byte", [int(bool(x)) for x in rf.decisive_top]),
+        "T_rdp": (
+            "byte",
+            [
+                int(bool(x) and x <= facts.protects[n])
+                for x in rf.decisive_top
+                for n in range(facts.top + 1)
+            ],
+        ),
         "T_rcp": ("byte", [int(ed.covers(rf.cap[ctx])) for ed in edits for ctx in contexts]),
     }

@@ -192,27 +192,34 @@ def resume_capped(m: Machine, prop: Property) -> PropertyResult:
 
 def resume_restops(m: Machine, prop: Property) -> PropertyResult:
     """After a resume, until NOMINAL is entered again (no takeover), a decisive signal at its
-    top band, whatever the others, is answered that very step by a brake step into the top
-    level."""
+    top band, whatever the others, is answered that very step by a brake step into a level
+    that protects every requirement the signal decides."""
     rf = m.facts.resume
     if rf is None:
         return PropertyResult(prop, True, 0)
-    brake, top = m.facts.brake, m.facts.top
+    brake, protects = m.facts.brake, m.facts.protects
     steps, links = _episode(m, lambda sym: True, stop_at_nominal=True)
     cases = 0
     for state, sym, dst, edit in steps:
-        if not rf.decisive_top[sym] or _hand_over(m, state) or state == m.initial:
+        decided = rf.decisive_top[sym]
+        if not decided or _hand_over(m, state) or state == m.initial:
             continue
         cases += 1
-        if edit.covers(brake) and m.level[dst] == top:
+        missing = sorted(decided - protects[m.level[dst]])
+        if edit.covers(brake) and not missing:
             continue
+        why = (
+            f"with '{edit.describe()}' instead of a brake step (throttle 0, brake >= "
+            f"{brake.min_brake:g})"
+            if not edit.covers(brake)
+            else f"whose level does not protect {', '.join(missing)}"
+        )
         return PropertyResult(
             prop,
             False,
             cases,
             f"{m.symbol(sym)} (a decisive signal at its top band) in the resumed {state} "
-            f"leads to {dst} (level {m.level[dst]}) with '{edit.describe()}' instead of a "
-            f"brake step (throttle 0, brake >= {brake.min_brake:g}) into the top level",
+            f"leads to {dst} (level {m.level[dst]}) {why}",
             _trace(m, links, state, (sym, dst, edit)),
         )
     return PropertyResult(prop, True, cases)

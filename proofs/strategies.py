@@ -229,8 +229,9 @@ def v2_spec_documents() -> SearchStrategy[dict[str, Any]]:
     monotone triggers over them (``any``/``all``, optionally anchored to a speed cut), actions
     that climb a ladder (every level more restrictive than the one below in every speed zone),
     recovery bounds that never shrink with the level (braking levels hold at least 0.5 s), and
-    a braking, disengaging top level that every decisive signal's top band reaches alone. The
-    catalogue must hold on every one of them.
+    a braking, disengaging top level that every decisive signal's top band reaches alone; a
+    third of them resume the ADS on evidence (a ``resume:`` rule of at least 0.5 s, its cap
+    braking no harder than the top level). The catalogue must hold on every one of them.
 
     >>> from hypothesis import given, settings
     >>> from deepguard.specs import SpecV2
@@ -248,7 +249,7 @@ def _draw_v2_spec_document(draw: DrawFn) -> dict[str, Any]:
     signals = _draw_v2_signals(draw)
     speed = draw(st.sampled_from([[], [15.0]]))
     levels = _draw_v2_levels(draw, signals, speed)
-    return {
+    document: dict[str, Any] = {
         "spec_version": 2,
         "name": "drawn",
         "requirements": {"R": {"kind": "no_collision"}},
@@ -271,6 +272,16 @@ def _draw_v2_spec_document(draw: DrawFn) -> dict[str, Any]:
             "fps": _V2_FPS,
         },
     }
+    if draw(st.integers(0, 2)) == 0:  # a third resume the ADS on evidence (issue 22)
+        document["resume"] = {
+            "after": draw(st.integers(_V2_LEAST, _V2_LEAST + 4)),
+            "speed_cap": {
+                "target": draw(st.sampled_from([3.0, 8.0, 12.0])),
+                "brake": draw(st.sampled_from([0.1, 0.3, 0.5])),
+                "hold_throttle": draw(st.sampled_from([0.0, 0.2, 0.5])),
+            },
+        }
+    return document
 
 
 def _draw_v2_signals(draw: DrawFn) -> dict[str, Any]:

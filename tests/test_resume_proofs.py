@@ -61,7 +61,7 @@ def test_the_example_proves_every_property_with_both_engines(automaton: Automato
     assert violations(automaton, *_tables(automaton)) == set()
     words = [render_result(report.result(p), automaton.spec) for p in RESUME_PROPERTIES]
     assert "after 50 consecutive steps" in words[0] and "above 10 m/s" in words[1]
-    assert "cte at B3" in words[2] and "into stop" in words[2]
+    assert "cte at B3" in words[2] and "protects every requirement" in words[2]
 
 
 def _mutants(a: Automaton) -> dict[str, Automaton]:
