@@ -119,7 +119,8 @@ def test_spin_catches_the_broken_automata_too(automaton: Automaton) -> None:
     from deepguard.proofs.spin import check_with_spin
 
     for prop, mutant in _mutants(automaton).items():
-        assert prop in check_with_spin(mutant, [prop]).violated, prop
+        spin, own = check_with_spin(mutant, [prop]).results[0], check(mutant, [prop]).results[0]
+        assert not spin.holds and len(spin.trace) == len(own.trace) > 0, prop  # shortest both
 
 
 SMALL = """
