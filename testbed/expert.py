@@ -75,9 +75,11 @@ class TakeoverHuman:
     """The human who takes over after a hand-over: the expert, but while the car is off the
     lane centre or not aligned with it (|cte| above ``aligned_cte`` m or |heading error| above
     ``aligned_heading`` rad) it holds at most ``recovery_speed`` m/s, as a driver does who
-    takes over a car stopped askew in the lane: back to the centre at walking pace first, then
-    up to speed. (The plain expert accelerates at once along a wide arc, and a car stopped at
-    1.8 m with 0.5 rad of heading error then leaves the lane under the human's hands.)
+    takes over a car stopped askew in the lane: back to the centre at a crawl first (3 m/s,
+    11 km/h), then up to speed. The plain expert accelerates at once along a wide arc, and a
+    car stopped at 1.8 m with 0.5 rad of heading error then leaves the lane under the human's
+    hands; at a crawl the car still swings out about 0.6 m before it points back (CarRacing's
+    car has a large turning circle and no reverse).
 
     >>> from deepguard.testbed.sim import CarRacingSim
     >>> sim = CarRacingSim(seed=5); _ = sim.reset()
@@ -92,7 +94,7 @@ class TakeoverHuman:
     def __init__(
         self,
         expert: Expert | None = None,
-        recovery_speed: float = 5.0,
+        recovery_speed: float = 3.0,
         aligned_cte: float = 0.75,
         aligned_heading: float = 0.2,
     ) -> None:
