@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -35,18 +35,21 @@ FORMAT_VERSION = 1
 
 
 class RiskTrainingConfig(BaseModel):
-    """How a risk model is trained: the feature ``window`` and label ``horizon`` (steps), the
-    MLP's width, and the optimiser's budget (full-batch-free Adam, seeded)."""
+    """How a risk model is trained: the feature ``windows`` and the label ``horizon`` (steps),
+    the MLP's width (0: logistic regression), and the optimiser's budget (Adam on seeded
+    mini-batches)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    window: int = Field(25, ge=1, description="steps of signal history per feature vector")
+    windows: tuple[Annotated[int, Field(ge=1)], ...] = Field(
+        (5, 25), min_length=1, description="the feature windows (steps of signal history)"
+    )
     horizon: int = Field(125, ge=1, description="predict a misbehaviour within this many steps")
-    hidden: int = Field(32, ge=1, le=1024)
-    epochs: int = Field(40, ge=1, le=10_000)
+    hidden: int = Field(8, ge=0, le=1024, description="0: logistic regression")
+    epochs: int = Field(20, ge=1, le=10_000)
     batch: int = Field(512, ge=1)
     lr: float = Field(3e-3, gt=0, lt=1)
-    weight_decay: float = Field(1e-4, ge=0, lt=1)
+    weight_decay: float = Field(1e-2, ge=0, lt=1)
     max_pos_weight: float = Field(20.0, ge=1)
     seed: int = 0
 
@@ -69,8 +72,11 @@ class RiskMeta(BaseModel):
 
 
 def _net(inputs: int, hidden: int) -> Any:
+    """The MLP: two hidden ReLU layers of ``hidden`` units (0: a logistic regression)."""
     from torch import nn
 
+    if hidden == 0:
+        return nn.Sequential(nn.Linear(inputs, 1))
     return nn.Sequential(
         nn.Linear(inputs, hidden),
         nn.ReLU(),
@@ -93,8 +99,10 @@ class RiskModel:
             (m.weight.detach().double().numpy().T.copy(), m.bias.detach().double().numpy().copy())
             for m in layers
         ]
-        self._mean = np.asarray(meta.mean, dtype=np.float64)
-        self._scale = 1.0 / np.asarray(meta.std, dtype=np.float64)
+        # the standardisation folded into the first layer: (x - mean) / std @ W = x @ W' + c
+        scale = 1.0 / np.asarray(meta.std, dtype=np.float64)
+        w, b = self._layers[0]
+        self._layers[0] = (w * scale[:, None], b - (np.asarray(meta.mean) * scale) @ w)
 
     @property
     def features(self) -> tuple[str, ...]:
@@ -103,7 +111,7 @@ class RiskModel:
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Probabilities in [0, 1] of the rows of ``x`` (n, features) (one row: shape (n,))."""
-        h = (np.asarray(x, dtype=np.float64) - self._mean) * self._scale
+        h = np.asarray(x, dtype=np.float64)
         last = len(self._layers) - 1
         for i, (w, b) in enumerate(self._layers):
             h = h @ w + b

@@ -155,13 +155,13 @@ def loao_keys(runs: Mapping[str, LabelledLog], held_out: str) -> list[str]:
 
 def run_dataset(log: Mapping[str, np.ndarray], config: Any) -> tuple[np.ndarray, np.ndarray]:
     """(features, labels) of one recorded run: the risk features of its map readings
-    (:func:`~deepguard.monitors.risk.features_of`, window ``config.window``) and whether a
+    (:func:`~deepguard.monitors.risk.features_of`, windows ``config.windows``) and whether a
     misbehaviour starts within ``config.horizon`` steps; rows with a faulted reading dropped."""
     from deepguard.monitors.risk import features_of
 
     from .reference_readings import map_readings_of
 
-    x = features_of(map_readings_of(log), config.window)
+    x = features_of(map_readings_of(log), config.windows)
     y = risk_labels(misbehaviour_flags(log), config.horizon)
     keep = np.isfinite(x).all(axis=1)
     return x[keep], y[keep]
@@ -186,7 +186,7 @@ def train_risk_models(
     from deepguard.monitors.risk_model import RiskModel, train_risk_model
 
     data = {key: run_dataset(log, config) for key, (_, log) in runs.items()}
-    names = RiskFeatures(config.window).names
+    names = RiskFeatures(config.windows).names
     models: dict[str, Any] = {}
     for held_out in held_out_kinds:
         keys = loao_keys(runs, held_out)

@@ -35,10 +35,10 @@ def drive(n: int, seed: int) -> list[MapReading]:
 @pytest.fixture(scope="module")
 def model() -> RiskModel:
     runs = [drive(120, seed) for seed in range(4)]
-    x = np.concatenate([features_of(r, 5) for r in runs])
+    x = np.concatenate([features_of(r, (5,)) for r in runs])
     y = np.concatenate([np.arange(120) >= 80 for _ in runs])
-    config = RiskTrainingConfig(window=5, epochs=12, hidden=8, batch=64)
-    return train_risk_model(x, y, config, feature_names=RiskFeatures(5).names)
+    config = RiskTrainingConfig(windows=(5,), epochs=12, hidden=8, batch=64)
+    return train_risk_model(x, y, config, feature_names=RiskFeatures((5,)).names)
 
 
 @settings(max_examples=50, deadline=None)
@@ -56,7 +56,7 @@ def test_the_model_learns_that_a_drift_away_from_the_centre_is_risky(model: Risk
 def test_the_online_stage_scores_what_the_offline_features_give(model: RiskModel) -> None:
     run = drive(60, 5)
     online = SignalMonitor(RiskSignal(model)).score_batch(run).scores
-    assert online == pytest.approx(model.predict(features_of(run, 5)), abs=1e-12)
+    assert online == pytest.approx(model.predict(features_of(run, (5,))), abs=1e-12)
 
 
 def test_a_bad_reading_is_a_fault_and_leaves_the_window(model: RiskModel) -> None:
@@ -64,14 +64,14 @@ def test_a_bad_reading_is_a_fault_and_leaves_the_window(model: RiskModel) -> Non
     bad = [*run[:10], run[10]._replace(path=None), *run[10:]]
     scores = SignalMonitor(RiskSignal(model)).score_batch(bad).scores
     assert math.isnan(scores[10]) and np.isfinite(np.delete(scores, 10)).all()
-    rows = features_of(bad, 5)
+    rows = features_of(bad, (5,))
     assert np.isnan(rows[10]).all()
 
 
 def test_a_saved_model_loads_with_the_same_predictions(model: RiskModel, tmp_path: Path) -> None:
     model.save(tmp_path / "m")
     loaded = RiskModel.load(tmp_path / "m")
-    x = features_of(drive(40, 3), 5)
+    x = features_of(drive(40, 3), (5,))
     assert loaded.predict(x) == pytest.approx(model.predict(x), abs=1e-12)
     assert loaded.meta.trained_on["positives"] == model.meta.trained_on["positives"]
 
@@ -105,10 +105,10 @@ def test_the_risk_signal_saves_and_loads_through_its_model(
     run = drive(30, 2)
     assert (loaded.score_batch(run).scores == mon.score_batch(run).scores).all()
     other = train_risk_model(
-        features_of(drive(60, 7), 5),
+        features_of(drive(60, 7), (5,)),
         np.arange(60) > 40,
-        RiskTrainingConfig(window=5, epochs=1, hidden=8),
-        feature_names=RiskFeatures(5).names,
+        RiskTrainingConfig(windows=(5,), epochs=1, hidden=8),
+        feature_names=RiskFeatures((5,)).names,
     )
     other.save(tmp_path / "other")
     with pytest.raises(ArtifactError, match="another risk model"):
@@ -116,7 +116,7 @@ def test_the_risk_signal_saves_and_loads_through_its_model(
 
 
 def test_training_refuses_one_class_or_non_finite_features() -> None:
-    names = RiskFeatures(5).names
+    names = RiskFeatures((5,)).names
     x = np.zeros((10, 21))
     with pytest.raises(SignalError, match="both classes"):
         train_risk_model(x, np.zeros(10, bool), feature_names=names)

@@ -125,7 +125,7 @@ def test_train_risk_models_on_recorded_runs_holds_out_each_kind(tmp_path: Path) 
         "rain@1/track1": ("rain", {**log, "misbehaviour": flags}),
         "nominal/track1": (None, log | {"misbehaviour": np.zeros_like(flags)}),
     }
-    config = RiskTrainingConfig(window=5, horizon=20, epochs=2, hidden=4)
+    config = RiskTrainingConfig(windows=(5,), horizon=20, epochs=2, hidden=4)
     models = train_risk_models(config, runs, ("fog", "rain"), folder=tmp_path / "models")
     assert models["fog"].meta.trained_on["kinds"] == ["None", "rain"]
     assert models["rain"].meta.trained_on["kinds"] == ["None", "fog"]
