@@ -21,7 +21,7 @@ from .ads import ADS_NAME
 from .artifacts import build_artifacts
 from .config import HighwayCampaign
 from .env import ENV_ID
-from .guards import NominalScores, build_highway_guard, load_highway_guard
+from .guards import NominalScores, build_highway_guard, load_highway_guard, signal_monitor
 from .loop import RunSetup, RunTrace, drive_run
 from .results import (
     PLACEHOLDER_ADS,
@@ -93,7 +93,8 @@ def run_highway_campaign(
 
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    plans = {p.name: p for p in (load_highway_guard(ref) for ref in cfg.guards)}
+    fps = float(cfg.env.policy_hz)
+    plans = {p.name: p for p in (load_highway_guard(ref, fps=fps) for ref in cfg.guards)}
     _say(progress, f"guards proved: {', '.join(plans)}")
     art = build_artifacts(cfg, cache, progress)
     stage = dict(art.seconds)
@@ -115,7 +116,10 @@ def run_highway_campaign(
 
     t = time.perf_counter()
     notes: list[str] = []
-    results = _tables(cfg, art, plans, guards, nominal, runs, unguarded, guarded, notes)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        results = _tables(cfg, art, plans, guards, nominal, runs, unguarded, guarded, notes)
+    notes += list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))
     stage["scoring"] = round(time.perf_counter() - t, 1)
     t = time.perf_counter()
     first = next(iter(plans))
@@ -212,11 +216,10 @@ def _tables(
 
     one_cut = Signal(scale="far", cuts={"B1": cfg.threshold_far})
     for name in ALONE:
-        scores = {}
-        for k, t in unguarded.items():
-            mon, scores[k] = signal_scores(
-                name, one_cut, art.model, nominal, t.observations, t.readings
-            )
+        mon = signal_monitor(name, one_cut, art.model, nominal)
+        scores = {
+            k: signal_scores(mon, name, t.observations, t.readings) for k, t in unguarded.items()
+        }
         theta = float(mon.bands.cuts[0])
         survival += survival_for(name, ads, "", ScoredRuns(runs, scores, flags), theta, protocol)
 
@@ -224,17 +227,16 @@ def _tables(
     near = _near_miss(plans)
     for name, plan in plans.items():
         monitors, enforcer = guards[name]
+        banded = {s: m for s, m in monitors.items() if s != "novelty"}
+        banded = {s: getattr(m, "monitor", m) for s, m in banded.items()}  # OnReading's own
         levels = {}
         for k, t in unguarded.items():
-            scores = {}
-            for s in plan.signals:
-                if s == "novelty":
-                    frames = np.asarray([o["camera"][..., 1:2] for o in t.observations])
-                    scores[s] = np.asarray(monitors[s].monitor.score_batch(frames).scores)
-                else:
-                    scores[s] = signal_scores(
-                        s, plan.spec.signals[s], art.model, nominal, t.observations, t.readings
-                    )[1]
+            scores = {s: signal_scores(m, s, t.observations, t.readings) for s, m in banded.items()}
+            if "novelty" in monitors:
+                frames = np.asarray([o["camera"][..., 1:2] for o in t.observations])
+                scores["novelty"] = np.asarray(
+                    monitors["novelty"].monitor.score_batch(frames).scores
+                )
             levels[k] = replay_levels(enforcer, scores, t.commands, t.log["speed"])
         stop = float(plan.stop_level)
         scored = ScoredRuns(runs, levels, flags)

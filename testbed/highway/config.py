@@ -60,7 +60,6 @@ class HighwayCampaign(BaseModel):
     #: Steps of each of the interleaved unguarded / guarded runs the loop ratio is timed on.
     loop_ratio_steps: int = Field(150, ge=10)
     loop_ratio_pairs: int = Field(5, ge=1)
-    workers: int = Field(1, ge=1, le=8)
 
     @model_validator(mode="after")
     def _unseen(self) -> HighwayCampaign:

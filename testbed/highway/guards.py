@@ -13,7 +13,6 @@ cuts by the zero-inflated Gamma, ``scale: error`` cuts as written; ``novelty`` r
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,8 +76,11 @@ class HighwayGuardPlan:
         return (*[lv.name for lv in levels[:-1] if lv.latched], levels[-1].name, "DISENGAGED")
 
 
-def load_highway_guard(ref: str, *, allow_unproved: bool = False) -> HighwayGuardPlan:
-    """Load, check the signals of, compile and prove the guard spec at ``ref``."""
+def load_highway_guard(
+    ref: str, *, fps: float = 5.0, allow_unproved: bool = False
+) -> HighwayGuardPlan:
+    """Load, check the signals and the frame rate (``timing.fps`` must be the control rate
+    ``fps``) of, compile and prove the guard spec at ``ref``."""
     from deepguard.specs import load_spec
     from deepguard.testbed.guards import proved_automaton
 
@@ -92,12 +94,13 @@ def load_highway_guard(ref: str, *, allow_unproved: bool = False) -> HighwayGuar
             f"guard {spec.name!r} ({path}) reads {unknown}; the highway testbed provides "
             f"{', '.join(HIGHWAY_SIGNALS)}"
         )
-    fps = spec.timing.fps
+    if spec.timing.fps is None or abs(float(spec.timing.fps) - fps) > 1e-9:
+        raise TestbedError(
+            f"guard {spec.name!r} ({path}) is proved for timing.fps {spec.timing.fps}, but the "
+            f"highway policy runs at {fps:g} Hz: set timing.fps: {fps:g}"
+        )
     automaton = proved_automaton(spec, allow_unproved=allow_unproved)
-    plan = HighwayGuardPlan(spec.name, str(path), spec, automaton)
-    if fps is None:
-        raise TestbedError(f"guard {spec.name!r}: set timing.fps to the policy rate (5)")
-    return plan
+    return HighwayGuardPlan(spec.name, str(path), spec, automaton)
 
 
 def uncertainty_monitor(model: Any) -> Any:
@@ -159,12 +162,3 @@ def build_highway_guard(
             mon = signal_monitor(name, signal, model, nominal)
             monitors[name], bands[name] = OnReading(mon), mon.bands
     return monitors, Enforcer(plan.automaton, bands=bands)
-
-
-def finite_or_nan(x: float) -> float:
-    """``x``, or NaN when it is not finite (a fault in a score column).
-
-    >>> finite_or_nan(float("inf"))
-    nan
-    """
-    return x if math.isfinite(x) else math.nan

@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 
-from .guards import NominalScores, signal_monitor
 from .signals import VEHICLE_SIGNALS, current_frame
 
 __all__ = ["camera_scores", "replay_levels", "signal_scores"]
@@ -45,18 +44,12 @@ def camera_scores(
 
 
 def signal_scores(
-    name: str,
-    signal: Any,
-    model: Any,
-    nominal: NominalScores,
-    observations: Sequence[Any],
-    readings: Sequence[Any],
-) -> tuple[Any, np.ndarray]:
-    """The monitor of signal ``name`` banded by ``signal`` and its scores along one run (NaN
-    where it faults)."""
-    monitor = signal_monitor(name, signal, model, nominal)
+    monitor: Any, name: str, observations: Sequence[Any], readings: Sequence[Any]
+) -> np.ndarray:
+    """The scores of signal ``name``'s ``monitor`` along one run (NaN where it faults): a
+    vehicle signal on the readings, the others on the observations."""
     inputs = readings if name in VEHICLE_SIGNALS else observations
-    return monitor, monitor.score_batch(list(inputs)).scores
+    return np.asarray(monitor.score_batch(list(inputs)).scores)
 
 
 def replay_levels(

@@ -47,3 +47,10 @@ def test_evaluate_refuses_options_it_cannot_honour(tmp_path) -> None:
     )
     with pytest.raises(TestbedError, match="ray"):
         evaluate_highway(str(SMALL), args)
+
+
+def test_a_guard_for_another_frame_rate_is_refused() -> None:
+    from deepguard.testbed.highway.guards import load_highway_guard
+
+    with pytest.raises(TestbedError, match="timing.fps"):
+        load_highway_guard(str(ROOT / "examples" / "specs" / "v2-two-signals.yaml"))
