@@ -82,7 +82,7 @@ def design(cache: Path, runs: Path) -> dict[str, Any]:
     base = RiskTrainingConfig()
     feats = {k: np.nan_to_num(features_of(m, base.windows)) for k, m in maps.items()}
     names = RiskFeatures(base.windows).names
-    out["risk"] = {}
+    out["risk"], chosen = {}, {}
     for label, update in RISK_CONFIGS.items():
         config = base.model_copy(update=update)
         models = {}
@@ -92,7 +92,55 @@ def design(cache: Path, runs: Path) -> dict[str, Any]:
             y = np.concatenate([risk_labels(flags[k], config.horizon) for k in keys])
             models[kind] = train_risk_model(x, y, config, feature_names=names)
         out["risk"][label] = measure(lambda kind, k, m=models: m[kind].predict(feats[k]))
+        if not update:  # the chosen model: where its false alarms are, and in sample
+            chosen = models
+    everything = list(logs)
+    x = np.concatenate([feats[k] for k in everything])
+    y = np.concatenate([risk_labels(flags[k], base.horizon) for k in everything])
+    in_sample = train_risk_model(x, y, base, feature_names=names)
+    out["risk in sample (trained on every kind)"] = measure(
+        lambda _, k: in_sample.predict(feats[k])
+    )
+    ref = {k: ec.stage_scores(ReferenceDisagreement(), m) for k, m in maps.items()}
+    out["false alarms"] = {
+        "risk (chosen)": window_maxima(lambda kind, k: chosen[kind].predict(feats[k]), flags),
+        "reference": window_maxima(lambda _, k: ref[k], flags),
+    }
     return out
+
+
+def window_maxima(score: Any, flags: dict[str, Any]) -> dict[str, Any]:
+    """Where the negatives that outrank a typical positive are: the 2 s windows (survival
+    protocol) of the nominal runs and of the survivors whose maximum reaches the median
+    maximum of the windows before the first misbehaviours."""
+    import numpy as np
+
+    from deepguard.testbed.metrics import RunTrace, WindowProtocol, anomaly_windows, normal_windows
+    from deepguard.testbed.risk_training import kind_of_key
+
+    protocol = WindowProtocol()
+    positives, nominal, survivors = [], [], []
+    for kind in ec.KINDS:
+        for key, f in flags.items():
+            if kind_of_key(key) not in (kind, None):
+                continue
+            s = np.asarray(score(kind, key))
+            if kind_of_key(key) is not None and f.any():
+                first = int(np.flatnonzero(f)[0])
+                trace = RunTrace(s[: first + 1], np.arange(first + 1) == first)
+                positives += [s[w.start : w.end].max() for w in anomaly_windows([trace], protocol)]
+                continue
+            maxima = [s[w.start : w.end].max() for w in normal_windows([RunTrace(s, f)], protocol)]
+            (nominal if kind_of_key(key) is None else survivors).extend(maxima)
+    median = float(np.median(positives))
+    return {
+        "positive_windows": len(positives),
+        "median_positive_max": median,
+        "nominal_windows": len(nominal),
+        "nominal_at_or_above": int(np.sum(np.array(nominal) >= median)),
+        "survivor_windows": len(survivors),
+        "survivor_at_or_above": int(np.sum(np.array(survivors) >= median)),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
