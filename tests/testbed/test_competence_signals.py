@@ -132,3 +132,39 @@ def test_train_risk_models_on_recorded_runs_holds_out_each_kind(tmp_path: Path) 
     assert (tmp_path / "models" / "fog" / "risk.json").is_file()
     with pytest.raises(TestbedError, match="no misbehaviour"):
         train_risk_models(config, {"n": runs["nominal/track1"]}, ("fog",))
+
+
+@given(index=st.integers(0, 7), frac=st.floats(0.0, 1.0), ahead=st.floats(1.0, 60.0))
+def test_the_centreline_ahead_starts_at_the_projection_and_wraps_past_the_start(
+    index: int, frac: float, ahead: float
+) -> None:
+    from deepguard.testbed.reference_readings import path_ahead
+    from deepguard.testbed.sim import Track
+
+    square = [(0, 0), (5, 0), (10, 0), (10, 5), (10, 10), (5, 10), (0, 10), (0, 5)]
+    track = Track(np.array([[0, 0, x, y] for x, y in square], dtype=float))
+    start = track.xy[index] + track.seg[index] * frac
+    path = path_ahead(track, *start, index, ahead=ahead)
+    assert path[0] == pytest.approx(start)
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert steps.sum() >= min(ahead, track.length) - 1e-9  # long enough, around the corner
+    assert (steps <= 5.0 + 1e-9).all()  # consecutive centreline points only
+
+
+def test_signal_inputs_give_map_readings_only_to_the_map_signals() -> None:
+    from deepguard.monitors.vehicle import VehicleReading
+    from deepguard.testbed.guards import signal_inputs
+
+    log = {
+        "track": np.array([3, 3]),
+        "steering": np.array([0.0, 0.1]),
+        "edited_steering": np.array([0.0, 0.1]),
+        "edited_throttle": np.array([0.5, 0.5]),
+        "edited_brake": np.zeros(2),
+        "restart": np.zeros(2),
+        "cte": np.zeros(2),
+        "heading_error": np.zeros(2),
+        "speed": np.zeros(2),
+    }
+    assert all(isinstance(r, MapReading) for r in signal_inputs("reference", log))
+    assert all(type(r) is VehicleReading for r in signal_inputs("cte", log))
