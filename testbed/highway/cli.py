@@ -41,6 +41,8 @@ def _check_options(args: argparse.Namespace) -> None:
         raise TestbedError("evaluate: a highway campaign runs in this process (no --executor ray)")
     if getattr(args, "monitor_backend", None) not in (None, "torch"):
         raise TestbedError("evaluate: a highway campaign scores its monitors with torch only")
+    if (getattr(args, "workers", None) or 1) > 1:
+        raise TestbedError("evaluate: a highway campaign drives its runs in one process")
     if getattr(args, "unproved", False):
         raise TestbedError("evaluate: a highway campaign runs proved guards only (no --unproved)")
 

@@ -112,7 +112,18 @@ def drive_run(
     keep_inputs: bool = False,
 ) -> RunTrace:
     """Drive one run with ``ads`` (``act(obs) -> command``), unguarded or with ``guard`` =
-    (monitors by signal, enforcer)."""
+    (monitors by signal, enforcer).
+
+    >>> from deepguard.testbed.anomalies import Ramp
+    >>> class Cruise:
+    ...     def reset(self): pass
+    ...     def act(self, obs): return np.array([0.0, 0.1, 0.0])
+    >>> setup = RunSetup(seed=1, anomaly=AnomalySpec(kind="noise"), ramp=Ramp(start=0),
+    ...                  steps=3, env=HighwayConfig(vehicles=2))
+    >>> trace = drive_run(setup, Cruise(), keep_inputs=True)
+    >>> trace.log["misbehaviour"].tolist(), len(trace.readings), str(trace.log["mode"][0])
+    ([0, 0, 0], 3, 'auto')
+    """
     env = setup.make_env()
     expert = LaneKeepingACC(env=env.config)
     runner = env if guard is None else guarded_env(env, *guard)

@@ -72,3 +72,30 @@ def test_offset_is_the_cross_track_error_stage() -> None:
     state = HighwayState(20.0, -0.6, 0.0, INF, 0.0, INF, INF, False, True)
     r = reading_of(state, 0.1, 0.2, 2.0)
     assert isinstance(mon, SignalMonitor) and mon.stage.update(r) == pytest.approx(0.6)
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_camera_novelty_through_the_monitor_api() -> None:
+    """The camera monitors apply: a detector trained on rendered frames scores the current
+    frame of an observation (CameraView), a fog-veiled view above the nominal ones."""
+    from deepguard.monitors import Monitor, make_detector
+    from deepguard.testbed.anomalies import Ramp
+    from deepguard.testbed.highway.anomalies import Anomaly, AnomalySpec
+    from deepguard.testbed.highway.data import collect_expert
+    from deepguard.testbed.highway.signals import CameraView, current_frame
+
+    data = collect_expert(seeds=(1, 2), steps=60)
+    frames = np.asarray([current_frame({"camera": c}) for c in data["camera"]])
+    det = make_detector(
+        "sae", crop=(0, 0, 0, 0), resize=(24, 24), epochs=3, val_fraction=0.5, progress=False
+    )
+    det.fit(frames)
+    monitor = CameraView(Monitor.from_detector(det, Signal(scale="far", cuts={"B1": 0.05})))
+    fog = Anomaly(AnomalySpec(kind="fog"), Ramp(start=0, duration=1), seed=0)
+    camera = data["camera"][-1]
+    veiled = np.stack([fog.view(camera[..., i], 5) for i in range(2)], axis=-1)
+    monitor.reset()
+    calm = monitor.step({"camera": camera})
+    monitor.reset()
+    foggy = monitor.step({"camera": veiled})
+    assert not calm.fault and foggy.score > calm.score and foggy.zone == 1
