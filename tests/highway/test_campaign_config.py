@@ -54,3 +54,15 @@ def test_a_guard_for_another_frame_rate_is_refused() -> None:
 
     with pytest.raises(TestbedError, match="timing.fps"):
         load_highway_guard(str(ROOT / "examples" / "specs" / "v2-two-signals.yaml"))
+
+
+def test_deepguard_evaluate_hands_a_highway_campaign_over(monkeypatch) -> None:
+    import deepguard.testbed.highway.cli as highway_cli
+    from deepguard.testbed import cli
+
+    seen = []
+    monkeypatch.setattr(highway_cli, "evaluate_highway", lambda path, args: seen.append(path) or 0)
+    parser = argparse.ArgumentParser(prog="deepguard")
+    cli.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["evaluate", "--campaign", str(SMALL)])
+    assert args.func(args) == 0 and seen == [str(SMALL)]
