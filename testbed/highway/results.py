@@ -181,7 +181,7 @@ def machine_and_versions() -> tuple[str, dict[str, str]]:
     import platform
     from importlib.metadata import PackageNotFoundError, version
 
-    names = ("deepguard-rt", "highway-env", "gymnasium", "torch", "numpy", "pygame")
+    names = ("deepguard-rt", "highway-env", "gymnasium", "torch", "numpy", "pygame-ce")
     versions = {}
     for name in names:
         try:
