@@ -92,6 +92,7 @@ LTL_PROPERTIES: tuple[str, ...] = (
     "safe_disengagement",
     "outcome_safety",
 )
+assert ESCALATION in STEP and BEFORE in STEP, "the resume pieces have their place in the step"
 _MODES = {"auto": 0, "disengaged": 1, "manual": 2}
 Table = tuple[str, Sequence[int]]
 _HUMAN = {"none": 0, "takeover": 1, "reengage": 2}
