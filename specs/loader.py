@@ -54,7 +54,7 @@ from .yaml_documents import (
     too_large,
 )
 
-SHIPPED_SPECS = ("deepguard", "deepguard-calibrated", "deepguard-aware")
+SHIPPED_SPECS = ("deepguard", "deepguard-calibrated", "deepguard-aware", "deepguard-resume")
 
 
 def shipped_spec_path(name: str = "deepguard") -> Path:

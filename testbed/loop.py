@@ -193,13 +193,17 @@ class _Run:
         intensity = self.inject.intensity(step)
         # the monitors score the frame on the second core while the driver computes O
         pending = None if self.guard is None else self.guard.score_async(obs)
+        proposed = None  # shadow mode: what the ADS would command while the human drives
         if self.guard is not None and self.guard.enforcer.mode == "manual":
             command, who = self.human.act(self.sim), "human"
+            if self.guard.reading_signals:
+                proposed = self.driver.act(obs, speed)
         else:
             command, who = self.driver.act(obs, speed), self.driver.name
         guarded = None
         if self.guard is not None and pending is not None:
-            reading = self._reading(self.guard, state, command, self.sim.track)
+            seen = command if proposed is None else proposed
+            reading = self._reading(self.guard, state, seen, self.sim.track)
             guarded = self._guarded(self.guard, pending.result(), command, speed, step, reading)
         applied = command if guarded is None else np.asarray(guarded.command, dtype=np.float64)
         frame = self.sim.step(applied)
@@ -220,8 +224,10 @@ class _Run:
     @staticmethod
     def _reading(guard: Guard, state: VehicleState, command: Any, track: Any = None) -> Any:
         """The vehicle reading the guard's vehicle signals read: the state the frame was
-        taken in (localization and odometry, as a real car has them) with the command just
-        issued; ``None`` for a guard without vehicle signals. An unusable reading is a fault of
+        taken in (localization and odometry, as a real car has them) with the ADS's command
+        (while the human drives, the command the ADS would have issued: the ADS runs in shadow
+        mode, so that a signal of its competence, such as ``reference``, can tell when it may
+        resume); ``None`` for a guard without vehicle signals. An unusable reading is a fault of
         the signals that read it, never an exception."""
         if not guard.reading_signals:
             return None

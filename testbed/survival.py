@@ -3,7 +3,8 @@ guard, scored offline on the same recorded runs as the paper's approaches, so th
 survival-aware table (``results.json`` rows ``survival``) sets them side by side.
 
 * a **single signal** (``cte``, ``tlc``, ``uncertainty``, ...) is scored from the run's log (the
-  vehicle readings the guard saw, :func:`~.guards.readings_of`) or frames, and alarms at its
+  vehicle readings the guard saw, :func:`~.guards.signal_inputs`: for ``reference`` the map
+  readings of the run replayed on its track) or frames, and alarms at its
   θ(FAR ``threshold_far``), calibrated on the ADS's nominal drives (never on an anomaly);
 * a **guard** is replayed open loop: its enforcer is stepped along the unguarded run with the
   signals' per-step scores, and its per-step *level* is the score; it alarms at its stop level
@@ -34,8 +35,8 @@ from .guards import (
     GuardPlan,
     calibrate_signal_monitor,
     guard_view,
-    readings_of,
     restarted_before,
+    signal_inputs,
     signal_scores,
     stage_and_inputs,
 )
@@ -116,7 +117,8 @@ def score_signals(
     scores: dict[str, dict[str, np.ndarray]] = {}
     for name, mon in monitors.items():
         if name in VEHICLE_STAGES:
-            scores[name] = {r.key: signal_scores(mon, readings_of(logs[r.key])) for r in runs}
+            inputs = {r.key: signal_inputs(name, logs[r.key]) for r in runs}  # map: replayed
+            scores[name] = {key: signal_scores(mon, seen) for key, seen in inputs.items()}
             continue
 
         def scorer(frames: Any, mon: Any = mon) -> np.ndarray:
