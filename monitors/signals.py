@@ -39,6 +39,7 @@ from .signal_calibration import SignalCalibration, calibrate_bands
 __all__ = [
     "SIGNAL_FILE",
     "STAGE_KINDS",
+    "register_stage_kind",
     "SignalError",
     "SignalInputError",
     "SignalMeta",
@@ -104,6 +105,28 @@ class SignalScores(NamedTuple):
     zones: np.ndarray
     faults: np.ndarray
     reasons: tuple[str, ...]
+
+
+def register_stage_kind(kind: str, where: str) -> None:
+    """Let :meth:`SignalMonitor.load` rebuild the stages of ``kind`` (a stage class's
+    ``kind``) from ``where``, ``"package.module:Class"``: a signal stage written outside
+    :mod:`deepguard.monitors` (e.g. the highway testbed's time to collision) saves as every
+    stage does and loads once registered. Registering a known kind again with another class is
+    refused.
+
+    >>> register_stage_kind("cross_track_error", "vehicle:CrossTrackError")  # as it is: fine
+    >>> try:
+    ...     register_stage_kind("cross_track_error", "mine:Other")
+    ... except ValueError as exc:
+    ...     print(exc)
+    stage kind 'cross_track_error' is already vehicle:CrossTrackError, not mine:Other
+    """
+    known = STAGE_KINDS.get(kind)
+    if known is not None and known != where:
+        raise ValueError(f"stage kind {kind!r} is already {known}, not {where}")
+    if ":" not in where:
+        raise ValueError(f"{where!r}: name the class as 'package.module:Class'")
+    STAGE_KINDS[kind] = where
 
 
 class SignalMeta(BaseModel):
@@ -245,8 +268,9 @@ class SignalMonitor:
         deepguard.monitors.errors.ArtifactError: no signal.json in /nonexistent
         """
         meta = _read_meta(Path(directory) / SIGNAL_FILE)
-        module, _, name = STAGE_KINDS[meta.kind].partition(":")
-        stage_cls = getattr(importlib.import_module(f".{module}", __package__), name)
+        module, _, name = STAGE_KINDS[meta.kind].partition(":")  # a known kind (_read_meta)
+        found = importlib.import_module(module if "." in module else f".{module}", __package__)
+        stage_cls = getattr(found, name)
         try:
             stage = stage_cls.from_config(meta.stage, **resources)
         except _REBUILD_ERRORS as exc:
@@ -320,5 +344,8 @@ def _read_meta(path: Path) -> SignalMeta:
     if meta.format_version != FORMAT_VERSION:
         raise ArtifactError(f"{path}: format version {meta.format_version}, expected 1")
     if meta.kind not in STAGE_KINDS:
-        raise ArtifactError(f"{path}: unknown stage kind {meta.kind!r}")
+        raise ArtifactError(
+            f"{path}: unknown stage kind {meta.kind!r} ({', '.join(STAGE_KINDS)}; a stage of "
+            "your own loads once register_stage_kind names its class)"
+        )
     return meta

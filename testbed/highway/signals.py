@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from deepguard.monitors.errors import SignalInputError
-from deepguard.monitors.signals import SignalMonitor
+from deepguard.monitors.signals import SignalMonitor, register_stage_kind
 from deepguard.monitors.vehicle import CrossTrackError
 
 from .env import HighwayState
@@ -140,6 +140,10 @@ class TimeHeadway(_InverseTime):
     kind = "time_headway"
     field = "headway"
 
+
+# saved highway signal monitors load like the library's (SignalMonitor.load)
+register_stage_kind("time_to_collision", f"{__name__}:TimeToCollision")
+register_stage_kind("time_headway", f"{__name__}:TimeHeadway")
 
 #: The vehicle signals of the highway testbed and their stage factories.
 VEHICLE_SIGNALS: dict[str, Any] = {
