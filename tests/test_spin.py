@@ -39,9 +39,13 @@ V2_EXAMPLES = [
     pytest.param(p, marks=pytest.mark.slow) if p.stem == "v2-three-signals" else p
     for p in sorted(EXAMPLES.glob("v2-*.yaml"))
 ]
-OTHER_SHIPPED = sorted(
-    p for p in shipped_spec_path().parent.glob("*.yaml") if p != shipped_spec_path()
-)
+OTHER_SHIPPED = [
+    # deepguard-resume (~30 s of SPIN) runs under -m slow: by default SPIN checks the resume
+    # rule on examples/specs/v2-resume.yaml, and the checker proves deepguard-resume
+    pytest.param(p, marks=pytest.mark.slow) if p.stem == "deepguard-resume" else p
+    for p in sorted(shipped_spec_path().parent.glob("*.yaml"))
+    if p != shipped_spec_path()
+]
 #: violated without a trace: decided on the spec (issue 19's spec-level properties, the nesting
 #: of the actions) or from the reachability walks
 TRACELESS = frozenset(
