@@ -60,6 +60,12 @@ def banded_camera(monitor: Any, source: Any) -> Any:
     same backend."""
     from deepguard.monitors import Monitor
 
+    if getattr(source, "tail", "gamma") != "gamma":
+        raise TestbedError(
+            f"novelty: tail {source.tail!r} is not available for the camera monitor, whose FAR "
+            "cuts come from its own Gamma calibration of the filtered nominal errors (leave "
+            "novelty's tail out)"
+        )
     calibration = monitor.calibration
     bands = source.resolve(calibration.threshold if calibration is not None else None)
     if bands == monitor.bands:

@@ -47,3 +47,12 @@ def test_a_tail_on_absolute_cuts_is_refused_with_its_line(tmp_path) -> None:
     with pytest.raises(SpecError) as info:
         load_spec(path)
     assert "signals.cte" in str(info.value) and "bad.yaml:" in str(info.value)
+
+
+def test_a_tail_on_the_camera_signal_is_refused_not_ignored() -> None:
+    from deepguard.testbed.errors import TestbedError
+    from deepguard.testbed.guard_builder import banded_camera
+
+    signal = Signal(scale="far", cuts={"B1": 0.05}, tail="pot")
+    with pytest.raises(TestbedError, match="not available for the camera monitor"):
+        banded_camera(object(), signal)
