@@ -108,8 +108,23 @@ def build_guard(plan: GuardPlan, monitors: GuardMonitors) -> Guard:
         name: OnReading(monitor) if name in plan.vehicle_signals else monitor
         for name, monitor in chosen.items()
     }
-    enforcer = Enforcer(plan.automaton, bands=bands, audit=audit, backend=monitors.enforcer_backend)
+    enforcer = banded_enforcer(plan.automaton, bands, audit, monitors.enforcer_backend)
     return Guard(guarded, enforcer)
+
+
+def banded_enforcer(
+    automaton: Any, bands: Mapping[str, Any], audit: Any = None, backend: str = "python"
+) -> Enforcer:
+    """A fresh enforcer of ``automaton`` banded by every signal's ``bands``: the one place a
+    testbed enforcer is made (:func:`build_guard`, and the highway testbed's guards, which
+    hand monitors and enforcer to :class:`~deepguard.enforcer.gym.GuardedEnv` apart).
+
+    >>> from deepguard.testbed.guards import load_guard
+    >>> banded_enforcer(load_guard("deepguard").automaton, {}).state
+    'NOMINAL'
+    """
+    audit = audit if audit is not None else AuditLog()
+    return Enforcer(automaton, bands=dict(bands), audit=audit, backend=backend)
 
 
 def camera_only(plan: GuardPlan, what: str) -> GuardPlan:

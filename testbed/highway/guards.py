@@ -145,8 +145,8 @@ def build_highway_guard(
 ) -> tuple[dict[str, Any], Any]:
     """(monitors by signal, a fresh enforcer banded by them) for ``plan``: what
     :func:`~.loop.drive_run` and :class:`~deepguard.enforcer.gym.GuardedEnv` take."""
-    from deepguard.enforcer import Enforcer, OnReading
-    from deepguard.testbed.guard_builder import banded_camera
+    from deepguard.enforcer import OnReading
+    from deepguard.testbed.guard_builder import banded_camera, banded_enforcer
 
     monitors: dict[str, Any] = {}
     bands: dict[str, Any] = {}
@@ -161,4 +161,4 @@ def build_highway_guard(
         else:
             mon = signal_monitor(name, signal, model, nominal)
             monitors[name], bands[name] = OnReading(mon), mon.bands
-    return monitors, Enforcer(plan.automaton, bands=bands)
+    return monitors, banded_enforcer(plan.automaton, bands)
