@@ -75,7 +75,13 @@ def test_test_tracks_must_be_unseen() -> None:
 
 def test_shipped_campaign_files_are_valid() -> None:
     root = Path(__file__).resolve().parents[2] / "examples" / "campaigns"
+    from deepguard.testbed.highway.cli import campaign_environment
+    from deepguard.testbed.highway.config import load_highway_campaign
+
     for path in root.glob("*.yaml"):
+        if campaign_environment(path) == "highway":  # the highway testbed's own model
+            assert load_highway_campaign(path).name
+            continue
         cfg = load_campaign(path)
         assert not set(cfg.train_tracks) & set(cfg.test_tracks)
 
