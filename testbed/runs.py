@@ -114,6 +114,8 @@ def campaign_cells(
     """
     from .frontier import frontier_points, frontier_runs
 
+    if points is None and cfg.frontier is None:
+        points = ()
     if guards is None or points is None:
         from .guards import load_guards
 

@@ -214,7 +214,8 @@ def test_results_file_is_validated_by_the_model(tmp_path: Path) -> None:
     assert CampaignResults.read(path) == _results()
     data = json.loads(path.read_text())
     assert list(data) == [
-        "table4", "table5", "ttm", "score_by_outcome", "meta", "survival", "survivors"
+        "table4", "table5", "ttm", "score_by_outcome", "meta", "survival", "survivors",
+        "frontier",
     ]  # fmt: skip
     del data["table4"][0]["auc_prc"]
     with pytest.raises(ValidationError, match="table4.0.auc_prc"):
