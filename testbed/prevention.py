@@ -49,19 +49,31 @@ def edits_without_cause(
 ) -> int:
     """Steps whose command was edited although no non-nominal verdict came since the last
     NOMINAL state (for the recovering levels: within ``recover_after`` steps; states in
-    ``latched_states`` are left only by a human event). Must be 0."""
+    ``latched_states`` are left only by a human event). A hand-back from manual mode (the
+    re-engage, under a ``resume:`` rule the resume into its capped states) counts as a cause
+    like a non-nominal verdict: the guard holds its level, and the rule's cap, for up to
+    ``recover_after`` steps after it. Must be 0.
+
+    >>> log = {"state": ["MANUAL", "slow.resumed.r0", "slow.resumed.r1"], "band": ["N"] * 3,
+    ...        "intervened": [0, 1, 1], "mode": ["manual", "auto", "auto"]}
+    >>> edits_without_cause(log, recover_after=25), edits_without_cause(log, recover_after=0)
+    (0, 1)
+    """
     bad = 0
     last_alarm = -(10**9)
     since_nominal_alarm = False
+    was_manual = False
     for i in range(len(log["state"])):
         state = str(log["state"][i])
         band = str(log["band"][i])
         quiet = quiet_band(band)
-        if not quiet:
+        manual = str(log["mode"][i]) == "manual"
+        if not quiet or (was_manual and not manual):
             last_alarm, since_nominal_alarm = i, True
+        was_manual = manual
         if state == "NOMINAL":
             since_nominal_alarm = False
-        if int(log["intervened"][i]) and str(log["mode"][i]) != "manual":
+        if int(log["intervened"][i]) and not manual:
             latched = state in latched_states
             if not since_nominal_alarm and quiet:
                 bad += 1
