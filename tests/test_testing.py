@@ -85,12 +85,20 @@ def enforcer_step(spec: object) -> tuple[Enforcer, object]:
 @pytest.mark.parametrize("name", SHIPPED_SPECS)
 def test_the_helpers_pass_on_the_enforcer_of_every_shipped_spec(name: str) -> None:
     enforcer, automaton = enforcer_step(name)
+    if automaton.spec.resume is not None:  # not modelled yet: refused, never judged wrongly
+        with pytest.raises(ValueError, match="resume: rule"):
+            check_guard(lambda i: enforcer.step(*i), automaton, reset=enforcer.reset)
+        return
     check_guard(lambda i: enforcer.step(*i), automaton, reset=enforcer.reset, settings=FAST)
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
 def test_the_helpers_pass_on_proved_example_specs_and_catch_the_broken_ones(path: Path) -> None:
     enforcer, automaton = enforcer_step(path)
+    if automaton.spec.resume is not None:  # not modelled yet: refused, never judged wrongly
+        with pytest.raises(ValueError, match="resume: rule"):
+            check_guard(lambda i: enforcer.step(*i), automaton, reset=enforcer.reset)
+        return
     if check(automaton).holds:
         assert path.stem not in CAUGHT_BY
         check_guard(lambda i: enforcer.step(*i), automaton, reset=enforcer.reset, settings=FAST)

@@ -109,6 +109,13 @@ def guard_view(automaton: Automaton, bands: Any = None) -> GuardView:
     from deepguard.proofs.facts import guard_facts
 
     spec = automaton.spec
+    if getattr(spec, "resume", None) is not None:
+        raise ValueError(
+            f"spec {spec.name!r} has a resume: rule, which deepguard.testing's runtime "
+            "properties do not model yet (they would judge its evidence counting and capped "
+            "resumed states wrongly): prove it with `deepguard check`, whose catalogue decides "
+            "resume_evidence, resume_capped and resume_restops"
+        )
     skip = spec.heal_unless()
     n_speeds = len(spec.speed_cuts) + 1
     return GuardView(
