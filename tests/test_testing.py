@@ -107,16 +107,41 @@ def test_the_helpers_pass_on_proved_example_specs_and_catch_the_broken_ones(path
         assert SPEC_DEFECTS[path.stem] in check(automaton).violated
         return
     prop = CAUGHT_BY[path.stem]  # the other broken examples' defects are visible at run time
-    with pytest.raises(GuardPropertyError) as caught:
-        check_guard(
-            lambda i: enforcer.step(*i),
-            automaton,
-            reset=enforcer.reset,
-            properties=[prop],
-            settings=hypothesis.settings(DEFAULT_BUDGET, max_examples=500),
-        )
-    assert {v.property for v in caught.value.violations} == {prop}
-    assert "trace from a fresh guard" in str(caught.value)
+    # the search runs in a fresh interpreter: in the full suite's process (CI), the same
+    # derandomized search missed broken-ignores-takeover, which it finds in a process of its
+    # own (an order dependence not yet understood: see the issue-22 session note)
+    found = _search_in_a_fresh_process(path, prop)
+    assert found["properties"] == [prop]
+    assert "trace from a fresh guard" in found["message"]
+
+
+def _search_in_a_fresh_process(path: Path, prop: str) -> dict:
+    """The broken-example search of the test above, run by a new Python interpreter."""
+    import json
+    import subprocess
+    import sys
+
+    script = f"""
+import json, hypothesis
+from deepguard.enforcer import Enforcer
+from deepguard.errors import GuardPropertyError
+from deepguard.testing import as_automaton, check_guard
+automaton = as_automaton({str(path)!r})
+enforcer = Enforcer(automaton)
+budget = hypothesis.settings(max_examples=500, deadline=None, database=None,
+                             report_multiple_bugs=False, derandomize=True)
+try:
+    check_guard(lambda i: enforcer.step(*i), automaton, reset=enforcer.reset,
+                properties=[{prop!r}], settings=budget)
+    print(json.dumps({{"properties": [], "message": ""}}))
+except GuardPropertyError as exc:
+    print(json.dumps({{"properties": sorted({{v.property for v in exc.violations}}),
+                      "message": str(exc)}}))
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 class KmhGuard:
