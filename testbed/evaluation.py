@@ -411,16 +411,8 @@ def _guarded(
     left the nominal level)."""
     cfg, ads, runs = campaign.cfg, unguarded.ads, unguarded.runs
     g_runs = run_set(cfg, guarded_prefix(ads, plan.name, name))
-    g_logs = read_logs(campaign.store, g_runs)
-    paired = {(g.setting, g.track): g_logs[g.key] for g in g_runs}
+    paired, paired_runs = _paired(campaign, unguarded, runs, g_runs, levels)
     anomalous = [r for r in runs if r.setting]
-    nominal_guarded = [paired[(r.setting, r.track)] for r in runs if not r.setting]
-    paired_runs = PreventionRuns(
-        unguarded=[unguarded.logs[r.key] for r in anomalous],
-        guarded=[paired[(r.setting, r.track)] for r in anomalous],
-        predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
-        nominal_guarded=nominal_guarded,
-    )
     criteria = _criteria(campaign, plan)
     campaign.table5 += prevention_rows_per_anomaly(
         cfg,
@@ -474,14 +466,27 @@ def _point_row(
     runs = [r for r in unguarded.runs if (r.setting, r.track) in chosen]
     prefix = guarded_prefix(ads, op.plan.name, detector)
     g_runs = [g for g in run_set(cfg, prefix) if (g.setting, g.track) in chosen]
+    paired_runs = _paired(campaign, unguarded, runs, g_runs, levels)[1]
+    row = prevention_row(cfg, ads, detector, paired_runs, _criteria(campaign, op.plan))
+    return frontier_row(op.guard, op.point, row)
+
+
+def _paired(
+    campaign: _Campaign,
+    unguarded: _Unguarded,
+    runs: list[RecordedRun],
+    g_runs: list[RecordedRun],
+    levels: dict[str, np.ndarray],
+) -> tuple[dict[tuple[Any, int], Any], PreventionRuns]:
+    """The guarded logs of ``g_runs`` by (anomaly, track), and Table 5's runs: ``runs``'
+    anomalous ones unguarded and guarded (paired by anomaly and track), whether the guard's
+    replay (``levels``) left level 0 along each, and the guarded nominal runs."""
     g_logs = read_logs(campaign.store, g_runs)
     paired = {(g.setting, g.track): g_logs[g.key] for g in g_runs}
     anomalous = [r for r in runs if r.setting]
-    paired_runs = PreventionRuns(
+    return paired, PreventionRuns(
         unguarded=[unguarded.logs[r.key] for r in anomalous],
         guarded=[paired[(r.setting, r.track)] for r in anomalous],
         predicted=[bool(np.any(levels[r.key] >= 1)) for r in anomalous],
         nominal_guarded=[paired[(r.setting, r.track)] for r in runs if not r.setting],
     )
-    row = prevention_row(cfg, ads, detector, paired_runs, _criteria(campaign, op.plan))
-    return frontier_row(op.guard, op.point, row)

@@ -134,20 +134,8 @@ def frontier_runs(cfg: Any) -> list[tuple[Any, int]]:
 def frontier_row(guard: str, point: float, row: Any) -> FrontierRow:
     """The frontier row of ``guard`` at ``point`` from its Table 5 row (``anomaly="all"``)
     over the frontier's runs."""
-    return FrontierRow(
-        spec=guard,
-        ads=row.ads,
-        detector=row.detector,
-        point=point,
-        misbehaviours=row.misbehaviours,
-        survivors=row.survivors,
-        prevented_pct=row.prevented_pct,
-        prevented_of_all_pct=row.prevented_of_all_pct,
-        needless_stop_pct=row.needless_stop_pct,
-        autonomous_distance_share=row.autonomous_distance_share,
-        nominal_edits_per_km=row.nominal_edits_per_km,
-        edits_without_cause=row.edits_without_cause,
-    )
+    shared = set(FrontierRow.model_fields) - {"spec", "point"}
+    return FrontierRow(spec=guard, point=point, **row.model_dump(include=shared))
 
 
 def frontier_curves(
